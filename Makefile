@@ -1,0 +1,32 @@
+# softarm: two commands.  `make run` sets up and runs the main job; `make test` sets up
+# and runs the test suite (inside a private network namespace where possible).
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+EXTRAS ?= fast,ros,plot,test
+
+.PHONY: run test bench stress lint clean setup
+
+setup: $(STAMP)
+
+$(STAMP): setup.py setup.cfg package.xml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check --upgrade pip
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[$(EXTRAS)]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	.ci/isolated $(PY) -m softarm_ros.demo
+
+test: $(STAMP)
+	.ci/isolated $(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) bench/bench_solver.py
+
+stress: $(STAMP)
+	$(PY) bench/stress.py
+
+clean:
+	rm -rf $(VENV) build install log .pytest_cache

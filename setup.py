@@ -1,0 +1,37 @@
+"""Build script: one distribution holding softarm_model (pure) and softarm_ros (ROS edge)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'softarm_ros'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(include=['softarm_model', 'softarm_model.*',
+                                    'softarm_ros', 'softarm_ros.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
+        ('share/' + PACKAGE + '/config/arms', glob('config/arms/*.yaml')),
+    ],
+    python_requires='>=3.10',
+    install_requires=['numpy>=1.24', 'scipy>=1.10', 'pyyaml>=6'],
+    extras_require={
+        'fast': ['numba>=0.59'],
+        'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
+                'ros-jazzy-rmw-fastrtps-cpp', 'rosbags>=0.10', 'mcap>=1.1',
+                'mcap-ros2-support>=0.5'],
+        'plot': ['matplotlib>=3.7'],
+        'test': ['pytest>=7', 'hypothesis>=6', 'colcon-common-extensions'],
+    },
+    zip_safe=True,
+    maintainer='softarm developers',
+    maintainer_email='softarm@example.com',
+    description='Euler-Bernoulli shape estimation for fluid-driven soft robot arms.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [],
+    },
+)

@@ -1,0 +1,28 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""softarm_model: quasi-static Euler-Bernoulli model of fluid-driven soft robot arms.
+
+Pure numpy/scipy (numba optional, extra ``[fast]``); knows nothing of ROS.
+
+>>> import softarm_model as sm
+>>> arm = sm.load_arm('planar_30mm')
+>>> state = sm.solve(arm, {'right': 80e3}, sm.Loads(tip_force=(-0.67, 0.0, 0.0)))
+>>> state.converged
+True
+"""
+from .actuators import (REGION_NAMES, ActuatorLaw, CustomLaw, LawEvaluation,
+                        LinearElasticLaw, McKibbenLaw, law_from_mapping)
+from .design import Actuator, Arm, Segment, arm_from_mapping, bundled_arm_path, load_arm
+from .errors import ConfigError, InputError
+from .loads import Cable, Friction, Loads, PointForce
+from .result import ArmState, Validity
+from .statics import DEFAULT_STEPS, DEFAULT_TOL, METHODS, pressure_vector, ramp, solve, solve_sequence
+
+__all__ = [
+    'REGION_NAMES', 'ActuatorLaw', 'CustomLaw', 'LawEvaluation', 'LinearElasticLaw',
+    'McKibbenLaw', 'law_from_mapping', 'Actuator', 'Arm', 'Segment', 'arm_from_mapping',
+    'bundled_arm_path', 'load_arm', 'ConfigError', 'InputError', 'Cable', 'Friction', 'Loads',
+    'PointForce', 'ArmState', 'Validity', 'DEFAULT_STEPS', 'DEFAULT_TOL', 'METHODS',
+    'pressure_vector', 'ramp', 'solve', 'solve_sequence',
+]
+__version__ = '0.1.0'

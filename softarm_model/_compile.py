@@ -1,0 +1,188 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Flatten an :class:`Arm` and its :class:`Loads` into the arrays the kernels read.
+
+Actuators of a planar arm that share an x position and a channel strain identically and are
+merged into one weighted group (Section 3.3: n actuators per side change nothing).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .design import Arm
+from .errors import InputError
+from .loads import Loads
+
+__all__ = ['CompiledArm', 'CompiledLoads', 'compile_arm', 'compile_loads']
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledArm:
+    """Kernel arrays of one arm at one resolution (cached on the arm)."""
+
+    arm: Arm
+    steps: int
+    spatial: bool
+    law_id: int
+    lc: np.ndarray
+    lo: float
+    hi: float
+    seg_a: np.ndarray       # group offsets per segment (n_seg + 1)
+    ax: np.ndarray
+    ay: np.ndarray
+    aw: np.ndarray          # group multiplicity
+    amaxs: np.ndarray       # largest offset per segment [m]
+    group_channel: np.ndarray
+    actuator_group: np.ndarray   # group of each arm actuator (arm order)
+    seg_st: np.ndarray      # step offsets per segment (n_seg + 1)
+    h: np.ndarray           # step lengths [m]
+    s: np.ndarray           # node arc lengths [m]
+    plate_index: np.ndarray
+    plate_mass: np.ndarray  # kg per plate
+    mass_beyond_a: np.ndarray   # distributed mass distal of step start, mid, end [kg]
+    mass_beyond_m: np.ndarray
+    mass_beyond_b: np.ndarray
+    plates_beyond: np.ndarray   # (n_steps, n_plates) bool: plate p distal of step j
+    minimal: bool           # structurally minimal segments only (closed form applies)
+    length: float
+
+
+def compile_arm(arm: Arm, steps: int) -> CompiledArm:
+    """Build (or fetch from the arm's cache) the kernel arrays for ``steps`` per segment."""
+    cache = arm.__dict__.setdefault('_compiled', {})
+    hit = cache.get(steps)
+    if hit is None:
+        hit = cache[steps] = _compile_arm(arm, steps)
+    return hit
+
+
+def _compile_arm(arm: Arm, steps: int) -> CompiledArm:
+    ax, ay, aw, gch, seg_a, agroup, amaxs = [], [], [], [], [0], [], []
+    minimal = True
+    for seg in arm.segments:
+        groups = {}
+        for a in seg.actuators:
+            key = (round(a.x, 12), 0.0, a.channel) if arm.planar else (a.x, a.y, a.channel)
+            if key not in groups:
+                groups[key] = len(ax)
+                ax.append(a.x)
+                ay.append(0.0 if arm.planar else a.y)
+                aw.append(0.0)
+                gch.append(arm.channels.index(a.channel))
+            aw[groups[key]] += 1.0
+            agroup.append(groups[key])
+        seg_a.append(len(ax))
+        n = seg_a[-1] - seg_a[-2]
+        pos = np.column_stack([ax[seg_a[-2]:], ay[seg_a[-2]:]])
+        xs = {round(x, 12) for x in ax[seg_a[-2]:]}
+        minimal &= (n == 2 and len(xs) == 2) if arm.planar else (n == 3)
+        amaxs.append(float(np.max(np.linalg.norm(pos, axis=1))))
+    # Grid: every plate interval gets ceil(steps * interval / length) RK4 steps.
+    h, seg_st, plate_index, s_nodes = [], [0], [0], [0.0]
+    plate_mass = [arm.segments[0].plate_masses[0]]
+    mu = []
+    base = 0.0
+    for k, seg in enumerate(arm.segments):
+        if k:
+            plate_mass[-1] += seg.plate_masses[0]   # shared plate between segments
+        for i, (p0, p1) in enumerate(zip(seg.plates, seg.plates[1:])):
+            m = max(1, math.ceil(steps * (p1 - p0) / seg.length - 1e-9))
+            h.extend([(p1 - p0) / m] * m)
+            mu.extend([seg.mass / seg.length] * m)
+            s_nodes.extend(base + p0 + (p1 - p0) * np.arange(1, m + 1) / m)
+            plate_index.append(len(s_nodes) - 1)
+            plate_mass.append(seg.plate_masses[i + 1])
+        base += seg.length
+        seg_st.append(len(h))
+    s = np.asarray(s_nodes)
+    h = np.asarray(h)
+    mu = np.asarray(mu)
+    # Distributed mass distal of s: cumulative from the tip, linear inside each step.
+    tail = np.concatenate([np.cumsum((mu * h)[::-1])[::-1], [0.0]])
+    mass_a, mass_b = tail[:-1], tail[1:]
+    mass_m = 0.5 * (mass_a + mass_b)
+    plates_s = s[np.asarray(plate_index)]
+    beyond = plates_s[None, :] > s[:-1, None] + 1e-12
+    law = arm.law
+    return CompiledArm(
+        arm=arm, steps=steps, spatial=not arm.planar, law_id=law.law_id,
+        lc=np.ascontiguousarray(law.coefficients, float), lo=float(law.solver_strain_bounds[0]),
+        hi=float(law.solver_strain_bounds[1]), seg_a=np.asarray(seg_a, np.int64),
+        ax=np.asarray(ax), ay=np.asarray(ay), aw=np.asarray(aw), amaxs=np.asarray(amaxs),
+        group_channel=np.asarray(gch, np.int64), actuator_group=np.asarray(agroup, np.int64),
+        seg_st=np.asarray(seg_st, np.int64), h=h, s=s,
+        plate_index=np.asarray(plate_index, np.int64), plate_mass=np.asarray(plate_mass),
+        mass_beyond_a=mass_a, mass_beyond_m=mass_m, mass_beyond_b=mass_b,
+        plates_beyond=beyond, minimal=minimal, length=arm.length)
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledLoads:
+    """Kernel arrays of one load case on one compiled arm."""
+
+    fa: np.ndarray      # (n_steps, 3) fixed distal force at step start, mid, end [N]
+    fm: np.ndarray
+    fb: np.ndarray
+    qm: np.ndarray      # fixed tip moment [N m]
+    qm_loc: np.ndarray  # follower tip moment [N m]
+    f_loc: np.ndarray   # follower tip force [N]
+    cab_t: np.ndarray
+    cab_a: np.ndarray
+    n_f: int            # shape-dependent tip-force unknowns
+    point_forces: np.ndarray   # (n_plates, 3) fixed forces at plates incl. plate weights [N]
+    gravity: np.ndarray
+    dropped: float      # largest out-of-plane component removed for a planar arm
+
+
+def compile_loads(ca: CompiledArm, loads: Loads) -> CompiledLoads:
+    """Resolve ``loads`` on the grid of ``ca`` (cached for the last load case)."""
+    last = ca.__dict__.get('_last_loads')
+    if last is not None and last[0] == loads:
+        return last[1]
+    out = _compile_loads(ca, loads)
+    ca.__dict__['_last_loads'] = (loads, out)
+    return out
+
+
+def _compile_loads(ca: CompiledArm, loads: Loads) -> CompiledLoads:
+    n_pl = len(ca.plate_index)
+    g = np.zeros(3) if loads.gravity is None else np.asarray(loads.gravity, float)
+    pf = ca.plate_mass[:, None] * g[None, :]
+    for p in loads.point_forces:
+        if not -n_pl <= p.plate < n_pl:
+            raise InputError(f'PointForce.plate={p.plate} out of range for {n_pl} plates')
+        pf[p.plate] += p.force
+    tip = np.asarray(loads.tip_force, float).copy()
+    if loads.friction is not None:
+        tip += loads.friction.tip_force(ca.arm.mass)
+    qm = np.asarray(loads.tip_moment, float).copy()
+    qm_loc = np.asarray(loads.tip_moment_local, float).copy()
+    f_loc = np.asarray(loads.tip_force_local, float).copy()
+    cab_t = np.array([c.tension for c in loads.cables], float)
+    cab_a = np.array([c.anchor for c in loads.cables], float).reshape(-1, 3)
+    dropped = 0.0
+    if not ca.spatial:
+        # A planar arm carries in-plane loads only (assumption 4): drop the rest, report it.
+        dropped = float(max([abs(tip[1]), abs(f_loc[1]), abs(qm[0]), abs(qm[2]),
+                             abs(qm_loc[0]), abs(qm_loc[2]), np.abs(pf[:, 1]).max(initial=0.0),
+                             abs(g[1]) * ca.arm.mass]))
+        g = g * np.array([1.0, 0.0, 1.0])
+        pf[:, 1] = 0.0
+        tip[1] = f_loc[1] = 0.0
+        qm[[0, 2]] = 0.0
+        qm_loc[[0, 2]] = 0.0
+        if len(cab_a):
+            cab_a[:, 1] = 0.0
+    fixed = tip + (ca.plates_beyond[:, :, None] * pf[None, :, :]).sum(axis=1)
+    fa = fixed + ca.mass_beyond_a[:, None] * g
+    fm = fixed + ca.mass_beyond_m[:, None] * g
+    fb = fixed + ca.mass_beyond_b[:, None] * g
+    n_f = 0
+    if len(cab_t) or np.any(f_loc):
+        n_f = 3 if ca.spatial else 2
+    return CompiledLoads(fa=fa, fm=fm, fb=fb, qm=qm, qm_loc=qm_loc, f_loc=f_loc, cab_t=cab_t,
+                         cab_a=np.ascontiguousarray(cab_a), n_f=n_f, point_forces=pf, gravity=g,
+                         dropped=dropped)

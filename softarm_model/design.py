@@ -1,0 +1,310 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Arm designs: actuators, segments and arms as frozen, validated data (Section 2, Fig. 3).
+
+Frames follow Fig. 3: the base frame sits at the base plate centre, z along the undeformed
+arm, x toward actuator 1.  Cross-section positions are in m, masses in kg.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import yaml
+
+from .actuators import ActuatorLaw, McKibbenLaw, law_from_mapping
+from .errors import ConfigError
+
+__all__ = ['Actuator', 'Segment', 'Arm', 'load_arm', 'arm_from_mapping', 'bundled_arm_path']
+
+_MIN_SPACING = 1e-6  # m: two actuators closer than this are coincident
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """One actuator passing through the cross-sections at (x, y) [m], driven by ``channel``."""
+
+    x: float
+    y: float
+    channel: str
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A bending unit: actuators in parallel between plates (Section 2).
+
+    ``plates`` are arc-length positions [m] from the segment base, base (0) and tip
+    (``length``) included; ``plate_masses`` [kg] pair with them; ``mass`` [kg] is spread
+    uniformly along the segment.
+    """
+
+    length: float
+    actuators: tuple
+    plates: tuple
+    mass: float = 0.0
+    plate_masses: tuple = ()
+
+    def __post_init__(self):
+        if not (math.isfinite(self.length) and self.length > 0.0):
+            raise ConfigError(f'must be a finite length > 0 m, got {self.length!r}', key='length')
+        if not (math.isfinite(self.mass) and self.mass >= 0.0):
+            raise ConfigError(f'must be a finite mass >= 0 kg, got {self.mass!r}', key='mass')
+        if not self.actuators:
+            raise ConfigError('needs at least two actuators', key='actuators')
+        pts = np.array([[a.x, a.y] for a in self.actuators], float)
+        if not np.all(np.isfinite(pts)):
+            raise ConfigError(f'actuator positions must be finite, got {pts.tolist()}',
+                              key='actuators')
+        if len(pts) < 2:
+            raise ConfigError('needs at least two actuators to bend', key='actuators')
+        d = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1)
+        d[np.diag_indices(len(pts))] = np.inf
+        if d.min() < _MIN_SPACING:
+            i, j = np.unravel_index(np.argmin(d), d.shape)
+            raise ConfigError(f'actuators {i + 1} and {j + 1} coincide at {pts[i].tolist()} m; '
+                              'actuators must be distinct', key='actuators')
+        plates = tuple(float(s) for s in self.plates)
+        if (len(plates) < 2 or abs(plates[0]) > 1e-12 or abs(plates[-1] - self.length) > 1e-9
+                or any(b <= a for a, b in zip(plates, plates[1:]))):
+            raise ConfigError(f'plate positions must increase from 0 to length={self.length} m, '
+                              f'got {list(plates)}', key='plates')
+        object.__setattr__(self, 'plates', plates[:-1] + (self.length,))
+        masses = tuple(float(m) for m in self.plate_masses) or (0.0,) * len(plates)
+        if len(masses) != len(plates) or not all(math.isfinite(m) and m >= 0 for m in masses):
+            raise ConfigError(f'needs {len(plates)} finite masses >= 0 kg (one per plate), '
+                              f'got {list(self.plate_masses)}', key='plate_masses')
+        object.__setattr__(self, 'plate_masses', masses)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(n_actuators, 2) cross-section positions [m]."""
+        return np.array([[a.x, a.y] for a in self.actuators], float)
+
+    def is_mirror_symmetric(self) -> bool:
+        """True if every actuator has a twin mirrored about the x-z plane on its channel."""
+        keys = {(round(a.x, 9), round(a.y, 9), a.channel) for a in self.actuators}
+        return all((round(a.x, 9), round(-a.y, 9), a.channel) in keys for a in self.actuators)
+
+    def is_collinear(self) -> bool:
+        """True if all actuators lie on one line (no spatial bend plane can be resolved)."""
+        p = self.positions - self.positions.mean(axis=0)
+        return np.linalg.svd(p, compute_uv=False)[-1] < _MIN_SPACING
+
+
+@dataclass(frozen=True)
+class Arm:
+    """A chain of segments joined at plates, with one actuator law and named channels.
+
+    ``planar`` arms bend in the x-z plane only (bend angle fixed at 0, Section 3.3);
+    ``channels`` fixes the order of pressure arrays.
+    """
+
+    name: str
+    segments: tuple
+    law: ActuatorLaw = field(default_factory=McKibbenLaw)
+    planar: bool = True
+    channels: tuple = ()
+
+    def __post_init__(self):
+        if not self.segments:
+            raise ConfigError('needs at least one segment', key='segments')
+        seen = []
+        for seg in self.segments:
+            for a in seg.actuators:
+                if a.channel not in seen:
+                    seen.append(a.channel)
+        if self.channels:
+            missing = [c for c in seen if c not in self.channels]
+            if missing:
+                raise ConfigError(f'actuators use channels {missing} not in channels '
+                                  f'{list(self.channels)}', key='channels')
+        else:
+            object.__setattr__(self, 'channels', tuple(seen))
+        for k, seg in enumerate(self.segments):
+            if self.planar and not seg.is_mirror_symmetric():
+                raise ConfigError('planar arm needs every actuator mirrored about the x-z plane'
+                                  ' on its channel (or planar: false)',
+                                  key=f'segments[{k}].actuators')
+            if not self.planar and seg.is_collinear():
+                raise ConfigError('all actuators lie on one line: a spatial bend plane cannot '
+                                  'be resolved; put the line on the x axis and use planar: true',
+                                  key=f'segments[{k}].actuators')
+
+    @property
+    def length(self) -> float:
+        """Total undeformed length [m]."""
+        return float(sum(s.length for s in self.segments))
+
+    @property
+    def mass(self) -> float:
+        """Total mass [kg], distributed plus plates."""
+        return float(sum(s.mass + sum(s.plate_masses) for s in self.segments))
+
+    @property
+    def n_plates(self) -> int:
+        """Plates in the arm (a segment's tip plate is the next segment's base plate)."""
+        return 1 + sum(len(s.plates) - 1 for s in self.segments)
+
+    @property
+    def plate_s(self) -> np.ndarray:
+        """Arc-length positions [m] of all plates from the arm base."""
+        out, base = [0.0], 0.0
+        for seg in self.segments:
+            out.extend(base + s for s in seg.plates[1:])
+            base += seg.length
+        return np.array(out)
+
+
+# --------------------------------------------------------------------------- YAML loading
+
+_ARM_KEYS = {'name', 'actuator_law', 'planar', 'segments', 'channels', 'notes'}
+_SEG_KEYS = {'length', 'mass', 'plates', 'plate_mass', 'actuators', 'ring', 'pair', 'notes'}
+
+
+def bundled_arm_path(name: str) -> Path:
+    """Path of a bundled arm file (``config/arms/<name>.yaml``) in the source or share tree."""
+    here = Path(__file__).resolve().parent
+    candidates = [here.parent / 'config' / 'arms',
+                  Path(__import__('sys').prefix) / 'share' / 'softarm_ros' / 'config' / 'arms']
+    for folder in candidates:
+        path = folder / f'{name}.yaml'
+        if path.is_file():
+            return path
+    names = sorted(p.stem for f in candidates if f.is_dir() for p in f.glob('*.yaml'))
+    raise ConfigError(f'no bundled arm {name!r}; bundled: {names}', key='arm')
+
+
+def load_arm(source) -> Arm:
+    """Load an arm from a YAML path, a bundled arm name, or a mapping; validate it."""
+    if isinstance(source, Mapping):
+        return arm_from_mapping(source)
+    path = Path(source)
+    if not path.suffix and not path.exists():
+        path = bundled_arm_path(str(source))
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ConfigError(f'cannot read arm file: {err.strerror}', source=str(path)) from err
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ConfigError(f'invalid YAML: {err}', source=str(path)) from err
+    if not isinstance(data, Mapping):
+        raise ConfigError('top level must be a mapping', source=str(path))
+    return arm_from_mapping(data, source=str(path))
+
+
+def _number(value, source, key, *, positive=False, nonneg=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f'must be a number, got {value!r}', source=source, key=key)
+    v = float(value)
+    if not math.isfinite(v) or (positive and v <= 0) or (nonneg and v < 0):
+        what = '> 0' if positive else '>= 0' if nonneg else 'finite'
+        raise ConfigError(f'must be {what}, got {value!r}', source=source, key=key)
+    return v
+
+
+def _check_keys(data: Mapping, allowed, source, key):
+    if not isinstance(data, Mapping):
+        raise ConfigError(f'must be a mapping, got {data!r}', source=source, key=key)
+    for k in data:
+        if k not in allowed:
+            raise ConfigError(f'unknown key {k!r}; allowed: {sorted(allowed)}',
+                              source=source, key=f'{key}.{k}' if key else str(k))
+
+
+def _layout(seg: Mapping, source: str, key: str) -> list:
+    given = [k for k in ('actuators', 'ring', 'pair') if k in seg]
+    if len(given) != 1:
+        raise ConfigError(f'give exactly one of actuators, ring, pair; got {given}',
+                          source=source, key=key)
+    if 'ring' in seg:
+        ring = seg['ring']
+        _check_keys(ring, {'radius', 'count', 'channels', 'start_deg'}, source, key + '.ring')
+        r = _number(ring.get('radius'), source, key + '.ring.radius', positive=True)
+        n = ring.get('count', 6)
+        if not isinstance(n, int) or n < 3:
+            raise ConfigError(f'must be an integer >= 3, got {n!r}', source=source,
+                              key=key + '.ring.count')
+        chans = ring.get('channels', [f'a{i + 1}' for i in range(n)])
+        if len(chans) != n:
+            raise ConfigError(f'needs {n} channel names, got {chans!r}', source=source,
+                              key=key + '.ring.channels')
+        t0 = math.radians(_number(ring.get('start_deg', 0.0), source, key + '.ring.start_deg'))
+        return [Actuator(r * math.cos(t0 + 2 * math.pi * i / n),
+                         r * math.sin(t0 + 2 * math.pi * i / n), str(chans[i]))
+                for i in range(n)]
+    if 'pair' in seg:
+        pair = seg['pair']
+        _check_keys(pair, {'width', 'y', 'channels'}, source, key + '.pair')
+        w = _number(pair.get('width'), source, key + '.pair.width', positive=True)
+        ys = pair.get('y', [0.0])
+        chans = pair.get('channels', ['left', 'right'])
+        if not isinstance(chans, Sequence) or len(chans) != 2:
+            raise ConfigError(f'needs [left_name, right_name], got {chans!r}', source=source,
+                              key=key + '.pair.channels')
+        return [Actuator(sx * w / 2, _number(y, source, key + '.pair.y'), str(ch))
+                for sx, ch in ((1.0, chans[1]), (-1.0, chans[0])) for y in ys]
+    acts = seg['actuators']
+    if not isinstance(acts, Sequence) or isinstance(acts, str):
+        raise ConfigError(f'must be a list of {{x, y, channel}}, got {acts!r}', source=source,
+                          key=key + '.actuators')
+    out = []
+    for i, a in enumerate(acts):
+        k = f'{key}.actuators[{i}]'
+        _check_keys(a, {'x', 'y', 'channel'}, source, k)
+        if 'channel' not in a:
+            raise ConfigError('missing channel name', source=source, key=k + '.channel')
+        out.append(Actuator(_number(a.get('x'), source, k + '.x'),
+                            _number(a.get('y'), source, k + '.y'), str(a['channel'])))
+    return out
+
+
+def _segment(seg: Mapping, source: str, key: str) -> Segment:
+    _check_keys(seg, _SEG_KEYS, source, key)
+    length = _number(seg.get('length'), source, key + '.length', positive=True)
+    plates = seg.get('plates', 2)
+    if isinstance(plates, int) and not isinstance(plates, bool):
+        if plates < 2:
+            raise ConfigError(f'needs >= 2 plates (base and tip), got {plates}', source=source,
+                              key=key + '.plates')
+        plates = np.linspace(0.0, length, plates).tolist()
+    elif not isinstance(plates, Sequence):
+        raise ConfigError(f'must be a count or a list of positions in m, got {plates!r}',
+                          source=source, key=key + '.plates')
+    pm = seg.get('plate_mass', 0.0)
+    pm = [pm] * len(plates) if isinstance(pm, (int, float)) else pm
+    try:
+        return Segment(length=length, actuators=tuple(_layout(seg, source, key)),
+                       plates=tuple(plates),
+                       mass=_number(seg.get('mass', 0.0), source, key + '.mass', nonneg=True),
+                       plate_masses=tuple(pm))
+    except ConfigError as err:
+        if err.source != '<mapping>':
+            raise
+        raise ConfigError(err.detail, source=source, key=f'{key}.{err.key}') from err
+
+
+def arm_from_mapping(data: Mapping[str, Any], *, source: str = '<mapping>') -> Arm:
+    """Build and validate an :class:`Arm` from the YAML schema (see README)."""
+    _check_keys(data, _ARM_KEYS, source, '')
+    segs = data.get('segments')
+    if not isinstance(segs, Sequence) or not segs:
+        raise ConfigError('must be a non-empty list of segments', source=source, key='segments')
+    segments = tuple(_segment(s, source, f'segments[{k}]') for k, s in enumerate(segs))
+    law = law_from_mapping(data.get('actuator_law'), source=source)
+    planar = data.get('planar', 'auto')
+    if planar == 'auto':
+        planar = all(s.is_mirror_symmetric() for s in segments)
+    elif not isinstance(planar, bool):
+        raise ConfigError(f'must be true, false or auto, got {planar!r}', source=source,
+                          key='planar')
+    channels = tuple(str(c) for c in data.get('channels', ()))
+    try:
+        return Arm(name=str(data.get('name', Path(source).stem)), segments=segments, law=law,
+                   planar=planar, channels=channels)
+    except ConfigError as err:
+        raise ConfigError(err.detail, source=source, key=err.key) from err

@@ -1,0 +1,139 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""External loads on an arm (Section 3.1 Eqs. 10-12, Section 4.3 Eqs. 29-30).
+
+All vectors are in the arm base frame unless the name says ``_local`` (the tip plate's
+frame, a follower load).  Forces in N, moments in N m, gravity in m/s^2, points in m.
+Loads combine freely; the solver evaluates them on the deformed shape.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ['Loads', 'Cable', 'PointForce', 'Friction']
+
+
+def _vec3(value, name: str) -> tuple:
+    try:
+        v = tuple(float(x) for x in np.asarray(value, float).reshape(3))
+    except (TypeError, ValueError) as err:
+        raise InputError(f'{name} must be 3 numbers, got {value!r}') from err
+    if not all(math.isfinite(x) for x in v):
+        raise InputError(f'{name} must be finite, got {v}')
+    return v
+
+
+@dataclass(frozen=True)
+class Cable:
+    """A line from the tip to a fixed ``anchor`` [m] pulled with ``tension`` [N] (a pulley)."""
+
+    tension: float
+    anchor: tuple
+
+    def __post_init__(self):
+        if not (math.isfinite(self.tension) and self.tension >= 0.0):
+            raise InputError(f'Cable.tension must be finite and >= 0 N, got {self.tension!r}')
+        object.__setattr__(self, 'anchor', _vec3(self.anchor, 'Cable.anchor'))
+
+
+@dataclass(frozen=True)
+class PointForce:
+    """A fixed-direction ``force`` [N] applied at plate ``plate`` (0 = base ... -1 = tip)."""
+
+    plate: int
+    force: tuple
+
+    def __post_init__(self):
+        if isinstance(self.plate, bool) or not isinstance(self.plate, (int, np.integer)):
+            raise InputError(f'PointForce.plate must be an integer index, got {self.plate!r}')
+        object.__setattr__(self, 'force', _vec3(self.force, 'PointForce.force'))
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Friction-equivalent tip load of Eq. 30: magnitude mu m g / 2 along ``direction``.
+
+    ``direction`` (base frame, normalized here) should oppose the tip's motion;
+    ``g`` [m/s^2] is the magnitude of gravity pressing the arm on its support.
+    """
+
+    mu: float
+    direction: tuple
+    g: float = 9.81
+
+    def __post_init__(self):
+        if not (math.isfinite(self.mu) and self.mu >= 0.0):
+            raise InputError(f'Friction.mu must be finite and >= 0, got {self.mu!r}')
+        if not (math.isfinite(self.g) and self.g >= 0.0):
+            raise InputError(f'Friction.g must be finite and >= 0 m/s^2, got {self.g!r}')
+        d = np.asarray(_vec3(self.direction, 'Friction.direction'))
+        n = np.linalg.norm(d)
+        if n == 0.0:
+            raise InputError('Friction.direction must be a non-zero vector')
+        object.__setattr__(self, 'direction', tuple(d / n))
+
+    def tip_force(self, arm_mass: float) -> np.ndarray:
+        """Equivalent tip force [N] for an arm of ``arm_mass`` [kg] (Eq. 30)."""
+        return 0.5 * self.mu * arm_mass * self.g * np.asarray(self.direction)
+
+
+@dataclass(frozen=True)
+class Loads:
+    """Every external load on the arm; the default is no load at all."""
+
+    tip_force: tuple = (0.0, 0.0, 0.0)
+    tip_moment: tuple = (0.0, 0.0, 0.0)
+    tip_force_local: tuple = (0.0, 0.0, 0.0)
+    tip_moment_local: tuple = (0.0, 0.0, 0.0)
+    gravity: Optional[tuple] = None
+    cables: tuple = ()
+    point_forces: tuple = ()
+    friction: Optional[Friction] = None
+
+    def __post_init__(self):
+        for name in ('tip_force', 'tip_moment', 'tip_force_local', 'tip_moment_local'):
+            object.__setattr__(self, name, _vec3(getattr(self, name), f'Loads.{name}'))
+        if self.gravity is not None:
+            object.__setattr__(self, 'gravity', _vec3(self.gravity, 'Loads.gravity'))
+        for name, kind in (('cables', Cable), ('point_forces', PointForce)):
+            items = tuple(getattr(self, name))
+            bad = [x for x in items if not isinstance(x, kind)]
+            if bad:
+                raise InputError(f'Loads.{name} must hold {kind.__name__} items, got {bad[0]!r}')
+            object.__setattr__(self, name, items)
+        if self.friction is not None and not isinstance(self.friction, Friction):
+            raise InputError(f'Loads.friction must be a Friction, got {self.friction!r}')
+
+    @property
+    def has_shape_dependent_force(self) -> bool:
+        """True if a tip force depends on the tip pose (cables, follower force)."""
+        return bool(self.cables) or any(self.tip_force_local)
+
+    def is_unloaded(self, arm_mass: float) -> bool:
+        """True if no load acts (zero forces and moments, no gravity on a massive arm)."""
+        grav = self.gravity is not None and any(self.gravity) and arm_mass > 0.0
+        fric = self.friction is not None and self.friction.mu * arm_mass * self.friction.g > 0
+        return not (any(self.tip_force) or any(self.tip_moment) or any(self.tip_force_local)
+                    or any(self.tip_moment_local) or grav or fric
+                    or any(c.tension > 0 for c in self.cables)
+                    or any(any(p.force) for p in self.point_forces))
+
+    def scaled(self, factor: float) -> 'Loads':
+        """These loads with every force and moment (and gravity) multiplied by ``factor``."""
+        f = float(factor)
+        return Loads(
+            tip_force=np.multiply(self.tip_force, f), tip_moment=np.multiply(self.tip_moment, f),
+            tip_force_local=np.multiply(self.tip_force_local, f),
+            tip_moment_local=np.multiply(self.tip_moment_local, f),
+            gravity=None if self.gravity is None else np.multiply(self.gravity, f),
+            cables=tuple(Cable(c.tension * f, c.anchor) for c in self.cables),
+            point_forces=tuple(PointForce(p.plate, np.multiply(p.force, f))
+                               for p in self.point_forces),
+            friction=None if self.friction is None else Friction(
+                self.friction.mu * f, self.friction.direction, self.friction.g))

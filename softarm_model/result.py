@@ -1,0 +1,115 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The solved arm shape: immutable arrays plus the solver's diagnostics (OptimizeResult-like)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Optional
+
+import numpy as np
+
+from .actuators import REGION_NAMES
+from .kinematics import bend_direction, rotation_to_quaternion
+
+__all__ = ['ArmState', 'Validity']
+
+
+@dataclass(frozen=True)
+class Validity:
+    """How far the solution trusts the model's assumptions.
+
+    ``in_domain`` is False where a pressure or an actuator strain leaves the characterized
+    domain of the law (counts in ``out_of_domain``); ``bend_plane_residual`` [N m] is the
+    largest Eq. 15 imbalance along s that the single-bend-plane assumption neglects;
+    ``out_of_plane_load`` [N or N m] is the largest load component a planar arm ignored.
+    """
+
+    in_domain: bool = True
+    out_of_domain: int = 0
+    max_strain: float = 0.0
+    min_strain: float = 0.0
+    bend_plane_residual: float = 0.0
+    out_of_plane_load: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class ArmState:
+    """Equilibrium shape of an arm, in the arm base frame (SI units).
+
+    Per node along the arm (``s`` [m], base to tip): ``backbone`` (n, 3) [m] base-curve
+    points, ``rotations`` (n, 3, 3) cross-section frames, ``stretch`` lambda_c,
+    ``s_curvature`` kappa_s = d theta / ds [1/m] (Eq. 1), ``internal_moment`` (n, 3) [N m] of
+    the distal loads, ``axial_force`` [N]; per node and actuator ``strains``, ``forces`` [N]
+    and ``regions`` (codes, see :data:`REGION_NAMES`; NaN / -1 off the node's segment).
+    Per segment ``bend_angle`` theta_b [rad] and ``segment_nodes`` (its base node).  Solver diagnostics: ``converged``,
+    ``failure`` (None or a reason), ``residual`` (scaled, N), ``iterations``,
+    ``evaluations`` (integrations of the arm), ``method`` (the path that computed it) and
+    ``warnings``.
+    """
+
+    converged: bool
+    method: str
+    residual: float
+    iterations: int
+    evaluations: int
+    failure: Optional[str]
+    pressures: np.ndarray
+    s: np.ndarray
+    backbone: np.ndarray
+    rotations: np.ndarray
+    stretch: np.ndarray
+    s_curvature: np.ndarray
+    internal_moment: np.ndarray
+    axial_force: np.ndarray
+    bend_angle: np.ndarray
+    strains: np.ndarray
+    forces: np.ndarray
+    regions: np.ndarray
+    plate_index: np.ndarray
+    segment_nodes: np.ndarray
+    validity: Validity = field(default_factory=Validity)
+    warnings: tuple = ()
+    shooting_unknowns: Optional[np.ndarray] = None
+    jacobian: Optional[np.ndarray] = field(default=None, repr=False)
+    arm_name: str = ''
+
+    @property
+    def tip_position(self) -> np.ndarray:
+        """(3,) tip plate centre [m]."""
+        return self.backbone[-1]
+
+    @property
+    def plate_positions(self) -> np.ndarray:
+        """(n_plates, 3) plate centres [m], base plate first."""
+        return self.backbone[self.plate_index]
+
+    @cached_property
+    def plate_poses(self) -> np.ndarray:
+        """(n_plates, 7) plate poses ``x y z qx qy qz qw`` [m], base plate first."""
+        quat = rotation_to_quaternion(self.rotations[self.plate_index])
+        return np.concatenate([self.plate_positions, quat], axis=1)
+
+    @property
+    def tip_rotation(self) -> np.ndarray:
+        """(3, 3) tip plate frame in the base frame."""
+        return self.rotations[-1]
+
+    @property
+    def base_curvature(self) -> np.ndarray:
+        """kappa_c = kappa_s / lambda_c [1/m] per node (Eq. 1)."""
+        return self.s_curvature / self.stretch
+
+    @property
+    def bend_direction(self) -> np.ndarray:
+        """Bend direction [rad] per segment: theta_b flipped by pi where curvature < 0."""
+        return bend_direction(self.bend_angle, self.s_curvature[self.segment_nodes])
+
+    @property
+    def region_names(self) -> np.ndarray:
+        """Region names per node and actuator ('' off the node's segment)."""
+        names = np.asarray(REGION_NAMES + ('',), dtype=object)
+        return names[np.where(self.regions < 0, len(REGION_NAMES), self.regions)]
+
+    def __bool__(self) -> bool:
+        return bool(self.converged)

@@ -1,0 +1,288 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The front door: :func:`solve` an arm's equilibrium for pressures and loads.
+
+``solve`` picks the cheapest exact path (Section 3.3): the closed form for structurally
+minimal unloaded arms, constant curvature for any other unloaded arm, otherwise shooting
+(see ``_kernels``).  It raises :class:`InputError` only for invalid input; a solve that
+finds no equilibrium returns a state with ``converged == False`` and a ``failure`` reason.
+
+Branches: a cold solve starts from the unloaded shape at the given pressures (pressurize,
+then load) and falls back to load continuation from zero load.  Pass ``start=`` a previous
+state to follow a branch continuously (what the node and the replay do), or use
+:func:`ramp` to reproduce a loading protocol.
+"""
+from __future__ import annotations
+
+import math
+from typing import Mapping, Optional, Sequence
+
+import numpy as np
+
+from . import _newton as nw
+from ._compile import CompiledArm, CompiledLoads, compile_arm, compile_loads
+from .design import Arm
+from .errors import InputError
+from .loads import Loads
+from .result import ArmState, Validity
+from .special_cases import minimal_section_state
+
+__all__ = ['solve', 'solve_sequence', 'ramp', 'pressure_vector', 'DEFAULT_STEPS',
+           'DEFAULT_TOL', 'METHODS']
+
+DEFAULT_STEPS = 24          # RK4 steps per segment (rounded up to fill every plate interval)
+DEFAULT_TOL = 1e-9          # scaled shooting residual [N] (tip moment / length, tip force)
+DEFAULT_MAX_ITER = 40
+METHODS = ('auto', 'closed_form', 'constant_curvature', 'shooting')
+_MAX_CONTINUATION = 200
+
+
+def pressure_vector(arm: Arm, pressures) -> np.ndarray:
+    """Pressures [Pa] in ``arm.channels`` order from a mapping or a sequence; validated."""
+    if isinstance(pressures, Mapping):
+        unknown = [k for k in pressures if k not in arm.channels]
+        if unknown:
+            raise InputError(f'unknown channel(s) {unknown}; arm {arm.name!r} has channels '
+                             f'{list(arm.channels)}')
+        p = np.array([pressures.get(c, 0.0) for c in arm.channels], dtype=float)
+    else:
+        try:
+            p = np.array(pressures, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as err:
+            raise InputError(f'pressures must be numbers in Pa, got {pressures!r}') from err
+        if p.size != len(arm.channels):
+            raise InputError(f'expected {len(arm.channels)} pressures (channels '
+                             f'{list(arm.channels)}), got {p.size}')
+    if not np.all(np.isfinite(p)):
+        raise InputError(f'pressures must be finite, got {p.tolist()} Pa')
+    if np.any(p < 0.0):
+        raise InputError(f'pressures must be >= 0 Pa (gauge), got {p.tolist()} Pa')
+    return p
+
+
+def _buffers(ca: CompiledArm):
+    n, g = len(ca.s), len(ca.ax)
+    return (np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan), np.full(n, np.nan),
+            np.full(n, np.nan), np.full((n, 3), np.nan), np.full(n, np.nan),
+            np.zeros(len(ca.seg_a) - 1), np.full((n, g), np.nan), np.full((n, g), np.nan),
+            np.full((n, g), -1, np.int64), np.zeros(n))
+
+
+def _geometry_args(ca: CompiledArm, p_act):
+    return (ca.law_id, ca.lc, ca.lo, ca.hi, ca.seg_a, ca.ax, ca.ay, ca.aw, ca.amaxs, p_act,
+            ca.seg_st, ca.h)
+
+
+def _unloaded(ca: CompiledArm, p_act, out, closed_form: bool):
+    """Constant-curvature shape; the section state from the closed form when asked."""
+    guess = np.zeros((len(ca.seg_a) - 1, 3))
+    guess[:, 0] = 1.0
+    if closed_form:
+        for k in range(len(guess)):
+            a0, a1 = ca.seg_a[k], ca.seg_a[k + 1]
+            pos = np.column_stack([ca.ax[a0:a1], ca.ay[a0:a1]])
+            st = minimal_section_state(ca.arm.law, pos, p_act[a0:a1])
+            if st is None:
+                return nw.ST_LOCAL_FAIL, ca.seg_st[k]
+            guess[k] = st if ca.spatial else (st[0], st[1], 0.0)
+    an = np.empty(len(ca.ax))
+    return nw.constant_curvature(*_geometry_args(ca, p_act), ca.spatial, an, *out, guess)
+
+
+def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray:
+    """Shooting unknowns from the loads acting on the unloaded shape in ``out``."""
+    pos, rot = out[0], out[1]
+    r_pl = pos[ca.plate_index]
+    m = np.cross(r_pl, cl.point_forces).sum(axis=0) + cl.qm + rot[-1] @ cl.qm_loc
+    tip_fixed = cl.fb[-1] - cl.point_forces[-1] - ca.mass_beyond_b[-1] * cl.gravity
+    ft = rot[-1] @ cl.f_loc
+    for t, a in zip(cl.cab_t, cl.cab_a):
+        d = a - pos[-1]
+        n = np.linalg.norm(d)
+        ft = ft + (t * d / n if n > 0 else 0.0)
+    m += np.cross(pos[-1], tip_fixed + ft)
+    mid = 0.5 * (pos[1:] + pos[:-1])
+    w = (ca.mass_beyond_a - ca.mass_beyond_b)[:, None] * cl.gravity[None, :]
+    m += np.cross(mid, w).sum(axis=0)
+    u = [m[1]] if n_m == 1 else [m[0], m[1]]
+    if cl.n_f == 2:
+        u += [ft[0], ft[2]]
+    elif cl.n_f == 3:
+        u += list(ft)
+    return np.array(u, float)
+
+
+def _shoot(ca, cl, p_act, out, u, jac, have_j, alpha, n_m, tol, max_iter):
+    an = np.empty(len(ca.ax))
+    A = (n_m, cl.n_f, *_geometry_args(ca, p_act), cl.fa, cl.fm, cl.fb, float(alpha),
+         cl.qm, cl.qm_loc, cl.f_loc, cl.cab_t, cl.cab_a, ca.spatial, an)
+    fscale = max(1.0, float(np.abs(cl.fa).max(initial=0.0)), float(cl.cab_t.sum()),
+                 float(np.abs(cl.f_loc).sum()))
+    n = len(u)
+    uscale = np.array([fscale * ca.length] * n_m + [fscale] * (n - n_m))
+    rscale = np.array([1.0 / ca.length] * n_m + [1.0] * (n - n_m))
+    return nw.shoot(u, jac, have_j, uscale, rscale, tol, max_iter, A, out)
+
+
+def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional[ArmState] = None,
+          method: str = 'auto', steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
+          max_iter: int = DEFAULT_MAX_ITER, continuation: bool = True) -> ArmState:
+    """Solve the equilibrium shape of ``arm`` at ``pressures`` [Pa] under ``loads``.
+
+    ``pressures``: mapping channel -> Pa, or a sequence in ``arm.channels`` order.
+    ``start``: a previous state to warm-start from (follows its branch).  ``method``: one of
+    :data:`METHODS`.  ``steps``: RK4 steps per segment; ``tol``: shooting tolerance [N].
+    """
+    if not isinstance(arm, Arm):
+        raise InputError(f'arm must be an Arm (see load_arm), got {type(arm).__name__}')
+    p = pressure_vector(arm, pressures)
+    loads = Loads() if loads is None else loads
+    if not isinstance(loads, Loads):
+        raise InputError(f'loads must be a Loads, got {type(loads).__name__}')
+    if method not in METHODS:
+        raise InputError(f'method={method!r}; allowed: {list(METHODS)}')
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= 100000:
+        raise InputError(f'steps must be an integer in [1, 100000], got {steps!r}')
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise InputError(f'tol must be a finite number > 0 N, got {tol!r}')
+    if start is not None and not isinstance(start, ArmState):
+        raise InputError(f'start must be an ArmState, got {type(start).__name__}')
+    ca = compile_arm(arm, int(steps))
+    p_act = p[ca.group_channel]
+    out = _buffers(ca)
+    unloaded = loads.is_unloaded(arm.mass)
+    if method == 'auto':
+        method = ('closed_form' if ca.minimal else 'constant_curvature') if unloaded else 'shooting'
+    if method in ('closed_form', 'constant_curvature'):
+        if not unloaded:
+            raise InputError(f'method={method!r} needs an unloaded arm; these loads act: {loads}')
+        if method == 'closed_form' and not ca.minimal:
+            raise InputError('method=closed_form needs a structurally minimal arm (2 actuator '
+                             'columns planar, 3 actuators spatial)')
+        st, node = _unloaded(ca, p_act, out, method == 'closed_form')
+        status = nw.SH_CONVERGED if st == nw.ST_OK else nw.SH_LOCAL_FAIL
+        return _state(ca, p, out, status, method, 0.0, 0, 1, None, None, 0.0, node)
+    cl = compile_loads(ca, loads)
+    n_m = 2 if ca.spatial else 1
+    n_u = n_m + cl.n_f
+    if (start is not None and start.converged and start.shooting_unknowns is not None
+            and len(start.shooting_unknowns) == n_u and start.arm_name == arm.name):
+        u, jac, have_j = start.shooting_unknowns.copy(), start.jacobian.copy(), True
+    else:
+        st, _node = _unloaded(ca, p_act, out, False)
+        u = _cold_guess(ca, cl, out, n_m) if st == nw.ST_OK else np.zeros(n_u)
+        jac, have_j = np.zeros((n_u, n_u)), False
+    status, it, nfev, norm, node = _shoot(ca, cl, p_act, out, u, jac, have_j, 1.0, n_m, tol,
+                                          max_iter)
+    path = 'shooting'
+    if status != nw.SH_CONVERGED and continuation:
+        status, it2, nfev2, norm, node, u, jac = _continuation(ca, cl, p_act, out, n_m, n_u,
+                                                               tol, max_iter)
+        it, nfev, path = it + it2, nfev + nfev2, 'shooting+continuation'
+    return _state(ca, p, out, status, path, norm, it, nfev, u, jac, cl.dropped, node)
+
+
+def _continuation(ca, cl, p_act, out, n_m, n_u, tol, max_iter):
+    """Load continuation from zero load with adaptive steps (bounded)."""
+    u, jac, have_j = np.zeros(n_u), np.zeros((n_u, n_u)), False
+    alpha, d, iters, nfev = 0.0, 0.25, 0, 0
+    status, norm, node = nw.SH_CONVERGED, 0.0, -1
+    for _ in range(_MAX_CONTINUATION):
+        a_try = min(1.0, alpha + d)
+        u_try, j_try = u.copy(), jac.copy()
+        status, it, fe, norm, node = _shoot(ca, cl, p_act, out, u_try, j_try, have_j, a_try,
+                                            n_m, tol, max_iter)
+        iters, nfev = iters + it, nfev + fe
+        if status == nw.SH_CONVERGED:
+            alpha, u, jac, have_j = a_try, u_try, j_try, True
+            if alpha >= 1.0:
+                return status, iters, nfev, norm, node, u, jac
+            d = min(0.5, 1.5 * d)
+        else:
+            d *= 0.5
+            if d < 1.0 / 4096:
+                break
+    fail = 'load_beyond_capacity' if alpha > 0.0 else nw.SH_REASONS[status]
+    return (f'{fail} (equilibrium followed to {100 * alpha:.1f} % of the load)', iters, nfev,
+            norm, node, u, jac)
+
+
+def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, dropped, node):
+    converged = status == nw.SH_CONVERGED
+    failure = None
+    if not converged:
+        reason = status if isinstance(status, str) else nw.SH_REASONS[status]
+        where = f' at s = {ca.s[min(node, len(ca.s) - 1)]:.4f} m' if node >= 0 else ''
+        failure = reason + where
+        for arr in out:
+            if arr.dtype.kind == 'f':
+                arr[...] = np.nan
+    pos, rot, lam, kap, mom, nax, thb, strain, force, region, bpr = out
+    g = ca.actuator_group
+    strains, forces, regions = strain[:, g], force[:, g], region[:, g]
+    law = ca.arm.law
+    warnings = []
+    validity = Validity()
+    if converged:
+        fin = np.isfinite(strains)
+        e = strains[fin]
+        lo, hi = law.strain_domain
+        n_out = int(np.count_nonzero((e < lo) | (e > hi)))
+        p_high = bool(np.any(p > law.p_max))
+        if n_out:
+            warnings.append(f'{n_out} actuator strains outside the characterized domain '
+                            f'[{lo}, {hi}] (min {e.min():.3f}, max {e.max():.3f})')
+        if p_high:
+            warnings.append(f'pressure above p_max={law.p_max:g} Pa: {p.max():g} Pa '
+                            '(law extrapolated)')
+        if dropped > 1e-12:
+            warnings.append(f'planar arm: out-of-plane load components ignored (up to '
+                            f'{dropped:.3g} N or N m)')
+        validity = Validity(in_domain=not (n_out or p_high), out_of_domain=n_out + int(p_high),
+                            max_strain=float(e.max()), min_strain=float(e.min()),
+                            bend_plane_residual=float(np.abs(bpr).max(initial=0.0)),
+                            out_of_plane_load=dropped)
+    return ArmState(
+        converged=converged, method=method, residual=float(norm), iterations=int(iters),
+        evaluations=int(nfev), failure=failure, pressures=p, s=ca.s, backbone=pos,
+        rotations=rot, stretch=lam, s_curvature=kap, internal_moment=mom, axial_force=nax,
+        bend_angle=thb, strains=strains, forces=forces, regions=regions,
+        plate_index=ca.plate_index, segment_nodes=ca.seg_st[:-1],
+        validity=validity, warnings=tuple(warnings),
+        shooting_unknowns=None if u is None or not converged else u.copy(),
+        jacobian=None if jac is None or not converged else jac.copy(), arm_name=ca.arm.name)
+
+
+def solve_sequence(arm: Arm, pressures: Sequence, loads: Sequence | Loads | None = None,
+                   **kwargs) -> list:
+    """Solve a sequence of inputs, each warm-started from the previous converged state."""
+    n = len(pressures)
+    loads_seq = [loads] * n if loads is None or isinstance(loads, Loads) else list(loads)
+    if len(loads_seq) != n:
+        raise InputError(f'got {n} pressure sets but {len(loads_seq)} load cases')
+    out, prev = [], kwargs.pop('start', None)
+    for p, ld in zip(pressures, loads_seq):
+        st = solve(arm, p, ld, start=prev, **kwargs)
+        out.append(st)
+        prev = st if st.converged else prev
+    return out
+
+
+def ramp(arm: Arm, pressures, loads: Loads, *, protocol: str = 'pressure_under_load',
+         n: int = 20, **kwargs) -> ArmState:
+    """Reach (pressures, loads) along a loading protocol and return the final state.
+
+    ``protocol='pressure_under_load'`` applies the load at zero pressure, then raises the
+    pressures (the validation experiments); ``'load_at_pressure'`` pressurizes unloaded,
+    then raises the load (Fig. 11c).  Where equilibria are multiple the two can differ.
+    """
+    p = pressure_vector(arm, pressures)
+    fr = np.linspace(0.0, 1.0, int(n) + 1)
+    if protocol == 'pressure_under_load':
+        seq_p, seq_l = [p * f for f in fr], [loads] * len(fr)
+    elif protocol == 'load_at_pressure':
+        seq_p, seq_l = [p] * len(fr), [loads.scaled(f) for f in fr]
+    else:
+        raise InputError(f"protocol={protocol!r}; allowed: ['pressure_under_load', "
+                         "'load_at_pressure']")
+    return solve_sequence(arm, seq_p, seq_l, **kwargs)[-1]
