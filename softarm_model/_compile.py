@@ -48,6 +48,19 @@ class CompiledArm:
     plates_beyond: np.ndarray   # (n_steps, n_plates) bool: plate p distal of step j
     minimal: bool           # structurally minimal segments only (closed form applies)
     length: float
+    I: np.ndarray           # packed integer layout (see _newton.solve_packed)
+    G: np.ndarray           # packed float layout
+    n_out: int              # size of the float output buffer
+
+    @property
+    def n_nodes(self) -> int:
+        """Nodes along the arm (steps + 1)."""
+        return len(self.s)
+
+    @property
+    def n_actuators(self) -> int:
+        """Actuators of the arm (all segments)."""
+        return len(self.actuator_group)
 
 
 def compile_arm(arm: Arm, steps: int) -> CompiledArm:
@@ -107,7 +120,18 @@ def _compile_arm(arm: Arm, steps: int) -> CompiledArm:
     plates_s = s[np.asarray(plate_index)]
     beyond = plates_s[None, :] > s[:-1, None] + 1e-12
     law = arm.law
-    return CompiledArm(
+    fx = [a.x for seg in arm.segments for a in seg.actuators]
+    fy = [a.y for seg in arm.segments for a in seg.actuators]
+    seg_f = np.cumsum([0] + [len(seg.actuators) for seg in arm.segments])
+    a_ch = [arm.channels.index(a.channel) for seg in arm.segments for a in seg.actuators]
+    lc = np.ascontiguousarray(law.coefficients, float)
+    n_seg, n_g, n_st, n_a = len(arm.segments), len(ax), len(h), len(fx)
+    I = np.concatenate([[law.law_id, 0 if arm.planar else 1, n_seg, n_g, n_st, n_a, len(lc)],
+                        seg_a, seg_st, seg_f, gch, a_ch]).astype(np.int64)
+    G = np.concatenate([[*law.solver_strain_bounds, *law.strain_domain], lc, ax, ay, aw,
+                        amaxs, h, fx, fy]).astype(float)
+    n = n_st + 1
+    return CompiledArm(I=I, G=G, n_out=n * (3 + 9 + 4 + 3) + n_seg + 2 * n * n_a + 4,
         arm=arm, steps=steps, spatial=not arm.planar, law_id=law.law_id,
         lc=np.ascontiguousarray(law.coefficients, float), lo=float(law.solver_strain_bounds[0]),
         hi=float(law.solver_strain_bounds[1]), seg_a=np.asarray(seg_a, np.int64),
@@ -131,6 +155,8 @@ class CompiledLoads:
     f_loc: np.ndarray   # follower tip force [N]
     cab_t: np.ndarray
     cab_a: np.ndarray
+    LI: np.ndarray      # packed (n_f, n_cables)
+    LF: np.ndarray      # packed floats (see _newton.solve_packed)
     n_f: int            # shape-dependent tip-force unknowns
     point_forces: np.ndarray   # (n_plates, 3) fixed forces at plates incl. plate weights [N]
     gravity: np.ndarray
@@ -183,6 +209,10 @@ def _compile_loads(ca: CompiledArm, loads: Loads) -> CompiledLoads:
     n_f = 0
     if len(cab_t) or np.any(f_loc):
         n_f = 3 if ca.spatial else 2
-    return CompiledLoads(fa=fa, fm=fm, fb=fb, qm=qm, qm_loc=qm_loc, f_loc=f_loc, cab_t=cab_t,
-                         cab_a=np.ascontiguousarray(cab_a), n_f=n_f, point_forces=pf, gravity=g,
+    cab_a = np.ascontiguousarray(cab_a)
+    LI = np.array([n_f, len(cab_t)], np.int64)
+    LF = np.concatenate([fa.ravel(), fm.ravel(), fb.ravel(), qm, qm_loc, f_loc, cab_t,
+                         cab_a.ravel()])
+    return CompiledLoads(LI=LI, LF=LF, fa=fa, fm=fm, fb=fb, qm=qm, qm_loc=qm_loc, f_loc=f_loc, cab_t=cab_t,
+                         cab_a=cab_a, n_f=n_f, point_forces=pf, gravity=g,
                          dropped=dropped)

@@ -28,7 +28,7 @@ from ._jit import njit
 from ._law_kernels import law_eval
 
 LOCAL_MAX_ITER = 60
-LOCAL_TOL = 1e-11       # N (moment residual divided by the largest actuator offset)
+LOCAL_TOL = 1e-8       # N (moment residual divided by the largest actuator offset)
 
 ST_OK = 0
 ST_LOCAL_FAIL = 1       # a cross-section has no equilibrium within the law's strain bounds
@@ -92,17 +92,18 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
 
     ``bx``/``by`` are the actuator offsets along the curvature components (in-plane
     normal offset for n_v = 2; cross-section x, y for n_v = 3).  Strains stay within
-    [lo, hi]; returns (v0, v1, v2, ok, iterations).
+    [lo, hi]; returns (v0, v1, v2, ok, iterations, j00, j01, j11) with the in-plane
+    Jacobian entries at the solution (used to predict the next section's state).
     """
     r0, r1, r2, j00, j01, j02, j11, j12, j22 = _section_residual(
         law_id, lc, a0, a1, bx, by, p, w, n_v, v0, v1, v2, N, T1, T2)
     norm = abs(r0) + (abs(r1) + abs(r2)) / amax
     for it in range(LOCAL_MAX_ITER):
         if norm < LOCAL_TOL:
-            return v0, v1, v2, True, it
+            return v0, v1, v2, True, it, j00, j01, j11
         d0, d1, d2, good = _solve3(j00, j01, j02, j11, j12, j22, r0, r1, r2, n_v)
         if not good:
-            return v0, v1, v2, False, it
+            return v0, v1, v2, False, it, j00, j01, j11
         # Largest fraction of the step that keeps every strain inside [lo, hi].
         t = 1.0
         for i in range(a0, a1):
@@ -114,7 +115,7 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
             elif de > 0.0 and e + t * de > hi:
                 t = max(0.0, 0.999 * (hi - e) / de)
         if t < 1e-14:
-            return v0, v1, v2, False, it
+            return v0, v1, v2, False, it, j00, j01, j11
         accepted = False
         for _ls in range(30):
             w0, w1, w2 = v0 + t * d0, v1 + t * d1, v2 + t * d2
@@ -127,11 +128,11 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
             t *= 0.5
         if not accepted:
             step = abs(d0) + (abs(d1) + abs(d2)) * amax
-            return v0, v1, v2, step < 1e-13, it
+            return v0, v1, v2, step < 1e-13, it, j00, j01, j11
         v0, v1, v2 = w0, w1, w2
         r0, r1, r2, j00, j01, j02, j11, j12, j22 = q
         norm = qnorm
-    return v0, v1, v2, norm < 1e3 * LOCAL_TOL, LOCAL_MAX_ITER
+    return v0, v1, v2, norm < 1e3 * LOCAL_TOL, LOCAL_MAX_ITER, j00, j01, j11
 
 
 @njit
@@ -160,26 +161,40 @@ def _section_frame(rkb, cb, sb, th, out):
 
 @njit
 def _stage(law_id, lc, lo, hi, a0, a1, an, ay, p, w, amax, rkb, th, m0, m1, m2,
-           f0, f1, f2, lam, kap):
-    """Derivatives (theta', x', z', M') at one RK stage, with the section solve."""
+           f0, f1, f2, prev):
+    """Derivatives (theta', x', z', M') at one RK stage, with the section solve.
+
+    ``prev`` = (lam, kap, j00, j01, j11, N, T) of a nearby solved section: the guess is
+    its Newton prediction for this section's targets.
+    """
     st, ct = math.sin(th), math.cos(th)
     t0 = rkb[0, 0] * st + rkb[0, 2] * ct
     t1 = rkb[1, 0] * st + rkb[1, 2] * ct
     t2 = rkb[2, 0] * st + rkb[2, 2] * ct
     nax = f0 * t0 + f1 * t1 + f2 * t2
     mb = m0 * rkb[0, 1] + m1 * rkb[1, 1] + m2 * rkb[2, 1]
-    lam, kap, _z, ok, _it = section_solve(law_id, lc, lo, hi, a0, a1, an, ay, p, w, amax, 2,
-                                          nax, -mb, 0.0, lam, kap, 0.0)
+    lam, kap, a, b, c, pn, pt = prev
+    dn, dt = nax - pn, -mb - pt
+    det = a * c + b * b
+    if det != 0.0:
+        lam += (dn * c - b * dt) / det
+        kap += (a * dt + b * dn) / det
+    lam, kap, _z, ok, _it, a, b, c = section_solve(law_id, lc, lo, hi, a0, a1, an, ay, p, w,
+                                                   amax, 2, nax, -mb, 0.0, lam, kap, 0.0)
+    if not ok:
+        lam, kap, _z, ok, _it, a, b, c = section_solve(law_id, lc, lo, hi, a0, a1, an, ay, p,
+                                                       w, amax, 2, nax, -mb, 0.0, prev[0],
+                                                       prev[1], 0.0)
     dm0 = -lam * (t1 * f2 - t2 * f1)
     dm1 = -lam * (t2 * f0 - t0 * f2)
     dm2 = -lam * (t0 * f1 - t1 * f0)
-    return ok, lam, kap, kap, lam * st, lam * ct, dm0, dm1, dm2, nax
+    return ok, (lam, kap, a, b, c, nax, -mb), kap, lam * st, lam * ct, dm0, dm1, dm2, nax
 
 
 @njit
-def _record(j, law_id, lc, a0, a1, ax, ay, an, p, rkb, cb, sb, pk, th, xp, zp, lam, kap,
+def _record(j, law_id, lc, f0, f1, fx, fy, fp, rkb, cb, sb, pk, th, xp, zp, lam, kap,
             m0, m1, m2, nax, pos, rot, lam_o, kap_o, mom, nax_o, strain, force, region, bpr):
-    """Store node ``j``: pose, section state, actuator strains, forces and regions."""
+    """Store node ``j``: pose, section state and every actuator's strain, force, region."""
     for i in range(3):
         pos[j, i] = pk[i] + rkb[i, 0] * xp + rkb[i, 2] * zp
     _section_frame(rkb, cb, sb, th, rot[j])
@@ -188,21 +203,20 @@ def _record(j, law_id, lc, a0, a1, ax, ay, an, p, rkb, cb, sb, pk, th, xp, zp, l
     mom[j, 0], mom[j, 1], mom[j, 2] = m0, m1, m2
     nax_o[j] = nax
     # Out-of-plane moment balance (Eq. 15 along s): sum F a_b - M . e_n.
-    en0 = rkb[0, 0] * math.cos(th) - rkb[0, 2] * math.sin(th)
-    en1 = rkb[1, 0] * math.cos(th) - rkb[1, 2] * math.sin(th)
-    en2 = rkb[2, 0] * math.cos(th) - rkb[2, 2] * math.sin(th)
-    resid = -(m0 * en0 + m1 * en1 + m2 * en2)
-    for i in range(a0, a1):
-        e = lam - 1.0 - an[i] * kap
-        f, _d, _dp, reg = law_eval(law_id, lc, e, p[i])
+    c, s = math.cos(th), math.sin(th)
+    resid = -(m0 * (rkb[0, 0] * c - rkb[0, 2] * s) + m1 * (rkb[1, 0] * c - rkb[1, 2] * s)
+              + m2 * (rkb[2, 0] * c - rkb[2, 2] * s))
+    for i in range(f0, f1):
+        e = lam - 1.0 - (fx[i] * cb + fy[i] * sb) * kap
+        f, _d, _dp, reg = law_eval(law_id, lc, e, fp[i])
         strain[j, i], force[j, i], region[j, i] = e, f, reg
-        resid += f * (-ax[i] * sb + ay[i] * cb)
+        resid += f * (-fx[i] * sb + fy[i] * cb)
     bpr[j] = resid
 
 
 @njit
 def integrate(u, n_m, n_f, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
-              fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, an,
+              fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, an, seg_f, fx, fy, fp,
               pos, rot, lam_o, kap_o, mom, nax_o, thb, strain, force, region, bpr, res):
     """Integrate the arm from the base for shooting unknowns ``u``; fill outputs and ``res``.
 
@@ -235,8 +249,9 @@ def integrate(u, n_m, n_f, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_
             mx = m0 * rk[0, 0] + m1 * rk[1, 0] + m2 * rk[2, 0]
             my = m0 * rk[0, 1] + m1 * rk[1, 1] + m2 * rk[2, 1]
             kx, ky = kap * math.cos(tb), kap * math.sin(tb)
-            lam, kx, ky, ok, _it = section_solve(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw,
-                                                 amax, 3, nax, -my, mx, lam, kx, ky)
+            lam, kx, ky, ok, _i, _a, _b, _c = section_solve(law_id, lc, lo, hi, a0, a1, ax, ay,
+                                                            p, aw, amax, 3, nax, -my, mx, lam,
+                                                            kx, ky)
             if not ok:
                 return ST_LOCAL_FAIL, j0
             kap = math.hypot(kx, ky)
@@ -248,39 +263,40 @@ def integrate(u, n_m, n_f, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_
             an[i] = ax[i] * cb + ay[i] * sb
         rkb = _rot_bend(rk, cb, sb)
         th, xp, zp = 0.0, 0.0, 0.0
+        pv = (lam, kap, 0.0, 0.0, 0.0, 0.0, 0.0)
         for j in range(j0, seg_st[k + 1]):
             hj = h[j]
             fs0 = alpha * fa[j, 0] + fv0
             fs1 = alpha * fa[j, 1] + fv1
             fs2 = alpha * fa[j, 2] + fv2
-            ok, lam, kap, d1t, d1x, d1z, d1m0, d1m1, d1m2, nax = _stage(
+            ok, pv, d1t, d1x, d1z, d1m0, d1m1, d1m2, nax = _stage(
                 law_id, lc, lo, hi, a0, a1, an, ay, p, aw, amax, rkb, th, m0, m1, m2,
-                fs0, fs1, fs2, lam, kap)
+                fs0, fs1, fs2, pv)
             if not ok:
                 return ST_LOCAL_FAIL, j
-            _record(j, law_id, lc, a0, a1, ax, ay, an, p, rkb, cb, sb, pk, th, xp, zp, lam,
-                    kap, m0, m1, m2, nax, pos, rot, lam_o, kap_o, mom, nax_o, strain, force,
-                    region, bpr)
+            _record(j, law_id, lc, seg_f[k], seg_f[k + 1], fx, fy, fp, rkb, cb, sb, pk, th, xp,
+                    zp, pv[0], pv[1], m0, m1, m2, nax, pos, rot, lam_o, kap_o, mom, nax_o, strain,
+                    force, region, bpr)
             fs0 = alpha * fm[j, 0] + fv0
             fs1 = alpha * fm[j, 1] + fv1
             fs2 = alpha * fm[j, 2] + fv2
             hh = 0.5 * hj
-            ok, l2, k2, d2t, d2x, d2z, d2m0, d2m1, d2m2, _n = _stage(
+            ok, p2, d2t, d2x, d2z, d2m0, d2m1, d2m2, _n = _stage(
                 law_id, lc, lo, hi, a0, a1, an, ay, p, aw, amax, rkb, th + hh * d1t,
-                m0 + hh * d1m0, m1 + hh * d1m1, m2 + hh * d1m2, fs0, fs1, fs2, lam, kap)
+                m0 + hh * d1m0, m1 + hh * d1m1, m2 + hh * d1m2, fs0, fs1, fs2, pv)
             if not ok:
                 return ST_LOCAL_FAIL, j
-            ok, l3, k3, d3t, d3x, d3z, d3m0, d3m1, d3m2, _n = _stage(
+            ok, p3, d3t, d3x, d3z, d3m0, d3m1, d3m2, _n = _stage(
                 law_id, lc, lo, hi, a0, a1, an, ay, p, aw, amax, rkb, th + hh * d2t,
-                m0 + hh * d2m0, m1 + hh * d2m1, m2 + hh * d2m2, fs0, fs1, fs2, l2, k2)
+                m0 + hh * d2m0, m1 + hh * d2m1, m2 + hh * d2m2, fs0, fs1, fs2, p2)
             if not ok:
                 return ST_LOCAL_FAIL, j
             fs0 = alpha * fb[j, 0] + fv0
             fs1 = alpha * fb[j, 1] + fv1
             fs2 = alpha * fb[j, 2] + fv2
-            ok, l4, k4, d4t, d4x, d4z, d4m0, d4m1, d4m2, _n = _stage(
+            ok, pv, d4t, d4x, d4z, d4m0, d4m1, d4m2, _n = _stage(
                 law_id, lc, lo, hi, a0, a1, an, ay, p, aw, amax, rkb, th + hj * d3t,
-                m0 + hj * d3m0, m1 + hj * d3m1, m2 + hj * d3m2, fs0, fs1, fs2, l3, k3)
+                m0 + hj * d3m0, m1 + hj * d3m1, m2 + hj * d3m2, fs0, fs1, fs2, p3)
             if not ok:
                 return ST_LOCAL_FAIL, j
             s6 = hj / 6.0
@@ -290,20 +306,20 @@ def integrate(u, n_m, n_f, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_
             m0 += s6 * (d1m0 + 2.0 * d2m0 + 2.0 * d3m0 + d4m0)
             m1 += s6 * (d1m1 + 2.0 * d2m1 + 2.0 * d3m1 + d4m1)
             m2 += s6 * (d1m2 + 2.0 * d2m2 + 2.0 * d3m2 + d4m2)
-            lam, kap = l4, k4
+        lam, kap = pv[0], pv[1]
         if k == n_seg - 1:
             jt = seg_st[n_seg]
             fs0 = alpha * fb[jt - 1, 0] + fv0
             fs1 = alpha * fb[jt - 1, 1] + fv1
             fs2 = alpha * fb[jt - 1, 2] + fv2
-            ok, lam, kap, _a, _b, _c, _d, _e, _f, nax = _stage(
+            ok, pv, _a, _b, _c, _d, _e, _f, nax = _stage(
                 law_id, lc, lo, hi, a0, a1, an, ay, p, aw, amax, rkb, th, m0, m1, m2,
-                fs0, fs1, fs2, lam, kap)
+                fs0, fs1, fs2, pv)
             if not ok:
                 return ST_LOCAL_FAIL, jt
-            _record(jt, law_id, lc, a0, a1, ax, ay, an, p, rkb, cb, sb, pk, th, xp, zp, lam,
-                    kap, m0, m1, m2, nax, pos, rot, lam_o, kap_o, mom, nax_o, strain, force,
-                    region, bpr)
+            _record(jt, law_id, lc, seg_f[k], seg_f[k + 1], fx, fy, fp, rkb, cb, sb, pk, th,
+                    xp, zp, pv[0], pv[1], m0, m1, m2, nax, pos, rot, lam_o, kap_o, mom, nax_o,
+                    strain, force, region, bpr)
         # Next segment's base frame and origin.
         tmp = np.empty((3, 3))
         _section_frame(rkb, cb, sb, th, tmp)

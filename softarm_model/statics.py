@@ -30,7 +30,7 @@ from .special_cases import minimal_section_state
 __all__ = ['solve', 'solve_sequence', 'ramp', 'pressure_vector', 'DEFAULT_STEPS',
            'DEFAULT_TOL', 'METHODS']
 
-DEFAULT_STEPS = 24          # RK4 steps per segment (rounded up to fill every plate interval)
+DEFAULT_STEPS = 18          # RK4 steps per segment (rounded up to fill every plate interval)
 DEFAULT_TOL = 1e-9          # scaled shooting residual [N] (tip moment / length, tip force)
 DEFAULT_MAX_ITER = 40
 METHODS = ('auto', 'closed_form', 'constant_curvature', 'shooting')
@@ -61,37 +61,57 @@ def pressure_vector(arm: Arm, pressures) -> np.ndarray:
 
 
 def _buffers(ca: CompiledArm):
-    n, g = len(ca.s), len(ca.ax)
-    return (np.full((n, 3), np.nan), np.full((n, 3, 3), np.nan), np.full(n, np.nan),
-            np.full(n, np.nan), np.full((n, 3), np.nan), np.full(n, np.nan),
-            np.zeros(len(ca.seg_a) - 1), np.full((n, g), np.nan), np.full((n, g), np.nan),
-            np.full((n, g), -1, np.int64), np.zeros(n))
+    return np.full(ca.n_out, np.nan), np.full(ca.n_nodes * ca.n_actuators, -1, np.int64)
 
 
-def _geometry_args(ca: CompiledArm, p_act):
-    return (ca.law_id, ca.lc, ca.lo, ca.hi, ca.seg_a, ca.ax, ca.ay, ca.aw, ca.amaxs, p_act,
-            ca.seg_st, ca.h)
+def _views(ca: CompiledArm, out):
+    """Named views into the packed output buffers (layout of ``_newton.solve_packed``)."""
+    buf, reg = out
+    n, n_a, n_seg = ca.n_nodes, ca.n_actuators, len(ca.seg_a) - 1
+    o = 0
+
+    def take(size, shape):
+        nonlocal o
+        v = buf[o:o + size].reshape(shape)
+        o += size
+        return v
+    pos, rot = take(3 * n, (n, 3)), take(9 * n, (n, 3, 3))
+    lam, kap, nax, bpr = take(n, n), take(n, n), take(n, n), take(n, n)
+    mom, thb = take(3 * n, (n, 3)), take(n_seg, n_seg)
+    strain, force, stats = take(n * n_a, (n, n_a)), take(n * n_a, (n, n_a)), take(4, 4)
+    return pos, rot, lam, kap, nax, bpr, mom, thb, strain, force, reg.reshape(n, n_a), stats
 
 
-def _unloaded(ca: CompiledArm, p_act, out, closed_form: bool):
+_NO_LOADS = (np.zeros(2, np.int64), np.zeros(0))
+
+
+def _unloaded(ca: CompiledArm, p, out, closed_form: bool):
     """Constant-curvature shape; the section state from the closed form when asked."""
     guess = np.zeros((len(ca.seg_a) - 1, 3))
     guess[:, 0] = 1.0
     if closed_form:
+        p_act = p[ca.group_channel]
         for k in range(len(guess)):
             a0, a1 = ca.seg_a[k], ca.seg_a[k + 1]
             pos = np.column_stack([ca.ax[a0:a1], ca.ay[a0:a1]])
             st = minimal_section_state(ca.arm.law, pos, p_act[a0:a1])
             if st is None:
-                return nw.ST_LOCAL_FAIL, ca.seg_st[k]
-            guess[k] = st if ca.spatial else (st[0], st[1], 0.0)
-    an = np.empty(len(ca.ax))
-    return nw.constant_curvature(*_geometry_args(ca, p_act), ca.spatial, an, *out, guess)
+                return nw.SH_LOCAL_FAIL, ca.seg_st[k]
+            guess[k] = st
+    st, _it, _fe, _norm, node = nw.solve_packed(
+        1, _EMPTY, _EMPTY2, False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I, ca.G, *_NO_LOADS,
+        out[0], out[1], guess)
+    return st, node
+
+
+_EMPTY = np.zeros(0)
+_EMPTY2 = np.zeros((0, 0))
 
 
 def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray:
     """Shooting unknowns from the loads acting on the unloaded shape in ``out``."""
-    pos, rot = out[0], out[1]
+    v = _views(ca, out)
+    pos, rot = v[0], v[1]
     r_pl = pos[ca.plate_index]
     m = np.cross(r_pl, cl.point_forces).sum(axis=0) + cl.qm + rot[-1] @ cl.qm_loc
     tip_fixed = cl.fb[-1] - cl.point_forces[-1] - ca.mass_beyond_b[-1] * cl.gravity
@@ -112,16 +132,19 @@ def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray
     return np.array(u, float)
 
 
-def _shoot(ca, cl, p_act, out, u, jac, have_j, alpha, n_m, tol, max_iter):
-    an = np.empty(len(ca.ax))
-    A = (n_m, cl.n_f, *_geometry_args(ca, p_act), cl.fa, cl.fm, cl.fb, float(alpha),
-         cl.qm, cl.qm_loc, cl.f_loc, cl.cab_t, cl.cab_a, ca.spatial, an)
-    fscale = max(1.0, float(np.abs(cl.fa).max(initial=0.0)), float(cl.cab_t.sum()),
-                 float(np.abs(cl.f_loc).sum()))
+def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter):
     n = len(u)
-    uscale = np.array([fscale * ca.length] * n_m + [fscale] * (n - n_m))
-    rscale = np.array([1.0 / ca.length] * n_m + [1.0] * (n - n_m))
-    return nw.shoot(u, jac, have_j, uscale, rscale, tol, max_iter, A, out)
+    fscale = cl.__dict__.get('_fscale')
+    if fscale is None:
+        fscale = max(1.0, float(np.abs(cl.fa).max(initial=0.0)), float(cl.cab_t.sum()),
+                     float(np.abs(cl.f_loc).sum()))
+        cl.__dict__['_fscale'] = fscale
+    uscale = np.full(n, fscale)
+    uscale[:n_m] *= ca.length
+    rscale = np.ones(n)
+    rscale[:n_m] /= ca.length
+    return nw.solve_packed(0, u, jac, have_j, uscale, rscale, tol, max_iter, float(alpha), p,
+                           ca.I, ca.G, cl.LI, cl.LF, out[0], out[1], _EMPTY2)
 
 
 def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional[ArmState] = None,
@@ -148,7 +171,6 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
     if start is not None and not isinstance(start, ArmState):
         raise InputError(f'start must be an ArmState, got {type(start).__name__}')
     ca = compile_arm(arm, int(steps))
-    p_act = p[ca.group_channel]
     out = _buffers(ca)
     unloaded = loads.is_unloaded(arm.mass)
     if method == 'auto':
@@ -159,9 +181,8 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
         if method == 'closed_form' and not ca.minimal:
             raise InputError('method=closed_form needs a structurally minimal arm (2 actuator '
                              'columns planar, 3 actuators spatial)')
-        st, node = _unloaded(ca, p_act, out, method == 'closed_form')
-        status = nw.SH_CONVERGED if st == nw.ST_OK else nw.SH_LOCAL_FAIL
-        return _state(ca, p, out, status, method, 0.0, 0, 1, None, None, 0.0, node)
+        st, node = _unloaded(ca, p, out, method == 'closed_form')
+        return _state(ca, p, out, st, method, 0.0, 0, 1, None, None, 0.0, node)
     cl = compile_loads(ca, loads)
     n_m = 2 if ca.spatial else 1
     n_u = n_m + cl.n_f
@@ -169,20 +190,20 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
             and len(start.shooting_unknowns) == n_u and start.arm_name == arm.name):
         u, jac, have_j = start.shooting_unknowns.copy(), start.jacobian.copy(), True
     else:
-        st, _node = _unloaded(ca, p_act, out, False)
-        u = _cold_guess(ca, cl, out, n_m) if st == nw.ST_OK else np.zeros(n_u)
+        st, _node = _unloaded(ca, p, out, False)
+        u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
         jac, have_j = np.zeros((n_u, n_u)), False
-    status, it, nfev, norm, node = _shoot(ca, cl, p_act, out, u, jac, have_j, 1.0, n_m, tol,
+    status, it, nfev, norm, node = _shoot(ca, cl, p, out, u, jac, have_j, 1.0, n_m, tol,
                                           max_iter)
     path = 'shooting'
     if status != nw.SH_CONVERGED and continuation:
-        status, it2, nfev2, norm, node, u, jac = _continuation(ca, cl, p_act, out, n_m, n_u,
+        status, it2, nfev2, norm, node, u, jac = _continuation(ca, cl, p, out, n_m, n_u,
                                                                tol, max_iter)
         it, nfev, path = it + it2, nfev + nfev2, 'shooting+continuation'
     return _state(ca, p, out, status, path, norm, it, nfev, u, jac, cl.dropped, node)
 
 
-def _continuation(ca, cl, p_act, out, n_m, n_u, tol, max_iter):
+def _continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
     """Load continuation from zero load with adaptive steps (bounded)."""
     u, jac, have_j = np.zeros(n_u), np.zeros((n_u, n_u)), False
     alpha, d, iters, nfev = 0.0, 0.25, 0, 0
@@ -190,7 +211,7 @@ def _continuation(ca, cl, p_act, out, n_m, n_u, tol, max_iter):
     for _ in range(_MAX_CONTINUATION):
         a_try = min(1.0, alpha + d)
         u_try, j_try = u.copy(), jac.copy()
-        status, it, fe, norm, node = _shoot(ca, cl, p_act, out, u_try, j_try, have_j, a_try,
+        status, it, fe, norm, node = _shoot(ca, cl, p, out, u_try, j_try, have_j, a_try,
                                             n_m, tol, max_iter)
         iters, nfev = iters + it, nfev + fe
         if status == nw.SH_CONVERGED:
@@ -214,24 +235,18 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         reason = status if isinstance(status, str) else nw.SH_REASONS[status]
         where = f' at s = {ca.s[min(node, len(ca.s) - 1)]:.4f} m' if node >= 0 else ''
         failure = reason + where
-        for arr in out:
-            if arr.dtype.kind == 'f':
-                arr[...] = np.nan
-    pos, rot, lam, kap, mom, nax, thb, strain, force, region, bpr = out
-    g = ca.actuator_group
-    strains, forces, regions = strain[:, g], force[:, g], region[:, g]
+        out[0][:] = np.nan
+    pos, rot, lam, kap, nax, bpr, mom, thb, strain, force, region, stats = _views(ca, out)
     law = ca.arm.law
     warnings = []
     validity = Validity()
     if converged:
-        fin = np.isfinite(strains)
-        e = strains[fin]
         lo, hi = law.strain_domain
-        n_out = int(np.count_nonzero((e < lo) | (e > hi)))
-        p_high = bool(np.any(p > law.p_max))
+        n_out = int(stats[2])
+        p_high = bool(p.max(initial=0.0) > law.p_max)
         if n_out:
             warnings.append(f'{n_out} actuator strains outside the characterized domain '
-                            f'[{lo}, {hi}] (min {e.min():.3f}, max {e.max():.3f})')
+                            f'[{lo}, {hi}] (min {stats[0]:.3f}, max {stats[1]:.3f})')
         if p_high:
             warnings.append(f'pressure above p_max={law.p_max:g} Pa: {p.max():g} Pa '
                             '(law extrapolated)')
@@ -239,14 +254,13 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
             warnings.append(f'planar arm: out-of-plane load components ignored (up to '
                             f'{dropped:.3g} N or N m)')
         validity = Validity(in_domain=not (n_out or p_high), out_of_domain=n_out + int(p_high),
-                            max_strain=float(e.max()), min_strain=float(e.min()),
-                            bend_plane_residual=float(np.abs(bpr).max(initial=0.0)),
-                            out_of_plane_load=dropped)
+                            max_strain=float(stats[1]), min_strain=float(stats[0]),
+                            bend_plane_residual=float(stats[3]), out_of_plane_load=dropped)
     return ArmState(
         converged=converged, method=method, residual=float(norm), iterations=int(iters),
         evaluations=int(nfev), failure=failure, pressures=p, s=ca.s, backbone=pos,
         rotations=rot, stretch=lam, s_curvature=kap, internal_moment=mom, axial_force=nax,
-        bend_angle=thb, strains=strains, forces=forces, regions=regions,
+        bend_angle=thb, strains=strain, forces=force, regions=region,
         plate_index=ca.plate_index, segment_nodes=ca.seg_st[:-1],
         validity=validity, warnings=tuple(warnings),
         shooting_unknowns=None if u is None or not converged else u.copy(),
