@@ -28,7 +28,7 @@ from ._jit import njit
 from ._law_kernels import law_eval
 
 LOCAL_MAX_ITER = 60
-LOCAL_TOL = 1e-8       # N (moment residual divided by the largest actuator offset)
+LOCAL_TOL = 1e-10      # N (moment residual divided by the largest actuator offset)
 
 ST_OK = 0
 ST_LOCAL_FAIL = 1       # a cross-section has no equilibrium within the law's strain bounds

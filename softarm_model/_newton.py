@@ -83,6 +83,10 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O):
         if not ok:
             return SH_LOCAL_FAIL, 0, nfev, norm, -1
         fresh = True
+        if norm <= tol:
+            # Converged at the guess: restore the outputs the Jacobian probes overwrote.
+            _run(u, A, O, r)
+            return SH_CONVERGED, 0, nfev + 1, norm, -1
     rh = np.empty(n)
     for it in range(max_iter):
         if norm <= tol:

@@ -53,10 +53,13 @@ def spatial_three_actuator(law: ActuatorLaw, p1: float, p3: float, radius: float
     if e1 == 0.0 and e3 == 0.0:
         theta_b = 0.0
     n = np.array([math.cos(theta_b), math.sin(theta_b)])
-    a = r * np.array([[1.0, 0.0], [math.cos(2 * math.pi / 3), math.sin(2 * math.pi / 3)]])
+    ang = 2 * math.pi / 3 * np.arange(3)
+    a = r * np.column_stack([np.cos(ang), np.sin(ang)])
     h = float(a[1] @ n)                                     # Eq. 26
-    den = float(a[0] @ n - a[1] @ n)
-    kappa_na = -e1 / den if den != 0.0 else 0.0             # Eq. 28
+    # Eq. 28 with actuator 1; by symmetry actuator 3 serves when P1 = 0.
+    i, e = (0, e1) if abs(e1) >= abs(e3) else (2, e3)
+    den = float(a[i] @ n - a[1] @ n)
+    kappa_na = -e / den if den != 0.0 else 0.0
     # Eq. 7 at the unstrained actuator 2 (stretch 1): lambda_c = 1 + a2.n kappa_s.
     lam = 1.0 + h * kappa_na
     return {'theta_b': theta_b, 'h': h, 'kappa_na': kappa_na, 'kappa_s': kappa_na,

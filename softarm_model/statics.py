@@ -98,10 +98,18 @@ def _unloaded(ca: CompiledArm, p, out, closed_form: bool):
             if st is None:
                 return nw.SH_LOCAL_FAIL, ca.seg_st[k]
             guess[k] = st
-    st, _it, _fe, _norm, node = nw.solve_packed(
+    st, _it, _fe, _norm, node = _entry(ca)(
         1, _EMPTY, _EMPTY2, False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I, ca.G, *_NO_LOADS,
         out[0], out[1], guess)
     return st, node
+
+
+def _entry(ca: CompiledArm):
+    """The packed kernel entry for this arm's law (built-in or a CustomLaw)."""
+    if ca.law_id in (0, 1):
+        return nw.solve_packed
+    from ._custom import solve_packed_for
+    return solve_packed_for(ca.arm.law.kernel())
 
 
 _EMPTY = np.zeros(0)
@@ -143,7 +151,7 @@ def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter):
     uscale[:n_m] *= ca.length
     rscale = np.ones(n)
     rscale[:n_m] /= ca.length
-    return nw.solve_packed(0, u, jac, have_j, uscale, rscale, tol, max_iter, float(alpha), p,
+    return _entry(ca)(0, u, jac, have_j, uscale, rscale, tol, max_iter, float(alpha), p,
                            ca.I, ca.G, cl.LI, cl.LF, out[0], out[1], _EMPTY2)
 
 

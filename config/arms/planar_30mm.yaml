@@ -11,4 +11,8 @@ segments:
   - length: 0.235
     mass: 0.041
     plates: 7
-    pair: {width: 0.030, y: [0.0035, -0.0035], channels: [left, right]}
+    actuators:                     # cross-section positions in m; channel = pressure input
+      - {x: 0.015, y: 0.0035, channel: right}
+      - {x: 0.015, y: -0.0035, channel: right}
+      - {x: -0.015, y: 0.0035, channel: left}
+      - {x: -0.015, y: -0.0035, channel: left}

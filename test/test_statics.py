@@ -1,0 +1,246 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The equilibrium solver against classical solutions, the closed forms and the paper's trends."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
+
+import softarm_model as sm
+from softarm_model import special_cases as sc
+
+from conftest import CLOSED_FORM_RTOL, ELASTICA_RTOL, PATH_ATOL
+
+TIP_LEFT = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
+
+
+# ----------------------------------------------------------------- signs (free body)
+
+def test_pressurized_actuator_bends_toward_it(arms):
+    arm = arms['planar_30mm']
+    assert sm.solve(arm, {'right': 60e3}).tip_position[0] > 0.05
+    assert sm.solve(arm, {'left': 60e3}).tip_position[0] < -0.05
+
+
+def test_leftward_tip_load_deflects_left(arms):
+    st = sm.solve(arms['planar_30mm'], {}, TIP_LEFT)
+    assert st.converged and st.tip_position[0] < -0.01
+
+
+def test_axial_tension_lengthens_and_compression_shortens(arms):
+    arm = arms['planar_30mm']
+    pull = sm.solve(arm, {}, sm.Loads(tip_force=(0, 0, 1.0)))
+    push = sm.solve(arm, {}, sm.Loads(tip_force=(0, 0, -0.5)))
+    assert pull.tip_position[2] > arm.length > push.tip_position[2]
+    assert np.all(pull.stretch > 1) and np.all(push.stretch < 1)
+
+
+# ----------------------------------------------------------------- closed forms
+
+@pytest.mark.parametrize('width', [20, 30, 40, 50, 60])
+@pytest.mark.parametrize('p', [20e3, 60e3, 100e3])
+def test_planar_closed_form_eqs_19_21(arms, width, p):
+    arm = arms[f'planar_{width}mm']
+    cf = sc.planar_two_actuator(arm.law, p, width / 2000)
+    for method in ('closed_form', 'constant_curvature', 'shooting'):
+        st = sm.solve(arm, {'right': p}, method=method)
+        assert st.converged and st.method == method
+        assert st.stretch[0] == pytest.approx(cf['lambda_c'], rel=CLOSED_FORM_RTOL)    # Eq. 20
+        assert st.base_curvature[0] == pytest.approx(cf['kappa_c'], rel=CLOSED_FORM_RTOL)  # 21
+        h, k_na = sm.kinematics.neutral_axis_from_base_curve(st.stretch[0], st.s_curvature[0])
+        assert h == pytest.approx(cf['h'], rel=CLOSED_FORM_RTOL)                      # Eq. 19
+        assert np.allclose(st.forces[np.isfinite(st.forces)], 0.0, atol=1e-8)          # Eq. 18
+
+
+def _three_actuator_arm(radius=0.02):
+    return sm.load_arm({'name': 'tri', 'planar': False, 'segments': [
+        {'length': 0.2, 'plates': 5, 'ring': {'radius': radius, 'count': 3}}]})
+
+
+@pytest.mark.parametrize('p1,p3', [(80e3, 0.0), (0.0, 80e3), (50e3, 50e3), (90e3, 30e3),
+                                   (20e3, 70e3)])
+def test_spatial_closed_form_eqs_26_28(p1, p3):
+    arm = _three_actuator_arm()
+    cf = sc.spatial_three_actuator(arm.law, p1, p3, 0.02)
+    for method in ('closed_form', 'constant_curvature', 'shooting'):
+        st = sm.solve(arm, {'a1': p1, 'a3': p3}, method=method)
+        assert st.converged
+        assert math.cos(st.bend_direction[0] - cf['theta_b']) == pytest.approx(1.0, abs=1e-10)
+        assert st.s_curvature[0] == pytest.approx(abs(cf['kappa_na']), rel=CLOSED_FORM_RTOL)
+        assert st.stretch[0] == pytest.approx(cf['lambda_c'], rel=CLOSED_FORM_RTOL)
+
+
+def test_eq27_as_printed_is_misprinted():
+    law = sm.McKibbenLaw()
+    e1 = e3 = float(law.free_contraction_strain(50e3))
+    printed = math.atan(math.sqrt(3) * (e1 + e3) / (e1 - e3 + 1e-300)) - math.pi / 3
+    derived = sc.spatial_three_actuator(law, 50e3, 50e3, 0.02)['theta_b']
+    assert derived == pytest.approx(-math.pi / 3)      # midway between actuators 1 and 3
+    assert abs(printed - derived) > 0.5
+
+
+def test_constant_curvature_for_any_unloaded_uniform_segment(arms):
+    arm = arms['spatial_40mm']
+    p = {'a1': 70e3, 'a2': 20e3}
+    cc = sm.solve(arm, p)
+    sh = sm.solve(arm, p, method='shooting')
+    assert cc.method == 'constant_curvature'
+    assert np.allclose(cc.s_curvature, cc.s_curvature[0])
+    assert np.linalg.norm(cc.tip_position - sh.tip_position) < 1e-8
+
+
+# ----------------------------------------------------------------- the elastica
+
+def _elastica(alpha):
+    """Bisshopp & Drucker cantilever, tip load perpendicular: (tip angle, dx/L, z/L)."""
+    def f(th):
+        k2 = (1 + math.sin(th)) / 2
+        return ellipk(k2) - ellipkinc(math.asin(1 / math.sqrt(2 * k2)), k2) - math.sqrt(alpha)
+    th = brentq(f, 1e-12, math.pi / 2 - 1e-12, xtol=1e-15)
+    k2 = (1 + math.sin(th)) / 2
+    phi1 = math.asin(1 / math.sqrt(2 * k2))
+    dx = 1 - 2 / math.sqrt(alpha) * (ellipe(k2) - ellipeinc(phi1, k2))
+    return th, dx, math.sqrt(2 * math.sin(th) / alpha)
+
+
+@pytest.mark.parametrize('alpha', [0.5, 1.0, 2.0, 5.0, 10.0])
+def test_large_deflection_cantilever_matches_elliptic_integrals(alpha):
+    r, length, ei = 1e-4, 0.235, 0.05
+    k = ei / (2 * r * r)     # two linear actuators at +-R: EI = 2 k R^2, EA = 2 k
+    arm = sm.load_arm({'name': 'elastica', 'actuator_law': {'type': 'linear_elastic',
+                                                            'stiffness': k},
+                       'segments': [{'length': length, 'plates': 2,
+                                     'pair': {'width': 2 * r}}]})
+    force = alpha * ei / length ** 2
+    st = sm.solve(arm, {}, sm.Loads(tip_force=(force, 0, 0)), steps=400, tol=1e-12)
+    th, dx, z = _elastica(alpha)
+    assert st.converged
+    assert st.tip_position[0] / length == pytest.approx(dx, abs=ELASTICA_RTOL)
+    assert st.tip_position[2] / length == pytest.approx(z, abs=ELASTICA_RTOL)
+    tip_angle = math.atan2(st.tip_rotation[0, 2], st.tip_rotation[2, 2])
+    assert tip_angle == pytest.approx(th, abs=ELASTICA_RTOL)
+
+
+def test_error_falls_as_resolution_grows(arms):
+    arm = arms['planar_30mm']
+    ref = sm.solve(arm, {'right': 80e3}, TIP_LEFT, steps=960, tol=1e-12).tip_position
+    err = [np.linalg.norm(sm.solve(arm, {'right': 80e3}, TIP_LEFT, steps=n).tip_position - ref)
+           for n in (6, 24, 96)]
+    assert err[0] > err[1] > err[2]
+    assert err[1] < 1e-4          # 0.1 mm at 24 steps
+
+
+# ----------------------------------------------------------------- paths agree
+
+def test_warm_and_cold_agree_along_a_ramp(arms):
+    arm = arms['planar_30mm']
+    seq = sm.solve_sequence(arm, [{'right': p} for p in np.linspace(0, 100e3, 11)], TIP_LEFT)
+    for st in seq:
+        cold = sm.solve(arm, st.pressures, TIP_LEFT)
+        assert st.converged and cold.converged
+        assert np.linalg.norm(st.tip_position - cold.tip_position) < 1e-7
+
+
+def test_far_warm_start_still_converges(arms):
+    arm = arms['planar_30mm']
+    far = sm.solve(arm, {'left': 100e3}, sm.Loads(tip_force=(0.5, 0, 0)))
+    st = sm.solve(arm, {'right': 100e3}, TIP_LEFT, start=far)
+    cold = sm.solve(arm, {'right': 100e3}, TIP_LEFT)
+    assert st.converged and np.linalg.norm(st.tip_position - cold.tip_position) < 1e-7
+
+
+def test_result_contents(arms):
+    arm = arms['planar_two_segment']
+    st = sm.solve(arm, {'base_right': 80e3, 'tip_right': 80e3},
+                  sm.Loads(tip_force=(-0.88, 0, 0)))
+    assert st.converged and st.residual <= sm.DEFAULT_TOL
+    assert st.plate_positions.shape == (13, 3) and st.plate_poses.shape == (13, 7)
+    assert np.allclose(np.linalg.norm(st.plate_poses[:, 3:], axis=1), 1.0)
+    assert np.allclose(st.plate_positions[0], 0.0) and np.allclose(st.plate_poses[0, 3:],
+                                                                   [0, 0, 0, 1])
+    assert np.array_equal(st.plate_positions[-1], st.tip_position)
+    assert st.strains.shape == (len(st.s), 8)
+    base_nodes = st.s < arm.segments[0].length - 1e-9
+    assert np.all(np.isfinite(st.strains[base_nodes, :4]))
+    assert np.all(np.isnan(st.strains[base_nodes, 4:]))
+    assert set(np.unique(st.region_names[base_nodes, :4])) <= set(sm.REGION_NAMES)
+    assert st.validity.in_domain and st.warnings == ()
+
+
+def test_every_load_kind_is_accepted(arms):
+    arm = arms['planar_30mm']
+    loads = sm.Loads(tip_force=(-0.2, 0, 0), tip_moment=(0, 0.01, 0),
+                     tip_force_local=(-0.1, 0, 0), tip_moment_local=(0, -0.005, 0),
+                     gravity=(0, 0, -9.81), cables=(sm.Cable(0.3, (-0.3, 0, 0.2)),),
+                     point_forces=(sm.PointForce(3, (-0.1, 0, 0)),),
+                     friction=sm.Friction(0.3, (-1, 0, 0)))
+    st = sm.solve(arm, {'right': 80e3}, loads)
+    assert st.converged and np.all(np.isfinite(st.backbone))
+    # The cable pulls the tip toward its anchor: more than without it.
+    without = sm.solve(arm, {'right': 80e3}, dataclasses.replace(loads, cables=()))
+    assert st.tip_position[0] < without.tip_position[0]
+
+
+def test_friction_equivalent_load_eq_30(arms):
+    arm = arms['planar_two_segment']
+    f = sm.Friction(mu=0.3, direction=(-1, 0, 0))
+    assert f.tip_force(0.120)[0] == pytest.approx(-0.3 * 0.12 * 9.81 / 2)
+    a = sm.solve(arm, {'base_right': 80e3}, sm.Loads(friction=f))
+    b = sm.solve(arm, {'base_right': 80e3}, sm.Loads(tip_force=tuple(f.tip_force(arm.mass))))
+    assert np.allclose(a.tip_position, b.tip_position, atol=PATH_ATOL)
+
+
+def test_spatial_bend_direction_follows_pressure_ratio(arms):
+    arm = arms['spatial_40mm']
+    g = sm.Loads(tip_force=(0, 0, -0.29), gravity=(0, 0, -9.81))
+    one = sm.solve(arm, {'a1': 80e3}, g)
+    assert one.converged and abs(one.bend_direction[0]) < 1e-6
+    both = sm.solve(arm, {'a1': 60e3, 'a2': 60e3}, g)
+    assert both.bend_direction[0] == pytest.approx(math.radians(30), abs=1e-6)
+    mixed = sm.solve(arm, {'a1': 80e3, 'a2': 30e3}, g)
+    assert 0.0 < mixed.bend_direction[0] < math.radians(30)
+    # The single-bend-plane assumption (Eq. 15 at s = 0 only): zero residual unloaded, a
+    # reported, bounded residual along s under load with unequal pressures.
+    assert sm.solve(arm, {'a1': 80e3, 'a2': 30e3}).validity.bend_plane_residual < 1e-10
+    base_moment = np.linalg.norm(mixed.internal_moment[0])
+    assert 1e-4 < mixed.validity.bend_plane_residual < base_moment
+
+
+def test_compressed_upright_arm_returns_documented_branch(arms):
+    arm = arms['spatial_40mm']
+    down = sm.Loads(tip_force=(0, 0, -0.29), gravity=(0, 0, -9.81))
+    straight = sm.solve(arm, {}, down)          # default: pure compression branch
+    assert straight.converged and np.allclose(straight.tip_position[:2], 0, atol=1e-9)
+    # A slightly bent start (imperfection) picks the bending branch and follows it.
+    bent = sm.solve(arm, {'a1': 10e3}, down)
+    follow = sm.solve_sequence(arm, [{'a1': p} for p in (5e3, 2e3, 0.0)], down, start=bent)
+    assert all(s.converged for s in follow)
+
+
+# ----------------------------------------------------------------- the paper's trends
+
+def test_unloaded_range_of_motion_falls_with_width(arms):
+    angle = [sm.solve(arms[f'planar_{w}mm'], {'right': 100e3}).s_curvature[0] for w in
+             (20, 30, 40, 50, 60)]
+    assert all(a > b for a, b in zip(angle, angle[1:]))
+
+
+def test_passive_stiffness_rises_with_width(arms):
+    passive = [-sm.solve(arms[f'planar_{w}mm'], {}, TIP_LEFT).tip_position[0]
+               for w in (20, 30, 40, 50, 60)]
+    assert all(a > b for a, b in zip(passive, passive[1:]))
+
+
+def test_load_resistance_rises_with_width(arms):
+    # Opposing tip load ramped at 80 kPa until equilibrium is lost.  The 20 mm segment curls
+    # past the base line at 80 kPa, where a leftward load assists the bend: left out.
+    loads = [sm.Loads(tip_force=(-f, 0, 0)) for f in np.arange(0.0, 3.0, 0.05)]
+    capacity = []
+    for w in (30, 40, 50, 60):
+        seq = sm.solve_sequence(arms[f'planar_{w}mm'], [{'right': 80e3}] * len(loads), loads)
+        ok = [s.converged for s in seq] + [False]
+        capacity.append(-loads[ok.index(False) - 1].tip_force[0])
+    assert all(a < b for a, b in zip(capacity, capacity[1:])), capacity
