@@ -5,6 +5,7 @@
 name: four_segment_tapered
 actuator_law: {type: mckibben}
 planar: auto
+channels: [s1_left, s1_right, s2_left, s2_right, s3_left, s3_right, s4_left, s4_right]
 segments:
   - length: 0.125
     mass: 0.0

@@ -6,6 +6,7 @@
 name: planar_two_segment
 actuator_law: {type: mckibben}
 planar: auto
+channels: [base_left, base_right, tip_left, tip_right]
 segments:
   - length: 0.235
     mass: 0.060

@@ -1,0 +1,139 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The public API: isolation from ROS, input errors, symmetry, and the pure-Python path."""
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+import softarm_model as sm
+
+from conftest import ROOT
+
+ARM = sm.load_arm('planar_30mm')
+SPATIAL = sm.load_arm('spatial_40mm')
+FAST = settings(max_examples=40, deadline=None,
+                suppress_health_check=[HealthCheck.too_slow])
+
+
+def test_importing_the_model_loads_no_ros():
+    code = ('import sys, softarm_model as sm; sm.solve(sm.load_arm("planar_30mm"), [0, 5e4]);'
+            'bad = [m for m in sys.modules if m.split(".")[0] in '
+            '("rclpy", "rosbags", "mcap", "mcap_ros2", "matplotlib")]; print(bad)')
+    out = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip() == '[]'
+
+
+def test_pure_python_path_gives_the_same_answers():
+    code = ('import json, softarm_model as sm;'
+            'a = sm.load_arm("planar_30mm");'
+            's = sm.solve(a, {"right": 8e4}, sm.Loads(tip_force=(-0.67, 0, 0)), steps=6);'
+            'print(json.dumps([sm._jit.JIT_ENABLED, s.tip_position.tolist()]))')
+    env = dict(os.environ, SOFTARM_NO_JIT='1')
+    out = subprocess.run([sys.executable, '-c', 'import softarm_model._jit;' + code],
+                         cwd=ROOT, capture_output=True, text=True, env=env, check=True)
+    jit, tip = json.loads(out.stdout)
+    assert jit is False
+    ref = sm.solve(ARM, {'right': 8e4}, sm.Loads(tip_force=(-0.67, 0, 0)), steps=6)
+    assert np.allclose(tip, ref.tip_position, atol=1e-12)
+
+
+@pytest.mark.parametrize('pressures,pattern', [
+    ({'middle': 1.0}, r"unknown channel\(s\) \['middle'\].*\['left', 'right'\]"),
+    ([1.0], r'expected 2 pressures'),
+    ([1.0, math.nan], r'finite'),
+    ([1.0, math.inf], r'finite'),
+    ([-1.0, 0.0], r'>= 0 Pa'),
+    ('abc', r'numbers in Pa'),
+])
+def test_bad_pressures_raise_input_error(pressures, pattern):
+    with pytest.raises(sm.InputError, match=pattern):
+        sm.solve(ARM, pressures)
+
+
+def test_bad_loads_and_options_raise_input_error():
+    with pytest.raises(sm.InputError, match='tip_force must be finite'):
+        sm.Loads(tip_force=(math.nan, 0, 0))
+    with pytest.raises(sm.InputError, match='3 numbers'):
+        sm.Loads(gravity=(0, 0))
+    with pytest.raises(sm.InputError, match='tension'):
+        sm.Cable(-1.0, (0, 0, 0))
+    with pytest.raises(sm.InputError, match='out of range'):
+        sm.solve(ARM, [0, 0], sm.Loads(point_forces=(sm.PointForce(99, (1, 0, 0)),)))
+    with pytest.raises(sm.InputError, match='method'):
+        sm.solve(ARM, [0, 0], method='magic')
+    with pytest.raises(sm.InputError, match='steps'):
+        sm.solve(ARM, [0, 0], steps=0)
+    with pytest.raises(sm.InputError, match='needs an unloaded arm'):
+        sm.solve(ARM, [0, 0], sm.Loads(tip_force=(1, 0, 0)), method='closed_form')
+    assert issubclass(sm.InputError, ValueError)
+
+
+def test_pressure_above_p_max_is_flagged_not_rejected():
+    st = sm.solve(ARM, {'right': 110e3})
+    assert st.converged and not st.validity.in_domain
+    assert any('p_max' in w for w in st.warnings)
+
+
+def test_impossible_load_fails_typed_without_raising():
+    st = sm.solve(ARM, {'right': 100e3}, sm.Loads(tip_force=(-30.0, 0, 0)))
+    assert not st.converged and st.failure
+    assert not bool(st)
+    assert np.all(np.isnan(st.backbone))
+
+
+@FAST
+@given(pl=st.floats(0, 100e3), pr=st.floats(0, 100e3), fx=st.floats(-0.8, 0.8),
+       fz=st.floats(-0.5, 0.5), my=st.floats(-0.03, 0.03))
+def test_mirrored_inputs_give_a_mirrored_shape(pl, pr, fx, fz, my):
+    a = sm.solve(ARM, {'left': pl, 'right': pr},
+                 sm.Loads(tip_force=(fx, 0, fz), tip_moment=(0, my, 0)))
+    b = sm.solve(ARM, {'left': pr, 'right': pl},
+                 sm.Loads(tip_force=(-fx, 0, fz), tip_moment=(0, -my, 0)))
+    assert a.converged == b.converged
+    if a.converged:
+        assert np.allclose(a.backbone * [-1, 1, 1], b.backbone, atol=1e-8)
+
+
+@FAST
+@given(p=st.lists(st.floats(0, 100e3), min_size=6, max_size=6), fz=st.floats(-0.4, 0.0),
+       k=st.integers(0, 5))
+def test_spatial_rotational_symmetry(p, fz, k):
+    # Rotating the pressures by k actuators rotates the shape by k * 60 deg about z.
+    loads = sm.Loads(tip_force=(0, 0, fz), gravity=(0, 0, -9.81))
+    a = sm.solve(SPATIAL, p, loads)
+    b = sm.solve(SPATIAL, p[-k:] + p[:-k] if k else p, loads)
+    assert a.converged == b.converged
+    if a.converged:
+        c, s = math.cos(k * math.pi / 3), math.sin(k * math.pi / 3)
+        rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+        assert np.allclose(a.tip_position @ rot.T, b.tip_position, atol=1e-6)
+
+
+@FAST
+@given(values=st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                                 st.integers(-10, 10), st.text(max_size=3), st.none()),
+                       min_size=0, max_size=4))
+def test_any_pressure_input_is_solved_or_rejected_with_input_error(values):
+    try:
+        st_ = sm.solve(ARM, values)
+    except sm.InputError:
+        return
+    assert st_.converged or st_.failure
+    if st_.converged:
+        assert np.all(np.isfinite(st_.backbone))
+
+
+def test_readme_example_runs():
+    arm = sm.load_arm(ROOT / 'config' / 'arms' / 'planar_30mm.yaml')
+    assert arm.channels == ('left', 'right')
+    state = sm.solve(arm, {'right': 80e3, 'left': 0.0},
+                     sm.Loads(tip_force=(-0.67, 0.0, 0.0), gravity=(0.0, 0.0, -9.81)))
+    assert state.tip_position.shape == (3,) and state.plate_positions.shape == (7, 3)
+    assert state.plate_poses.shape == (7, 7) and state.converged
