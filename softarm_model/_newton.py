@@ -13,7 +13,7 @@ import numpy as np
 from ._jit import njit
 from ._kernels import (ST_LOCAL_FAIL, ST_OK, _record, _rot_bend, _section_frame, integrate,
                        section_solve)
-from ._law_kernels import law_eval
+from ._law_kernels import free_contraction_strain, law_eval
 
 SH_CONVERGED = 0
 SH_LOCAL_FAIL = 1       # no section equilibrium at the starting guess
@@ -198,6 +198,35 @@ def constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, 
 
 
 @njit
+def closed_form_sections(law_id, lc, lo, hi, seg_a, ax, ay, p, spatial, guess):
+    """Structurally minimal unloaded sections (Eqs. 16-28): zero force in every actuator.
+
+    Each actuator sits at its free-contraction strain eps_FC(P) (Eqs. 18, 25); Eq. 7 then
+    gives (lam, k1, k2) linearly.  Returns False where eps_FC does not exist.
+    """
+    for k in range(len(seg_a) - 1):
+        a0 = seg_a[k]
+        e0 = free_contraction_strain(law_id, lc, p[a0], lo, hi)
+        e1 = free_contraction_strain(law_id, lc, p[a0 + 1], lo, hi)
+        if not (math.isfinite(e0) and math.isfinite(e1)):
+            return False
+        if not spatial:
+            kx = (e0 - e1) / (ax[a0 + 1] - ax[a0])
+            guess[k, 0], guess[k, 1], guess[k, 2] = 1.0 + e0 + ax[a0] * kx, kx, 0.0
+            continue
+        e2 = free_contraction_strain(law_id, lc, p[a0 + 2], lo, hi)
+        if not math.isfinite(e2):
+            return False
+        m = np.empty((3, 3))
+        rhs = np.array([e0, e1, e2])
+        for i in range(3):
+            m[i, 0], m[i, 1], m[i, 2] = 1.0, -ax[a0 + i], -ay[a0 + i]
+        v = np.linalg.solve(m, rhs)
+        guess[k, 0], guess[k, 1], guess[k, 2] = 1.0 + v[0], v[1], v[2]
+    return True
+
+
+@njit
 def _stats(strain, dom_lo, dom_hi, bpr, stats):
     """stats <- (min strain, max strain, strains outside [dom_lo, dom_hi], max |bpr|)."""
     lo, hi, n_out, b = math.inf, -math.inf, 0, 0.0
@@ -217,7 +246,8 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
                  OUT, REG, guess):
     """Single entry point over packed arrays (one cheap dispatch from Python).
 
-    ``mode`` 0: shooting (``u``, ``J`` updated in place); 1: constant curvature.
+    ``mode`` 0: shooting (``u``, ``J`` updated in place); 1: constant curvature; 2: closed
+    form for structurally minimal sections, then constant curvature.
     Layouts are built by ``_compile.pack``.  Returns (status, iterations, evaluations,
     residual norm, failed node).
     """
@@ -273,7 +303,10 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     stats = OUT[o:o + 4]
     region = REG.reshape((n, n_a))
     an = np.empty(n_g)
-    if mode == 1:
+    if mode == 2 and not closed_form_sections(law_id, lc, lo, hi, seg_a, ax, ay, p, spatial,
+                                              guess):
+        return SH_LOCAL_FAIL, 0, 0, 0.0, 0
+    if mode >= 1:
         st, node = constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st,
                                       h, spatial, an, seg_f, fx, fy, fp, pos, rot, lam_o,
                                       kap_o, mom, nax_o, thb, strain, force, region, bpr, guess)

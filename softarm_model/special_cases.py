@@ -4,7 +4,9 @@
 
 Structurally minimal unloaded segments carry no actuator force (Eqs. 16-18, 22-25): every
 actuator sits at its free-contraction strain eps_FC(P).  The strains then fix stretch and
-curvature through the linear kinematics of Eq. 7.
+curvature through the linear kinematics of Eq. 7 (the solver's ``closed_form`` path,
+``_newton.closed_form_sections``, does this for any minimal layout; the functions here are
+the paper's printed special cases, as corrected, for checks and for designers).
 
 Two printed relations needed correcting when re-derived (tests pin both):
 
@@ -25,7 +27,7 @@ import numpy as np
 
 from .actuators import ActuatorLaw
 
-__all__ = ['planar_two_actuator', 'spatial_three_actuator', 'minimal_section_state']
+__all__ = ['planar_two_actuator', 'spatial_three_actuator']
 
 
 def planar_two_actuator(law: ActuatorLaw, pressure: float, half_width: float) -> dict:
@@ -64,23 +66,3 @@ def spatial_three_actuator(law: ActuatorLaw, p1: float, p3: float, radius: float
     lam = 1.0 + h * kappa_na
     return {'theta_b': theta_b, 'h': h, 'kappa_na': kappa_na, 'kappa_s': kappa_na,
             'lambda_c': lam, 'kappa_c': kappa_na / lam, 'eps_fc': (e1, e3)}
-
-
-def minimal_section_state(law: ActuatorLaw, positions: np.ndarray, pressures: np.ndarray):
-    """Stretch and curvature vector of any structurally minimal unloaded section.
-
-    ``positions`` (n, 2) [m] of n = 2 actuators (planar, on the x axis) or n = 3 (spatial,
-    not collinear); ``pressures`` (n,) [Pa].  Solves Eq. 7, ``eps_i = lambda - 1 -
-    a_i . kappa``, with every actuator at eps_FC(P_i) (Eq. 18/25).  Returns (lambda,
-    kappa_x, kappa_y), or None when a free-contraction strain does not exist.
-    """
-    eps = law.free_contraction_strain(np.asarray(pressures, float))
-    if not np.all(np.isfinite(eps)):
-        return None
-    pos = np.asarray(positions, float)
-    if len(pos) == 2:
-        kx = (eps[0] - eps[1]) / (pos[1, 0] - pos[0, 0])
-        return 1.0 + eps[0] + pos[0, 0] * kx, kx, 0.0
-    mat = np.column_stack([np.ones(3), -pos[:, 0], -pos[:, 1]])
-    lam_m1, kx, ky = np.linalg.solve(mat, eps)
-    return 1.0 + lam_m1, kx, ky

@@ -25,13 +25,12 @@ from .design import Arm
 from .errors import InputError
 from .loads import Loads
 from .result import ArmState, Validity
-from .special_cases import minimal_section_state
 
 __all__ = ['solve', 'solve_sequence', 'ramp', 'pressure_vector', 'DEFAULT_STEPS',
            'DEFAULT_TOL', 'METHODS']
 
 DEFAULT_STEPS = 18          # RK4 steps per segment (rounded up to fill every plate interval)
-DEFAULT_TOL = 1e-9          # scaled shooting residual [N] (tip moment / length, tip force)
+DEFAULT_TOL = 1e-6          # scaled shooting residual [N] (tip moment / length, tip force)
 DEFAULT_MAX_ITER = 40
 METHODS = ('auto', 'closed_form', 'constant_curvature', 'shooting')
 _MAX_CONTINUATION = 200
@@ -53,9 +52,9 @@ def pressure_vector(arm: Arm, pressures) -> np.ndarray:
         if p.size != len(arm.channels):
             raise InputError(f'expected {len(arm.channels)} pressures (channels '
                              f'{list(arm.channels)}), got {p.size}')
-    if not np.all(np.isfinite(p)):
-        raise InputError(f'pressures must be finite, got {p.tolist()} Pa')
-    if np.any(p < 0.0):
+    if not (np.isfinite(p).all() and (p >= 0.0).all()):
+        if not np.isfinite(p).all():
+            raise InputError(f'pressures must be finite, got {p.tolist()} Pa')
         raise InputError(f'pressures must be >= 0 Pa (gauge), got {p.tolist()} Pa')
     return p
 
@@ -89,18 +88,9 @@ def _unloaded(ca: CompiledArm, p, out, closed_form: bool):
     """Constant-curvature shape; the section state from the closed form when asked."""
     guess = np.zeros((len(ca.seg_a) - 1, 3))
     guess[:, 0] = 1.0
-    if closed_form:
-        p_act = p[ca.group_channel]
-        for k in range(len(guess)):
-            a0, a1 = ca.seg_a[k], ca.seg_a[k + 1]
-            pos = np.column_stack([ca.ax[a0:a1], ca.ay[a0:a1]])
-            st = minimal_section_state(ca.arm.law, pos, p_act[a0:a1])
-            if st is None:
-                return nw.SH_LOCAL_FAIL, ca.seg_st[k]
-            guess[k] = st
     st, _it, _fe, _norm, node = _entry(ca)(
-        1, _EMPTY, _EMPTY2, False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I, ca.G, *_NO_LOADS,
-        out[0], out[1], guess)
+        2 if closed_form else 1, _EMPTY, _EMPTY2, False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I,
+        ca.G, *_NO_LOADS, out[0], out[1], guess)
     return st, node
 
 

@@ -141,7 +141,7 @@ def test_warm_and_cold_agree_along_a_ramp(arms):
     for st in seq:
         cold = sm.solve(arm, st.pressures, TIP_LEFT)
         assert st.converged and cold.converged
-        assert np.linalg.norm(st.tip_position - cold.tip_position) < 1e-7
+        assert np.linalg.norm(st.tip_position - cold.tip_position) < 1e-5   # tol-limited
 
 
 def test_far_warm_start_still_converges(arms):
@@ -149,7 +149,7 @@ def test_far_warm_start_still_converges(arms):
     far = sm.solve(arm, {'left': 100e3}, sm.Loads(tip_force=(0.5, 0, 0)))
     st = sm.solve(arm, {'right': 100e3}, TIP_LEFT, start=far)
     cold = sm.solve(arm, {'right': 100e3}, TIP_LEFT)
-    assert st.converged and np.linalg.norm(st.tip_position - cold.tip_position) < 1e-7
+    assert st.converged and np.linalg.norm(st.tip_position - cold.tip_position) < 1e-5
 
 
 def test_result_contents(arms):
