@@ -148,3 +148,11 @@ def free_contraction_strain(law_id, c, p_pa, lo, hi):
             return e_new
         e = e_new
     return e
+
+
+@njit
+def evaluate_many(law_id, c, eps, p_pa, out, region):
+    """Evaluate ``law_eval`` over flat arrays: out[0..2] <- F, dF/de, dF/dP; region codes."""
+    for i in range(len(eps)):
+        f, de, dp, r = law_eval(law_id, c, eps[i], p_pa[i])
+        out[0, i], out[1, i], out[2, i], region[i] = f, de, dp, r

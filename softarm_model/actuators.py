@@ -58,14 +58,19 @@ class ActuatorLaw:
     def evaluate(self, strain, pressure) -> LawEvaluation:
         """Force, analytic partial derivatives and region at ``strain`` and ``pressure`` [Pa]."""
         e, p = np.broadcast_arrays(np.asarray(strain, float), np.asarray(pressure, float))
-        out = np.empty((3,) + e.shape)
-        reg = np.empty(e.shape, dtype=np.int64)
+        ef, pf = np.ascontiguousarray(e).ravel(), np.ascontiguousarray(p).ravel()
+        out = np.empty((3, ef.size))
+        reg = np.empty(ef.size, dtype=np.int64)
         c = self.coefficients
-        kern = self.kernel()
-        for idx in np.ndindex(e.shape):
-            f, de, dp, r = kern(c, float(e[idx]), float(p[idx]))
-            out[(0,) + idx], out[(1,) + idx], out[(2,) + idx], reg[idx] = f, de, dp, r
-        return LawEvaluation(out[0], out[1], out[2], reg)
+        if self.law_id in (lk.LAW_MCKIBBEN, lk.LAW_LINEAR):
+            lk.evaluate_many(self.law_id, c, ef, pf, out, reg)
+        else:
+            kern = self.kernel()
+            for i in range(ef.size):
+                out[0, i], out[1, i], out[2, i], reg[i] = kern(c, ef[i], pf[i])
+        sh = e.shape
+        return LawEvaluation(out[0].reshape(sh), out[1].reshape(sh), out[2].reshape(sh),
+                             reg.reshape(sh))
 
     def force(self, strain, pressure) -> np.ndarray:
         """Actuator force [N] (tension positive) at ``strain`` and ``pressure`` [Pa]."""

@@ -244,3 +244,33 @@ def test_load_resistance_rises_with_width(arms):
         ok = [s.converged for s in seq] + [False]
         capacity.append(-loads[ok.index(False) - 1].tip_force[0])
     assert all(a < b for a, b in zip(capacity, capacity[1:])), capacity
+
+
+def test_independent_scipy_integration_confirms_the_equilibrium(arms):
+    """solve_ivp + fsolve per section (no shared kernel code) from our base moment."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import fsolve
+    arm = arms['planar_30mm']
+    load = np.array([-0.67, 0.0, 0.0])
+    st = sm.solve(arm, {'right': 80e3}, sm.Loads(tip_force=tuple(load)), steps=240, tol=1e-12)
+    acts = arm.segments[0].actuators
+    a = np.array([x.x for x in acts])
+    p = np.array([80e3 if x.channel == 'right' else 0.0 for x in acts])
+    guess = [1.0, 0.0]
+
+    def rhs(_s, y):
+        th, _x, _z, m_y = y
+        e_t = np.array([np.sin(th), 0.0, np.cos(th)])
+        n = load @ e_t
+
+        def eqs(v):
+            f = arm.law.force(v[0] - 1 - a * v[1], p)
+            return [f.sum() - n, f @ a + m_y]     # Eqs. 13-14
+        guess[:] = fsolve(eqs, guess, xtol=1e-13)
+        lam, kap = guess
+        return [kap, lam * np.sin(th), lam * np.cos(th), -lam * np.cross(e_t, load)[1]]
+    sol = solve_ivp(rhs, [0, arm.length], [0, 0, 0, st.shooting_unknowns[0]], rtol=1e-10,
+                    atol=1e-12)
+    th, x, z, m_tip = sol.y[:, -1]
+    assert abs(m_tip) < 1e-8                    # the tip is moment-free
+    assert np.hypot(x - st.tip_position[0], z - st.tip_position[2]) < 1e-7
