@@ -21,10 +21,11 @@ __all__ = ['Loads', 'Cable', 'PointForce', 'Friction']
 
 def _vec3(value, name: str) -> tuple:
     try:
-        v = tuple(float(x) for x in np.asarray(value, float).reshape(3))
+        x, y, z = value
+        v = (float(x), float(y), float(z))
     except (TypeError, ValueError) as err:
         raise InputError(f'{name} must be 3 numbers, got {value!r}') from err
-    if not all(math.isfinite(x) for x in v):
+    if not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
         raise InputError(f'{name} must be finite, got {v}')
     return v
 

@@ -30,10 +30,11 @@ __all__ = ['solve', 'solve_sequence', 'ramp', 'pressure_vector', 'DEFAULT_STEPS'
            'DEFAULT_TOL', 'METHODS']
 
 DEFAULT_STEPS = 18          # RK4 steps per segment (rounded up to fill every plate interval)
-DEFAULT_TOL = 1e-6          # scaled shooting residual [N] (tip moment / length, tip force)
+DEFAULT_TOL = 1e-8          # scaled shooting residual [N] (tip moment / length, tip force)
 DEFAULT_MAX_ITER = 40
 METHODS = ('auto', 'closed_form', 'constant_curvature', 'shooting')
 _MAX_CONTINUATION = 200
+_NO_LOAD = Loads()
 
 
 def pressure_vector(arm: Arm, pressures) -> np.ndarray:
@@ -65,20 +66,22 @@ def _buffers(ca: CompiledArm):
 
 def _views(ca: CompiledArm, out):
     """Named views into the packed output buffers (layout of ``_newton.solve_packed``)."""
+    layout = ca.__dict__.get('_layout')
+    if layout is None:
+        n, n_a, n_seg = ca.n_nodes, ca.n_actuators, len(ca.seg_a) - 1
+        shapes = [(n, 3), (n, 3, 3), (n,), (n,), (n,), (n,), (n, 3), (n_seg,), (n, n_a),
+                  (n, n_a), (4,)]
+        layout, o = [], 0
+        for sh in shapes:
+            size = int(np.prod(sh))
+            layout.append((o, o + size, sh))
+            o += size
+        ca.__dict__['_layout'] = layout
     buf, reg = out
-    n, n_a, n_seg = ca.n_nodes, ca.n_actuators, len(ca.seg_a) - 1
-    o = 0
-
-    def take(size, shape):
-        nonlocal o
-        v = buf[o:o + size].reshape(shape)
-        o += size
-        return v
-    pos, rot = take(3 * n, (n, 3)), take(9 * n, (n, 3, 3))
-    lam, kap, nax, bpr = take(n, n), take(n, n), take(n, n), take(n, n)
-    mom, thb = take(3 * n, (n, 3)), take(n_seg, n_seg)
-    strain, force, stats = take(n * n_a, (n, n_a)), take(n * n_a, (n, n_a)), take(4, 4)
-    return pos, rot, lam, kap, nax, bpr, mom, thb, strain, force, reg.reshape(n, n_a), stats
+    v = [buf[a:b].reshape(sh) for a, b, sh in layout]
+    pos, rot, lam, kap, nax, bpr, mom, thb, strain, force, stats = v
+    return (pos, rot, lam, kap, nax, bpr, mom, thb, strain, force,
+            reg.reshape(ca.n_nodes, ca.n_actuators), stats)
 
 
 _NO_LOADS = (np.zeros(2, np.int64), np.zeros(0))
@@ -157,7 +160,7 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
     if not isinstance(arm, Arm):
         raise InputError(f'arm must be an Arm (see load_arm), got {type(arm).__name__}')
     p = pressure_vector(arm, pressures)
-    loads = Loads() if loads is None else loads
+    loads = _NO_LOAD if loads is None else loads
     if not isinstance(loads, Loads):
         raise InputError(f'loads must be a Loads, got {type(loads).__name__}')
     if method not in METHODS:
