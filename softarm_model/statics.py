@@ -35,6 +35,7 @@ DEFAULT_MAX_ITER = 40
 METHODS = ('auto', 'closed_form', 'constant_curvature', 'shooting')
 _MAX_CONTINUATION = 200
 _NO_LOAD = Loads()
+_COLD_ITER = 10             # Newton iterations a cold start gets before continuation
 
 
 def pressure_vector(arm: Arm, pressures) -> np.ndarray:
@@ -194,8 +195,11 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
         st, _node = _unloaded(ca, p, out, False)
         u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
         jac, have_j = np.zeros((n_u, n_u)), False
+    # A cold start far from the answer may wander to another branch: give it few
+    # iterations, then follow the load continuously from the unloaded shape instead.
+    first_iter = max_iter if have_j else min(max_iter, _COLD_ITER)
     status, it, nfev, norm, node = _shoot(ca, cl, p, out, u, jac, have_j, 1.0, n_m, tol,
-                                          max_iter)
+                                          first_iter)
     path = 'shooting'
     if status != nw.SH_CONVERGED and continuation:
         status, it2, nfev2, norm, node, u, jac = _continuation(ca, cl, p, out, n_m, n_u,
