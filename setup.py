@@ -32,6 +32,8 @@ setup(
     description='Euler-Bernoulli shape estimation for fluid-driven soft robot arms.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'softarm_estimator = softarm_ros.estimator_node:main',
+        ],
     },
 )

@@ -1,0 +1,33 @@
+# Parameters of softarm_estimator (see softarm_ros/parameters.py for units and ranges).
+# ros2 run softarm_ros softarm_estimator --ros-args --params-file config/softarm_estimator.yaml
+softarm_estimator:
+  ros__parameters:
+    arm_config: planar_30mm
+    base_frame: softarm_base
+    tip_frame: softarm_tip
+    input_mode: per_channel
+    array_type: float64
+    pressure_scale: 1.0
+    pressure_offset: 0.0
+    pressure_tolerance: 1000.0
+    pressure_resolution: 200.0
+    max_rate_hz: 500.0
+    load_timeout: 1.0
+    steps: 18
+    tolerance: 1.0e-08
+    publish_backbone: true
+    gravity:
+    - 0.0
+    - 0.0
+    - 0.0
+    cable_tension: 0.0
+    cable_anchor:
+    - 0.0
+    - 0.0
+    - 1.0
+    friction_mu: 0.0
+    friction_direction:
+    - -1.0
+    - 0.0
+    - 0.0
+    diagnostics_period: 1.0

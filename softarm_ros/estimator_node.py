@@ -1,0 +1,253 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""softarm_estimator: live arm-shape estimation from pressures and tip loads.
+
+Callbacks only convert and queue (newest wins); a worker thread solves and publishes.
+Subscribes ``pressure/<channel>`` (sensor_msgs/FluidPressure) or ``pressures``
+(Float64/Float32MultiArray) and ``tip_wrench`` (geometry_msgs/WrenchStamped); publishes
+``plate_poses``, ``tip``, ``backbone`` and ``markers`` (only while subscribed) and
+``/diagnostics``.  All names are relative, so namespaces and remapping apply.
+"""
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, PointStamped, Pose, PoseArray, PoseStamped, WrenchStamped
+from nav_msgs.msg import Path
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import ColorRGBA, Float32MultiArray, Float64MultiArray
+from visualization_msgs.msg import Marker, MarkerArray
+
+import softarm_model as sm
+
+from . import conversions as cv
+from .estimator_core import EstimatorCore, Settings
+from .parameters import SPECS, check
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class EstimatorNode(Node):
+    """Thin ROS edge around :class:`EstimatorCore`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('softarm_estimator', **kwargs)
+        for spec in SPECS:
+            self.declare_parameter(spec.name, spec.default, self._descriptor(spec))
+        bad = [why for s in SPECS if (why := check(s.name, self._p(s.name)))]
+        if bad:
+            raise sm.ConfigError('; '.join(bad), source='parameters')
+        self.arm = sm.load_arm(self._p('arm_config'))
+        self.core = EstimatorCore(self.arm, self._scene(), self._settings())
+        self.frame = self._p('base_frame')
+        over = QoSOverridingOptions.with_default_policies()
+        self.pub_poses = self.create_publisher(PoseArray, 'plate_poses', RELIABLE,
+                                               qos_overriding_options=over)
+        self.pub_tip = self.create_publisher(PointStamped, 'tip', RELIABLE,
+                                             qos_overriding_options=over)
+        self.pub_path = self.create_publisher(Path, 'backbone', RELIABLE)
+        self.pub_markers = self.create_publisher(MarkerArray, 'markers', RELIABLE)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
+        self._subscribe(over)
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._worker = threading.Thread(target=self._work, name='softarm_solver', daemon=True)
+        self._worker.start()
+        self.create_timer(self._p('diagnostics_period'), self._publish_diagnostics)
+        self.get_logger().info(
+            f'arm {self.arm.name!r} ({len(self.arm.segments)} segments, channels '
+            f'{list(self.arm.channels)}), input {self._p("input_mode")}, frame {self.frame}')
+
+    # ----------------------------------------------------------------- set-up helpers
+
+    def _p(self, name):
+        return self.get_parameter(name).value
+
+    @staticmethod
+    def _descriptor(spec) -> ParameterDescriptor:
+        d = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+        if spec.choices:
+            d.additional_constraints = f'one of {list(spec.choices)}'
+        if spec.low is not None and isinstance(spec.default, float):
+            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                         to_value=float(spec.high))]
+        elif spec.low is not None and isinstance(spec.default, int):
+            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                            step=1)]
+        return d
+
+    def _settings(self, **over) -> Settings:
+        v = {s.name: self._p(s.name) for s in SPECS}
+        v.update(over)
+        return Settings(steps=int(v['steps']), tolerance=float(v['tolerance']),
+                        pressure_resolution_pa=float(v['pressure_resolution']),
+                        pressure_tolerance_pa=float(v['pressure_tolerance']),
+                        load_timeout_s=float(v['load_timeout']))
+
+    def _scene(self, **over) -> sm.Loads:
+        v = {s.name: self._p(s.name) for s in SPECS}
+        v.update(over)
+        g = [float(x) for x in v['gravity']]
+        cables = ((sm.Cable(float(v['cable_tension']), v['cable_anchor']),)
+                  if v['cable_tension'] > 0 else ())
+        fric = (sm.Friction(float(v['friction_mu']), v['friction_direction'])
+                if v['friction_mu'] > 0 else None)
+        return sm.Loads(gravity=g if any(g) else None, cables=cables, friction=fric)
+
+    def _subscribe(self, over):
+        sensor = qos_profile_sensor_data
+        if self._p('input_mode') == 'array':
+            kind = Float64MultiArray if self._p('array_type') == 'float64' else Float32MultiArray
+            self.create_subscription(kind, 'pressures', self._on_array, sensor,
+                                     qos_overriding_options=over)
+        else:
+            for i, ch in enumerate(self.arm.channels):
+                self.create_subscription(FluidPressure, f'pressure/{ch}',
+                                         lambda m, i=i: self._on_channel(i, m), sensor,
+                                         qos_overriding_options=over)
+        self.create_subscription(WrenchStamped, 'tip_wrench', self._on_wrench, RELIABLE,
+                                 qos_overriding_options=over)
+
+    # ----------------------------------------------------------------- callbacks: convert, queue
+
+    def _now(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _warn(self, why):
+        if why:
+            self.get_logger().warn(f'input skipped: {why}', throttle_duration_sec=2.0)
+        else:
+            self._wake.set()
+
+    def _on_array(self, msg):
+        stamp = self._now()   # MultiArray has no header: the receive time stamps the output
+        self._warn(self.core.submit_pressures(cv.pressures_of_array(msg, self._p(
+            'pressure_scale')), stamp, stamp))
+
+    def _on_channel(self, index, msg):
+        p = cv.pressure_of(msg, self._p('pressure_offset'), self._p('pressure_scale'))
+        self._warn(self.core.submit_channel(index, p, cv.stamp_to_ns(msg.header.stamp),
+                                            self._now()))
+
+    def _on_wrench(self, msg):
+        frame = msg.header.frame_id
+        if frame not in (self.frame, self._p('tip_frame'), ''):
+            why = self.core._bad(f'unknown wrench frame {frame!r}; use {self.frame!r} or '
+                                 f'{self._p("tip_frame")!r}')
+            self.get_logger().warn(why, throttle_duration_sec=2.0)
+            return
+        force, torque = cv.wrench_of(msg)
+        why = self.core.submit_wrench(force, torque, frame == self._p('tip_frame'), self._now())
+        if why:
+            self.get_logger().warn(why, throttle_duration_sec=2.0)
+
+    def _on_parameters(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        for name, value in changes.items():
+            why = check(name, value)
+            if why is None and name in ('arm_config', 'input_mode', 'array_type'):
+                why = f'{name} is read-only at runtime (restart the node)'
+            if why:
+                return SetParametersResult(successful=False, reason=why)
+        try:
+            self.core.settings = self._settings(**changes)
+            self.core.scene = self._scene(**changes)
+        except sm.InputError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        if 'base_frame' in changes:
+            self.frame = changes['base_frame']
+        return SetParametersResult(successful=True)
+
+    # ----------------------------------------------------------------- the solver thread
+
+    def _work(self):
+        last = 0.0
+        while not self._stop.is_set():
+            if not self._wake.wait(0.1):
+                continue
+            self._wake.clear()
+            wait = 1.0 / self._p('max_rate_hz') - (time.monotonic() - last)
+            if wait > 0 and self._stop.wait(wait):
+                break
+            while self.core.has_pending() and not self._stop.is_set():
+                last = time.monotonic()
+                try:
+                    self._solve_and_publish()
+                except Exception as err:  # noqa: B902 - the node must never die on a sample
+                    self.get_logger().error(f'solve failed: {err!r}',
+                                            throttle_duration_sec=2.0)
+
+    def _solve_and_publish(self):
+        out = self.core.solve_next()
+        if out is None:
+            return
+        if self.core.take_stale_warning():
+            self.get_logger().warn('tip wrench older than load_timeout: using configured loads')
+        if out.state is None:
+            self.get_logger().warn(f'no pose published: {out.problem}',
+                                   throttle_duration_sec=2.0)
+            return
+        st, stamp = out.state, out.sample.stamp_ns
+        self.pub_poses.publish(cv.fill_pose_array(PoseArray(), st, self.frame, stamp, Pose))
+        self.pub_tip.publish(cv.fill_point(PointStamped(), st.tip_position, self.frame, stamp))
+        if not self._p('publish_backbone'):
+            return
+        if self.pub_path.get_subscription_count() > 0:
+            self.core.stats.backbones += 1
+            self.pub_path.publish(cv.fill_path(Path(), st, self.frame, stamp, PoseStamped))
+        if self.pub_markers.get_subscription_count() > 0:
+            self.core.stats.markers += 1
+            self.pub_markers.publish(cv.fill_markers(MarkerArray(), st, self.arm, self.frame,
+                                                     stamp, Marker, Point, ColorRGBA))
+
+    def _publish_diagnostics(self):
+        level, message, values = self.core.summary()
+        msg = DiagnosticArray()
+        cv.fill_stamp(msg.header.stamp, self._now())
+        status = DiagnosticStatus(level=bytes([level]), name=f'{self.get_name()}: solver',
+                                  message=message, hardware_id=self.arm.name)
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg.status = [status]
+        self.pub_diag.publish(msg)
+
+    def destroy_node(self):
+        """Stop the solver thread, then destroy the node."""
+        self._stop.set()
+        self._wake.set()
+        self._worker.join(timeout=2.0)
+        return super().destroy_node()
+
+
+def main(args=None):
+    """Entry point of ``softarm_estimator`` (``ros2 run softarm_ros softarm_estimator``)."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = EstimatorNode()
+        rclpy.spin(node)
+    except sm.ConfigError as err:
+        print(f'softarm_estimator: configuration error: {err}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
+

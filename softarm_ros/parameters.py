@@ -1,0 +1,82 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The estimator's parameters, declared once: name, default, unit in the description, range.
+
+``config/softarm_estimator.yaml`` must use exactly these names (a test checks it).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Optional
+
+import softarm_model as sm
+
+__all__ = ['ParamSpec', 'SPECS', 'check']
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: default, description (with unit), numeric range or allowed strings."""
+
+    name: str
+    default: Any
+    description: str
+    low: Optional[float] = None
+    high: Optional[float] = None
+    choices: tuple = ()
+    read_only: bool = False
+
+
+SPECS = (
+    ParamSpec('arm_config', 'planar_30mm', 'arm YAML file path, or the name of a bundled arm',
+              read_only=True),
+    ParamSpec('base_frame', 'softarm_base', 'frame_id of every output (arm base plate)'),
+    ParamSpec('tip_frame', 'softarm_tip', 'frame_id that marks a tip wrench as a follower load'),
+    ParamSpec('input_mode', 'per_channel', "pressure input: 'per_channel' FluidPressure "
+              "topics pressure/<channel>, or 'array' (one topic 'pressures')",
+              choices=('per_channel', 'array'), read_only=True),
+    ParamSpec('array_type', 'float64', "element type of the 'pressures' array topic",
+              choices=('float64', 'float32'), read_only=True),
+    ParamSpec('pressure_scale', 1.0, 'multiplies incoming pressures to Pa (1000 for kPa)',
+              1e-6, 1e9),
+    ParamSpec('pressure_offset', 0.0, 'Pa subtracted from FluidPressure readings (101325 '
+              'for absolute sensors; the model takes gauge pressure)', -1e6, 1e6),
+    ParamSpec('pressure_tolerance', 1000.0, 'Pa beyond [0, p_max] still accepted (clamped '
+              'below 0, flagged above p_max)', 0.0, 1e6),
+    ParamSpec('pressure_resolution', 200.0, 'Pa; inputs unchanged within this reuse the last '
+              'result', 0.0, 1e6),
+    ParamSpec('max_rate_hz', 500.0, 'cap on solves per second', 0.1, 10000.0),
+    ParamSpec('load_timeout', 1.0, 's after which a tip wrench is dropped for the configured '
+              'loads (0: never)', 0.0, 3600.0),
+    ParamSpec('steps', sm.DEFAULT_STEPS, 'RK4 steps per segment (solver resolution)', 1, 2000),
+    ParamSpec('tolerance', sm.DEFAULT_TOL, 'shooting residual tolerance in N', 1e-14, 1e-2),
+    ParamSpec('publish_backbone', True, 'publish backbone (nav_msgs/Path) and markers while '
+              'subscribed'),
+    ParamSpec('gravity', [0.0, 0.0, 0.0], 'gravity in the base frame, m/s^2 (all zero: none)'),
+    ParamSpec('cable_tension', 0.0, 'N pulling the tip toward cable_anchor (0: no cable)',
+              0.0, 1e4),
+    ParamSpec('cable_anchor', [0.0, 0.0, 1.0], 'cable anchor (pulley) in the base frame, m'),
+    ParamSpec('friction_mu', 0.0, 'friction coefficient of the Eq. 30 tip load (0: none)',
+              0.0, 10.0),
+    ParamSpec('friction_direction', [-1.0, 0.0, 0.0], 'direction of the friction tip load, '
+              'base frame'),
+    ParamSpec('diagnostics_period', 1.0, 's between /diagnostics messages', 0.05, 60.0),
+)
+BY_NAME = {s.name: s for s in SPECS}
+
+
+def check(name: str, value) -> Optional[str]:
+    """Return why ``value`` is not allowed for parameter ``name`` (None if it is)."""
+    spec = BY_NAME.get(name)
+    if spec is None:
+        return None
+    if spec.choices and value not in spec.choices:
+        return f'{name}={value!r}; allowed: {list(spec.choices)}'
+    if spec.low is not None and not (spec.low <= value <= spec.high):
+        return f'{name}={value!r} outside [{spec.low}, {spec.high}]'
+    if isinstance(spec.default, list):
+        if len(value) != 3 or not all(abs(float(v)) < 1e9 for v in value):
+            return f'{name}={list(value)!r}: needs 3 finite numbers'
+        if name == 'friction_direction' and not any(value):
+            return f'{name} must be non-zero'
+    return None
