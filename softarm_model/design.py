@@ -8,6 +8,8 @@ arm, x toward actuator 1.  Cross-section positions are in m, masses in kg.
 from __future__ import annotations
 
 import math
+import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -167,8 +169,12 @@ _SEG_KEYS = {'length', 'mass', 'plates', 'plate_mass', 'actuators', 'ring', 'pai
 def bundled_arm_path(name: str) -> Path:
     """Path of a bundled arm file (``config/arms/<name>.yaml``) in the source or share tree."""
     here = Path(__file__).resolve().parent
-    candidates = [here.parent / 'config' / 'arms',
-                  Path(__import__('sys').prefix) / 'share' / 'softarm_ros' / 'config' / 'arms']
+    share = Path('share') / 'softarm_ros' / 'config' / 'arms'
+    prefixes = [Path(sys.prefix)] + [Path(p) for p in os.environ.get(
+        'AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    if len(here.parents) > 4:              # <prefix>/lib/pythonX.Y/site-packages/softarm_model
+        prefixes.insert(0, here.parents[3])
+    candidates = [here.parent / 'config' / 'arms'] + [p / share for p in prefixes]
     for folder in candidates:
         path = folder / f'{name}.yaml'
         if path.is_file():

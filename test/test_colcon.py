@@ -1,0 +1,41 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The lab-machine path: colcon builds the package (ament_python) into an install space."""
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+COLCON = Path(sys.executable).parent / 'colcon'
+
+
+@pytest.mark.skipif(not COLCON.exists(), reason='colcon-common-extensions not installed')
+def test_colcon_build_installs_marker_model_and_executables(tmp_path):
+    src = tmp_path / 'ws' / 'src' / 'softarm_ros'
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
+        '.venv', '.git', 'build', 'install', 'log', '__pycache__', '*.egg-info', 'out',
+        '.pytest_cache', '.hypothesis'))
+    ws = tmp_path / 'ws'
+    res = subprocess.run([str(COLCON), 'build', '--event-handlers', 'console_direct-'],
+                         cwd=ws, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    inst = ws / 'install' / 'softarm_ros'
+    assert (inst / 'share' / 'ament_index' / 'resource_index' / 'packages'
+            / 'softarm_ros').is_file()
+    assert (inst / 'share' / 'softarm_ros' / 'package.xml').is_file()
+    assert (inst / 'share' / 'softarm_ros' / 'config' / 'arms' / 'planar_30mm.yaml').is_file()
+    exe = inst / 'lib' / 'softarm_ros' / 'softarm_estimator'
+    assert exe.is_file() and os.access(exe, os.X_OK)      # where `ros2 run` looks
+    site = next(inst.glob('lib/python3*/site-packages'))
+    code = ('import softarm_model as sm, softarm_ros; print(sm.__file__); '
+            'print(sm.bundled_arm_path("spatial_40mm"))')
+    env = dict(os.environ, PYTHONPATH=str(site))
+    out = subprocess.run([sys.executable, '-c', code], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert str(site) in out.stdout.splitlines()[0]

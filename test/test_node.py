@@ -1,0 +1,183 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""softarm_estimator on a real ROS graph: the node runs as its console script in a separate
+process and a client (its own Context) drives it, as a user would."""
+import math
+
+import numpy as np
+import pytest
+
+import softarm_model as sm
+
+rclpy = pytest.importorskip('rclpy')
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import PointStamped, PoseArray, WrenchStamped  # noqa: E402
+from nav_msgs.msg import Path  # noqa: E402
+from sensor_msgs.msg import FluidPressure  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
+
+from rosgraph import Client, NodeProcess  # noqa: E402
+
+pytestmark = pytest.mark.ros
+ARM = sm.load_arm('planar_30mm')
+EXACT = 1e-9   # m: published poses equal softarm_model.solve on the same inputs
+
+
+def _diag(client):
+    msgs = client.got['/diagnostics']
+    if not msgs:
+        return {}
+    return {kv.key: kv.value for kv in msgs[-1].status[0].values} | {
+        '_level': msgs[-1].status[0].level, '_message': msgs[-1].status[0].message}
+
+
+def _plates(msg):
+    return np.array([[p.position.x, p.position.y, p.position.z] for p in msg.poses])
+
+
+def _wrench(frame, force):
+    w = WrenchStamped()
+    w.header.frame_id = frame
+    w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = force
+    return w
+
+
+@pytest.fixture(scope='module')
+def array_node():
+    domain = 61
+    node = NodeProcess(domain, {'input_mode': 'array', 'diagnostics_period': 0.2})
+    client = Client(domain)
+    for topic, kind in (('tip', PointStamped), ('plate_poses', PoseArray),
+                        ('/diagnostics', DiagnosticArray)):
+        client.listen(kind, topic)
+    pub = client.publisher(Float64MultiArray, 'pressures')
+    wpub = client.publisher(WrenchStamped, 'tip_wrench')
+    assert client.wait_matched(pub, 30) and client.wait_matched(wpub, 30), node.stop()[2]
+    yield node, client, pub, wpub
+    client.close()
+    node.stop()
+
+
+def _send(client, pub, values, expect_new=True, timeout=10.0):
+    n0 = len(client.got['tip'])
+    pub.publish(Float64MultiArray(data=[float(v) for v in values]))
+    if expect_new:
+        assert client.wait_for(lambda: len(client.got['tip']) > n0, timeout), values
+        client.wait_for(lambda: len(client.got['plate_poses']) >= len(client.got['tip']), 2)
+        return client.got['tip'][-1], client.got['plate_poses'][-1]
+    client.spin(0.5)
+    assert len(client.got['tip']) == n0, f'published for bad input {values}'
+    return None, None
+
+
+def test_array_input_matches_the_model_with_base_frame_wrench(array_node):
+    node, client, pub, wpub = array_node
+    wpub.publish(_wrench('softarm_base', (-0.67, 0.0, 0.0)))
+    client.spin(0.5)
+    loads = sm.Loads(tip_force=(-0.67, 0, 0))
+    tip, poses = _send(client, pub, [0.0, 80e3])
+    first = sm.solve(ARM, [0.0, 80e3], loads)                 # the node's first solve is cold
+    assert np.linalg.norm(_plates(poses) - first.plate_positions, axis=1).max() < EXACT
+    assert tip.header.frame_id == 'softarm_base' == poses.header.frame_id
+    tip, poses = _send(client, pub, [0.0, 60e3])
+    second = sm.solve(ARM, [0.0, 60e3], loads, start=first)   # then warm-started
+    got = np.array([tip.point.x, tip.point.y, tip.point.z])
+    assert np.linalg.norm(got - second.tip_position) < EXACT
+    quat = np.array([[p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]
+                     for p in poses.poses])
+    assert np.allclose(quat, second.plate_poses[:, 3:], atol=1e-9)
+    wpub.publish(_wrench('softarm_base', (0.0, 0.0, 0.0)))
+    client.spin(0.3)
+
+
+def test_bad_inputs_are_skipped_and_reported(array_node):
+    node, client, pub, wpub = array_node
+    _send(client, pub, [0.0, 30e3])
+    before = dict(_diag(client))
+    for bad in ([math.nan, 1e3], [math.inf, 0.0], [1e3], [0.0, 1e3, 2e3], [-5e3, 0.0],
+                [0.0, 150e3]):
+        _send(client, pub, bad, expect_new=False)
+    wpub.publish(_wrench('world', (1.0, 0.0, 0.0)))          # unknown frame
+    client.spin(0.3)
+    wpub.publish(_wrench('softarm_base', (-40.0, 0.0, 0.0)))  # beyond the arm's capacity
+    client.spin(0.3)
+    _send(client, pub, [0.0, 90e3], expect_new=False, timeout=5)
+    assert node.alive()
+    assert client.wait_for(lambda: int(_diag(client).get('convergence_failures', 0)) >= 1, 5)
+    d = _diag(client)
+    assert int(d['bad_inputs']) - int(before.get('bad_inputs', 0)) >= 7
+    wpub.publish(_wrench('softarm_base', (0.0, 0.0, 0.0)))
+    client.spin(0.3)
+    tip, _ = _send(client, pub, [0.0, 45e3])                   # still serving
+    assert all(math.isfinite(v) for v in (tip.point.x, tip.point.y, tip.point.z))
+    levels = {m.status[0].level for m in client.got['/diagnostics']}
+    assert bytes([2]) in levels or b'\x02' in levels           # ERROR was reported
+    assert all(np.all(np.isfinite(_plates(m))) for m in client.got['plate_poses'])
+
+
+def test_backbone_and_markers_only_while_subscribed(array_node):
+    node, client, pub, _w = array_node
+    _send(client, pub, [0.0, 20e3])
+    client.spin(0.5)
+    assert _diag(client)['backbones_computed'] == '0'
+    assert _diag(client)['markers_computed'] == '0'
+    client.listen(Path, 'backbone')
+    client.listen(MarkerArray, 'markers')
+    client.spin(1.0)
+    _send(client, pub, [0.0, 25e3])
+    assert client.wait_for(lambda: client.got['backbone'] and client.got['markers'], 5)
+    assert len(client.got['backbone'][-1].poses) == 19
+    assert client.wait_for(lambda: int(_diag(client)['backbones_computed']) >= 1, 3)
+    assert int(_diag(client)['markers_computed']) >= 1
+    client.unlisten('backbone')
+    client.unlisten('markers')
+
+
+def test_per_channel_input_with_follower_wrench_and_stamps():
+    domain = 62
+    node = NodeProcess(domain, {'input_mode': 'per_channel'})
+    client = Client(domain)
+    try:
+        client.listen(PointStamped, 'tip')
+        client.listen(PoseArray, 'plate_poses')
+        pubs = {c: client.publisher(FluidPressure, f'pressure/{c}') for c in ARM.channels}
+        wpub = client.publisher(WrenchStamped, 'tip_wrench')
+        assert all(client.wait_matched(p, 30) for p in pubs.values()), node.stop()[2]
+        assert client.wait_matched(wpub, 10)
+        wpub.publish(_wrench('softarm_tip', (-0.3, 0.0, 0.0)))
+        client.spin(0.5)
+        for ch, value, sec in (('left', 0.0, 5), ('right', 70e3, 7)):
+            msg = FluidPressure(fluid_pressure=value)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, 123
+            pubs[ch].publish(msg)
+            client.spin(0.2)
+        assert client.wait_for(lambda: client.got['tip'], 10)
+        tip = client.got['tip'][-1]
+        assert (tip.header.stamp.sec, tip.header.stamp.nanosec) == (7, 123)
+        ref = sm.solve(ARM, [0.0, 70e3], sm.Loads(tip_force_local=(-0.3, 0, 0)))
+        got = np.array([tip.point.x, tip.point.y, tip.point.z])
+        assert np.linalg.norm(got - ref.tip_position) < EXACT
+        assert np.linalg.norm(_plates(client.got['plate_poses'][-1]) - ref.plate_positions,
+                              axis=1).max() < EXACT
+    finally:
+        client.close()
+        rc, dt, out = node.stop()
+    assert rc == 0 and dt < 2.0, (rc, dt, out)       # SIGINT: clean exit within 2 s
+
+
+def test_broken_arm_file_fails_fast_naming_file_and_key(tmp_path):
+    bad = tmp_path / 'bad_arm.yaml'
+    bad.write_text('name: x\nsegments:\n  - length: -1\n    pair: {width: 0.03}\n')
+    node = NodeProcess(63, {'arm_config': str(bad)})
+    rc = node.proc.wait(timeout=60)
+    out = node.proc.stdout.read()
+    assert rc == 2
+    assert 'bad_arm.yaml' in out and 'segments[0].length' in out
+
+
+def test_invalid_parameter_fails_fast():
+    node = NodeProcess(64, {'input_mode': 'telepathy'})
+    rc = node.proc.wait(timeout=60)
+    out = node.proc.stdout.read()
+    assert rc == 2 and "allowed: ['per_channel', 'array']" in out
