@@ -23,7 +23,7 @@ setup(
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
                 'ros-jazzy-rmw-fastrtps-cpp', 'rosbags>=0.10', 'mcap>=1.1',
                 'mcap-ros2-support>=0.5'],
-        'plot': ['matplotlib>=3.7'],
+        'plot': ['matplotlib>=3.7', 'tqdm>=4'],
         'test': ['pytest>=7', 'hypothesis>=6', 'colcon-common-extensions'],
     },
     zip_safe=True,
@@ -34,6 +34,8 @@ setup(
     entry_points={
         'console_scripts': [
             'softarm_estimator = softarm_ros.estimator_node:main',
+            'softarm-replay = softarm_ros.replay.cli:main',
+            'softarm-synth-log = softarm_ros.synthetic:main',
         ],
     },
 )

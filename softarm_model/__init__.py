@@ -14,7 +14,7 @@ from .actuators import (REGION_NAMES, ActuatorLaw, CustomLaw, LawEvaluation,
                         LinearElasticLaw, McKibbenLaw, law_from_mapping)
 from .design import Actuator, Arm, Segment, arm_from_mapping, bundled_arm_path, load_arm
 from .errors import ConfigError, InputError
-from .loads import Cable, Friction, Loads, PointForce
+from .loads import Cable, Friction, Loads, PointForce, loads_from_mapping
 from .result import ArmState, Validity
 from .statics import DEFAULT_STEPS, DEFAULT_TOL, METHODS, pressure_vector, ramp, solve, solve_sequence
 
@@ -22,7 +22,7 @@ __all__ = [
     'REGION_NAMES', 'ActuatorLaw', 'CustomLaw', 'LawEvaluation', 'LinearElasticLaw',
     'McKibbenLaw', 'law_from_mapping', 'Actuator', 'Arm', 'Segment', 'arm_from_mapping',
     'bundled_arm_path', 'load_arm', 'ConfigError', 'InputError', 'Cable', 'Friction', 'Loads',
-    'PointForce', 'ArmState', 'Validity', 'DEFAULT_STEPS', 'DEFAULT_TOL', 'METHODS',
+    'PointForce', 'loads_from_mapping', 'ArmState', 'Validity', 'DEFAULT_STEPS', 'DEFAULT_TOL', 'METHODS',
     'pressure_vector', 'ramp', 'solve', 'solve_sequence',
 ]
 __version__ = '0.1.0'

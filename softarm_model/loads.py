@@ -16,7 +16,7 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ['Loads', 'Cable', 'PointForce', 'Friction']
+__all__ = ['Loads', 'Cable', 'PointForce', 'Friction', 'loads_from_mapping']
 
 
 def _vec3(value, name: str) -> tuple:
@@ -77,7 +77,7 @@ class Friction:
         n = np.linalg.norm(d)
         if n == 0.0:
             raise InputError('Friction.direction must be a non-zero vector')
-        object.__setattr__(self, 'direction', tuple(d / n))
+        object.__setattr__(self, 'direction', tuple(float(x) for x in d / n))
 
     def tip_force(self, arm_mass: float) -> np.ndarray:
         """Equivalent tip force [N] for an arm of ``arm_mass`` [kg] (Eq. 30)."""
@@ -138,3 +138,37 @@ class Loads:
                                for p in self.point_forces),
             friction=None if self.friction is None else Friction(
                 self.friction.mu * f, self.friction.direction, self.friction.g))
+
+
+_SCENE_KEYS = {'tip_force', 'tip_moment', 'tip_force_local', 'tip_moment_local', 'gravity',
+               'cables', 'point_forces', 'friction', 'notes'}
+
+
+def loads_from_mapping(data, *, source: str = '<mapping>') -> Loads:
+    """Build :class:`Loads` from a scene mapping (YAML), e.g.::
+
+        gravity: [0, 0, -9.81]                  # m/s^2, base frame
+        tip_force: [0, 0, -0.29]                # N, base frame
+        cables: [{tension: 0.67, anchor: [-0.3, 0, 0.235]}]
+        point_forces: [{plate: 3, force: [0.1, 0, 0]}]
+        friction: {mu: 0.3, direction: [-1, 0, 0]}
+    """
+    from .errors import ConfigError
+    data = dict(data or {})
+    for key in data:
+        if key not in _SCENE_KEYS:
+            raise ConfigError(f'unknown key {key!r}; allowed: {sorted(_SCENE_KEYS)}',
+                              source=source, key=key)
+    data.pop('notes', None)
+    try:
+        if data.get('cables') is not None:
+            data['cables'] = tuple(Cable(float(c['tension']), c['anchor'])
+                                   for c in data['cables'])
+        if data.get('point_forces') is not None:
+            data['point_forces'] = tuple(PointForce(int(p['plate']), p['force'])
+                                         for p in data['point_forces'])
+        if data.get('friction') is not None:
+            data['friction'] = Friction(**data['friction'])
+        return Loads(**data)
+    except (InputError, KeyError, TypeError, ValueError) as err:
+        raise ConfigError(str(err), source=source, key='loads') from err

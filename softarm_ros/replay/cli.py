@@ -1,0 +1,80 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""``softarm-replay BAG --arm ARM``: replay a validation log and report the paper's metrics."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import yaml
+
+import softarm_model as sm
+
+from ..estimator_core import Settings
+from . import report
+from .logread import LogError, TopicMap, read_log
+from .run import replay, summarize
+
+
+def _scene(path: Path | None, meta: dict) -> sm.Loads:
+    if path is None:
+        return sm.Loads()
+    return sm.loads_from_mapping(yaml.safe_load(Path(path).read_text()), source=str(path))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='softarm-replay', description=__doc__.split('\n')[0])
+    ap.add_argument('bag', type=Path, help='rosbag2 directory (mcap or sqlite3) or .mcap file')
+    ap.add_argument('--arm', required=True, help='arm YAML file or bundled arm name')
+    ap.add_argument('--scene', type=Path, help='scene loads YAML (gravity, cables, friction)')
+    ap.add_argument('--topics', type=Path, help='YAML mapping of topic names (bags/README.md)')
+    ap.add_argument('--out', type=Path, help='report folder (default: <bag>_replay)')
+    ap.add_argument('--tolerance', type=float, default=0.05,
+                    help='s: a measurement pairs with pressures at most this old')
+    ap.add_argument('--steps', type=int, default=sm.DEFAULT_STEPS)
+    ap.add_argument('--no-plots', action='store_true')
+    ap.add_argument('--no-mcap', action='store_true')
+    ap.add_argument('--quiet', action='store_true', help='no progress bar')
+    args = ap.parse_args(argv)
+    try:
+        arm = sm.load_arm(args.arm)
+        topics = TopicMap.from_mapping(yaml.safe_load(args.topics.read_text()) or {},
+                                       str(args.topics)) if args.topics else TopicMap()
+        bar = None
+        if not args.quiet:
+            from tqdm import tqdm
+            bar = tqdm(desc='reading', unit='msg', leave=False, file=sys.stderr)
+        log = read_log(args.bag, arm, topics, tolerance_s=args.tolerance,
+                       keep_raw=not args.no_mcap, progress=(lambda _t: bar.update(1))
+                       if bar is not None else None)
+        if bar is not None:
+            bar.close()
+            bar = tqdm(total=len(log.samples), desc='solving', unit='sample', leave=False,
+                       file=sys.stderr)
+        res = replay(log, arm, _scene(args.scene, log.metadata), Settings(steps=args.steps),
+                     progress=bar.update if bar is not None else None)
+        if bar is not None:
+            bar.close()
+    except (LogError, sm.ConfigError) as err:
+        print(f'softarm-replay: error: {err}', file=sys.stderr)
+        return 2
+    summary = summarize(res, log)
+    summary.update(bag=str(args.bag), arm=arm.name, synthetic=bool(log.metadata.get(
+        'synthetic')))
+    out = args.out or args.bag.with_name(args.bag.name.replace('.mcap', '') + '_replay')
+    out.mkdir(parents=True, exist_ok=True)
+    print(report.table(summary))
+    report.write_json(out / 'summary.json', summary)
+    report.write_csv(out / 'samples.csv', res, arm.channels)
+    if not args.no_plots:
+        report.write_plots(out, res, spatial=not arm.planar)
+    if not args.no_mcap:
+        report.write_mcap(out / 'replay_mcap', log, res, log.samples)
+    print(f'wrote {out}/summary.json, samples.csv' + ('' if args.no_plots else ', *.png')
+          + ('' if args.no_mcap else ', replay_mcap/'))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,220 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Read a validation log (schema in ``bags/README.md``) into aligned samples.
+
+Each measurement (a plate PoseArray, or one PoseStamped per plate with the same stamp) is
+paired with the latest pressure (and wrench) received no more than ``tolerance_s`` before
+it.  Bad logs raise :class:`LogError` naming what is wrong; a truncated or corrupt file
+keeps everything read before the damage and reports where it stopped.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping, Optional
+
+import numpy as np
+
+import softarm_model as sm
+
+from .. import bagio
+
+__all__ = ['LogError', 'TopicMap', 'Aligned', 'LogData', 'read_log']
+
+PRESSURE = 'sensor_msgs/msg/FluidPressure'
+ARRAYS = ('std_msgs/msg/Float64MultiArray', 'std_msgs/msg/Float32MultiArray')
+WRENCH = 'geometry_msgs/msg/WrenchStamped'
+POSE = 'geometry_msgs/msg/PoseStamped'
+POSES = 'geometry_msgs/msg/PoseArray'
+
+
+class LogError(ValueError):
+    """The log cannot be replayed; the message says what is missing or wrong."""
+
+
+@dataclass(frozen=True)
+class TopicMap:
+    """Topic names of a log; ``bodies`` maps plate index -> PoseStamped topic."""
+
+    pressure_prefix: str = '/pressure/'
+    pressures: str = '/pressures'
+    wrench: str = '/tip_wrench'
+    plates: str = '/mocap/plates'
+    bodies: tuple = ()
+    base_frame: str = 'softarm_base'
+    tip_frame: str = 'softarm_tip'
+
+    @classmethod
+    def from_mapping(cls, data: Mapping, source: str = '<mapping>') -> 'TopicMap':
+        allowed = {f for f in cls.__dataclass_fields__}
+        for k in data:
+            if k not in allowed:
+                raise sm.ConfigError(f'unknown key {k!r}; allowed: {sorted(allowed)}',
+                                     source=source, key=k)
+        data = dict(data)
+        if 'bodies' in data:
+            data['bodies'] = tuple(sorted((int(k), str(v)) for k, v in data['bodies'].items()))
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class Aligned:
+    """One measurement with the inputs in force at its time."""
+
+    stamp_ns: int                 # measurement time (log time)
+    pressures: np.ndarray         # Pa, channel order
+    wrench: Optional[tuple]       # (force, torque, follower) or None
+    wrench_ns: int                # log time of that wrench message (-1: none)
+    plates_world: np.ndarray      # (n_plates, 7) measured poses in the mocap frame
+
+
+@dataclass
+class LogData:
+    """Aligned samples plus what the reader noticed."""
+
+    samples: list = field(default_factory=list)
+    start_ns: int = 0
+    end_ns: int = 0
+    topics: dict = field(default_factory=dict)
+    unaligned: int = 0
+    incomplete_frames: int = 0
+    clock_jumps: int = 0
+    truncated: Optional[str] = None
+    metadata: dict = field(default_factory=dict)
+    pressure_mode: str = 'per_channel'
+    raw: list = field(default_factory=list)      # (topic, msgtype, stamp, bytes) for output
+
+
+def _check_topics(present: dict, arm: sm.Arm, tm: TopicMap):
+    per = {f'{tm.pressure_prefix}{c}': c for c in arm.channels}
+    if all(t in present for t in per):
+        mode = 'per_channel'
+        for t in per:
+            _expect(present, t, (PRESSURE,))
+    elif tm.pressures in present:
+        mode = 'array'
+        _expect(present, tm.pressures, ARRAYS)
+    else:
+        missing = [t for t in per if t not in present]
+        raise LogError(f'missing pressure topics: {missing} (or one array topic '
+                       f'{tm.pressures!r}); the log has {sorted(present)}')
+    n = arm.n_plates
+    bodies = dict(tm.bodies) or {k: f'/mocap/plate_{k}/pose' for k in range(n)}
+    bad = [k for k in bodies if not 0 <= k < n]
+    if bad:
+        raise LogError(f'body mapping names plates {bad}; arm {arm.name!r} has plates 0..{n - 1}')
+    if tm.plates in present:
+        _expect(present, tm.plates, (POSES,))
+        layout = 'array'
+    elif all(t in present for t in bodies.values()) and len(bodies) == n:
+        for t in bodies.values():
+            _expect(present, t, (POSE,))
+        layout = 'bodies'
+    else:
+        missing = [t for t in bodies.values() if t not in present]
+        mocap = sorted(t for t in present if 'mocap' in t or present[t] in (POSE, POSES))
+        raise LogError(f'missing measurement topics: {missing or [tm.plates]} (unknown body '
+                       f'names?); pose topics in the log: {mocap}')
+    if tm.wrench in present:
+        _expect(present, tm.wrench, (WRENCH,))
+    return mode, layout, {v: k for k, v in bodies.items()}, per
+
+
+def _expect(present, topic, kinds):
+    if present[topic] not in kinds:
+        raise LogError(f'topic {topic!r} has type {present[topic]}; expected {" or ".join(kinds)}')
+
+
+def _pose_row(p) -> list:
+    return [p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y,
+            p.orientation.z, p.orientation.w]
+
+
+def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
+             tolerance_s: float = 0.05, keep_raw: bool = False, progress=None) -> LogData:
+    """Read and align a log; see the module docstring."""
+    path = Path(path)
+    if not path.exists():
+        raise LogError(f'no such log: {path}')
+    reader = bagio.open_reader(path)
+    try:
+        reader.open()
+    except Exception as err:  # noqa: B902 - rosbags raises several types for bad files
+        raise LogError(f'cannot open {path}: {err}') from err
+    try:
+        return _read(reader, path, arm, topics, tolerance_s, keep_raw, progress)
+    finally:
+        reader.close()
+
+
+def _read(reader, path, arm, tm, tolerance_s, keep_raw, progress) -> LogData:
+    present = {c.topic: c.msgtype for c in reader.connections}
+    if reader.message_count == 0 or not present:
+        raise LogError(f'empty log: {path} has no messages')
+    mode, layout, body_of, per = _check_topics(present, arm, tm)
+    data = LogData(topics=present, pressure_mode=mode, start_ns=reader.start_time,
+                   metadata=bagio.custom_metadata(path) if path.is_dir() else {})
+    n_ch, n_pl = len(arm.channels), arm.n_plates
+    last_p = np.full(n_ch, np.nan)
+    p_time = np.full(n_ch, -np.inf)
+    wrench, wrench_ns, frame = None, -1, {}
+    last_header = {}
+    tol = int(tolerance_s * 1e9)
+    wanted = [c for c in reader.connections if c.topic in per or c.topic in (
+        tm.pressures, tm.wrench, tm.plates) or c.topic in body_of]
+    it = reader.messages(connections=wanted)
+    while True:
+        try:
+            conn, t, raw = next(it)
+            msg = reader.deserialize(raw, conn.msgtype)
+        except StopIteration:
+            break
+        except Exception as err:  # noqa: B902 - truncated / corrupt chunk
+            data.truncated = (f'log damaged after {(data.end_ns - data.start_ns) / 1e9:.2f} s '
+                              f'({len(data.samples)} samples kept): {type(err).__name__}: {err}')
+            break
+        data.end_ns = t
+        if keep_raw:
+            data.raw.append((conn.topic, conn.msgtype, t, bytes(raw)))
+        if progress is not None:
+            progress(t)
+        stamp = getattr(getattr(msg, 'header', None), 'stamp', None)
+        if stamp is not None:
+            ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+            if ns < last_header.get(conn.topic, -1):
+                data.clock_jumps += 1
+            last_header[conn.topic] = ns
+        topic = conn.topic
+        if topic in per:
+            k = arm.channels.index(per[topic])
+            last_p[k], p_time[k] = msg.fluid_pressure, t
+        elif topic == tm.pressures:
+            vals = np.asarray(msg.data, float)
+            if vals.size == n_ch:
+                last_p[:], p_time[:] = vals, t
+        elif topic == tm.wrench:
+            f, q = msg.wrench.force, msg.wrench.torque
+            wrench = ((f.x, f.y, f.z), (q.x, q.y, q.z), msg.header.frame_id == tm.tip_frame)
+            wrench_ns = t
+        else:
+            if topic == tm.plates:
+                rows = [_pose_row(p) for p in msg.poses]
+                if len(rows) != n_pl:
+                    data.incomplete_frames += 1
+                    continue
+                ready = np.array(rows)
+            else:
+                key = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                if frame and next(iter(frame)) != key:
+                    data.incomplete_frames += 1      # a newer frame began before this one ended
+                    frame.clear()
+                frame.setdefault(key, {})[body_of[topic]] = _pose_row(msg.pose)
+                if len(frame[key]) < n_pl:
+                    continue
+                ready = np.array([frame[key][i] for i in range(n_pl)])
+                frame.clear()
+            if np.any(np.isnan(last_p)) or t - p_time.min() > tol:
+                data.unaligned += 1
+                continue
+            data.samples.append(Aligned(t, last_p.copy(), wrench, wrench_ns, ready))
+    return data

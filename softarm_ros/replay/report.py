@@ -1,0 +1,138 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Replay reports: terminal table, JSON, CSV, PNG plots and an output MCAP for Foxglove."""
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .. import bagio
+from .logread import LogData
+from .run import ReplayResult
+
+__all__ = ['table', 'write_json', 'write_csv', 'write_plots', 'write_mcap']
+
+
+def table(summary: dict) -> str:
+    """The summary grouped by load and pressure level, as the paper's Tables 1-3."""
+    lines = [f"{'load [N]':>9} {'P [kPa]':>8} {'n':>6} {'avg err [mm]':>13} "
+             f"{'tip err [mm]':>13} {'steady avg':>11} {'steady tip':>11}"]
+    for g in summary['groups']:
+        if g['samples']:
+            lines.append(f"{g['load_n']:9.2f} {g['pressure_kpa']:8.0f} {g['samples']:6d} "
+                         f"{g['mean_error_mm']:13.2f} {g['tip_error_mm']:13.2f} "
+                         f"{g['steady_mean_error_mm']:11.2f} {g['steady_tip_error_mm']:11.2f}")
+    lines.append(f"all: whole-length average {summary['mean_error_mm']:.2f} mm, tip "
+                 f"{summary['tip_error_mm']:.2f} mm over {summary['samples']} samples "
+                 f"({summary['failures']} without equilibrium)")
+    if 'direction_rmse_deg' in summary:
+        lines.append(f"bend direction RMSE {summary['direction_rmse_deg']:.2f} deg; bend-plane "
+                     f"fit min R^2 {summary['bend_plane_r2_min']:.4f}, max RMSE "
+                     f"{summary['bend_plane_rmse_max_mm']:.2f} mm")
+    lines.append(f"throughput {summary['samples_per_s']:.0f} samples/s, "
+                 f"{summary['realtime_factor']:.1f}x real time")
+    for key in ('truncated',):
+        if summary.get(key):
+            lines.append(f'WARNING: {summary[key]}')
+    for key in ('clock_jumps', 'unaligned', 'incomplete_frames'):
+        if summary.get(key):
+            lines.append(f'note: {summary[key]} {key.replace("_", " ")}')
+    return '\n'.join(lines)
+
+
+def write_json(path: Path, summary: dict):
+    Path(path).write_text(json.dumps(summary, indent=1, default=float))
+
+
+def write_csv(path: Path, r: ReplayResult, channels):
+    with open(path, 'w', newline='') as f:
+        w = csv.writer(f)
+        w.writerow(['t_s', *[f'p_{c}_pa' for c in channels], 'load_n', 'mean_error_m',
+                    'tip_error_m', 'tip_model_x', 'tip_model_y', 'tip_model_z',
+                    'tip_meas_x', 'tip_meas_y', 'tip_meas_z', 'direction_model_rad',
+                    'direction_measured_rad', 'fit_r2', 'fit_rmse_m', 'steady'])
+        for i in range(len(r.t_s)):
+            w.writerow([f'{r.t_s[i]:.4f}', *r.pressures[i], r.load_n[i], r.mean_error[i],
+                        r.tip_error[i], *r.model[i, -1], *r.measured[i, -1],
+                        r.direction_model[i], r.direction_measured[i], r.fit_r2[i],
+                        r.fit_rmse[i], int(r.steady[i])])
+
+
+def write_plots(folder: Path, r: ReplayResult, spatial: bool, levels_kpa=(0, 40, 80)):
+    """centerlines.png (Fig. 6 style), tip_error.png, and direction.png for spatial arms."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    folder = Path(folder)
+    written = []
+    fig, ax = plt.subplots(figsize=(5, 5))
+    pmax = r.pressures.max(axis=1) / 1e3
+    colors = ('k', 'b', 'r', 'g', 'm')
+    for lvl, col in zip(levels_kpa, colors):
+        ok = np.isfinite(r.tip_error)
+        if not ok.any():
+            break
+        i = int(np.argmin(np.where(ok, np.abs(pmax - lvl), np.inf)))
+        h = 0 if not spatial else None
+        mx = r.model[i, :, 0] if h == 0 else np.hypot(r.model[i, :, 0], r.model[i, :, 1])
+        sx = r.measured[i, :, 0] if h == 0 else np.hypot(r.measured[i, :, 0],
+                                                           r.measured[i, :, 1])
+        ax.plot(1e3 * mx, 1e3 * r.model[i, :, 2], '-o', color=col, ms=3,
+                label=f'model {pmax[i]:.0f} kPa')
+        ax.plot(1e3 * sx, 1e3 * r.measured[i, :, 2], ':s', color=col, ms=3,
+                label=f'measured {pmax[i]:.0f} kPa')
+    ax.set(xlabel='x [mm]' if not spatial else 'radial [mm]', ylabel='z [mm]',
+           title='centerlines: model (solid) vs measured (dotted)', aspect='equal')
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(folder / 'centerlines.png', dpi=110)
+    plt.close(fig)
+    written.append(folder / 'centerlines.png')
+    fig, ax = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True)
+    ax[0].plot(r.t_s, 1e3 * r.tip_error, lw=0.8, label='tip')
+    ax[0].plot(r.t_s, 1e3 * r.mean_error, lw=0.8, label='whole-length average')
+    ax[0].set(ylabel='error [mm]')
+    ax[0].legend(fontsize=7)
+    ax[1].plot(r.t_s, r.pressures / 1e3, lw=0.8)
+    ax[1].set(xlabel='t [s]', ylabel='pressure [kPa]')
+    fig.tight_layout()
+    fig.savefig(folder / 'tip_error.png', dpi=110)
+    plt.close(fig)
+    written.append(folder / 'tip_error.png')
+    if spatial:
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        idx = np.arange(len(r.t_s))
+        ax.plot(idx, np.degrees(r.direction_model), '-', lw=1, label='model')
+        ax.plot(idx, np.degrees(r.direction_measured), '.', ms=2, label='measured')
+        ax.set(xlabel='sample index', ylabel='bend direction [deg]')
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(folder / 'direction.png', dpi=110)
+        plt.close(fig)
+        written.append(folder / 'direction.png')
+    return written
+
+
+def write_mcap(path: Path, log: LogData, r: ReplayResult, log_samples):
+    """The log's input and measurement topics plus the prediction (mocap frame, to overlay):
+    ``/softarm/plate_poses`` (PoseArray) and ``/softarm/tip`` (PointStamped)."""
+    import shutil
+    if Path(path).is_dir() and (Path(path) / 'metadata.yaml').is_file():
+        shutil.rmtree(path)                  # our own earlier output
+    with bagio.BagWriter(Path(path), 'mcap') as out:
+        for topic, kind, t, raw in log.raw:
+            out.write_raw(topic, kind, t, raw)
+        for i, s in enumerate(log_samples):
+            if not np.isfinite(r.tip_error[i]):
+                continue
+            base = s.plates_world[0]
+            rot = Rotation.from_quat(base[3:])
+            poses = r.model_poses[i].copy()
+            poses[:, :3] = rot.apply(poses[:, :3]) + base[:3]
+            poses[:, 3:] = (rot * Rotation.from_quat(poses[:, 3:])).as_quat()
+            out.pose_array('/softarm/plate_poses', s.stamp_ns, 'mocap', poses)
+            out.point('/softarm/tip', s.stamp_ns, 'mocap', poses[-1, :3])

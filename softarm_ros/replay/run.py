@@ -1,0 +1,123 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Run aligned log samples through the same estimator core as the live node."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import softarm_model as sm
+
+from ..estimator_core import EstimatorCore, Settings
+from . import metrics
+from .logread import LogData
+
+__all__ = ['ReplayResult', 'replay', 'summarize']
+
+PRESSURE_BIN_PA = 10e3        # pressure levels of the summary table
+STEADY_RATE_PA_S = 3e3        # |dP/dt| below this counts as steady state
+MIN_BEND_M = 0.005            # bend direction only where the tip left the axis by this
+
+
+@dataclass
+class ReplayResult:
+    """Per-sample arrays (NaN where the model found no equilibrium) and run statistics."""
+
+    t_s: np.ndarray
+    pressures: np.ndarray
+    load_n: np.ndarray
+    model: np.ndarray             # (n, n_plates, 3) predicted plate positions, base frame [m]
+    measured: np.ndarray          # (n, n_plates, 3) measured, base frame [m]
+    model_poses: np.ndarray       # (n, n_plates, 7) predicted poses, base frame
+    mean_error: np.ndarray        # whole-length average distance error [m]
+    tip_error: np.ndarray         # [m]
+    direction_model: np.ndarray   # rad (spatial arms)
+    direction_measured: np.ndarray
+    fit_r2: np.ndarray
+    fit_rmse: np.ndarray
+    steady: np.ndarray
+    wall_s: float = 0.0
+    failures: int = 0
+    notes: list = field(default_factory=list)
+
+
+def replay(log: LogData, arm: sm.Arm, scene: sm.Loads, settings: Settings = Settings(),
+           progress=None) -> ReplayResult:
+    """Solve every aligned sample (warm-started) and compute the paper's metrics."""
+    core = EstimatorCore(arm, scene, settings)
+    n, n_pl = len(log.samples), arm.n_plates
+    out = {k: np.full(n, np.nan) for k in ('mean', 'tip', 'dm', 'dmeas', 'r2', 'rmse', 'load')}
+    model = np.full((n, n_pl, 3), np.nan)
+    poses = np.full((n, n_pl, 7), np.nan)
+    meas = np.full((n, n_pl, 3), np.nan)
+    t0, failures, last_w = time.perf_counter(), 0, -1
+    for i, s in enumerate(log.samples):
+        if s.wrench is not None and s.wrench_ns != last_w:
+            core.submit_wrench(s.wrench[0], s.wrench[1], s.wrench[2], s.wrench_ns)
+            last_w = s.wrench_ns
+        core.submit_pressures(s.pressures, s.stamp_ns, s.stamp_ns)
+        res = core.solve_next()
+        meas[i] = metrics.to_base_frame(s.plates_world)
+        load = res.sample.loads if res is not None else scene
+        out['load'][i] = float(np.linalg.norm(np.add(load.tip_force, load.tip_force_local))
+                               + sum(c.tension for c in load.cables))
+        if res is None or res.state is None:
+            failures += 1
+        else:
+            st = res.state
+            model[i], poses[i] = st.plate_positions, st.plate_poses
+            out['mean'][i], out['tip'][i], _d = metrics.distance_errors(model[i], meas[i])
+            if not arm.planar and np.hypot(*model[i, -1, :2]) > MIN_BEND_M:
+                out['dm'][i] = st.bend_direction[0]     # undefined for a near-straight arm
+        if not arm.planar and np.hypot(*meas[i, -1, :2]) > MIN_BEND_M:
+            out['dmeas'][i], out['r2'][i], out['rmse'][i] = metrics.bend_plane_fit(
+                meas[i, :, :2])
+        if progress is not None:
+            progress(1)
+    t = (np.array([s.stamp_ns for s in log.samples]) - log.start_ns) / 1e9 if n else np.zeros(0)
+    p = np.array([s.pressures for s in log.samples]) if n else np.zeros((0, len(arm.channels)))
+    rate = np.abs(np.gradient(p.max(axis=1), t)) if n > 2 else np.zeros(n)
+    return ReplayResult(t, p, out['load'], model, meas, poses, out['mean'], out['tip'],
+                        out['dm'], out['dmeas'], out['r2'], out['rmse'],
+                        rate < STEADY_RATE_PA_S, wall_s=time.perf_counter() - t0,
+                        failures=failures)
+
+
+def summarize(r: ReplayResult, log: LogData) -> dict:
+    """Tables 1-4 style summary, grouped by load and pressure level."""
+    level = np.round(r.pressures.max(axis=1) / PRESSURE_BIN_PA) * PRESSURE_BIN_PA \
+        if len(r.t_s) else np.zeros(0)
+    groups = []
+    for load in np.unique(np.round(r.load_n, 2)):
+        for p in np.unique(level):
+            sel = (np.round(r.load_n, 2) == load) & (level == p)
+            ok = sel & np.isfinite(r.mean_error)
+            steady = ok & r.steady
+            groups.append(dict(load_n=float(load), pressure_kpa=float(p / 1e3),
+                               samples=int(sel.sum()), steady_samples=int(steady.sum()),
+                               mean_error_mm=_mm(r.mean_error[ok]),
+                               tip_error_mm=_mm(r.tip_error[ok]),
+                               steady_mean_error_mm=_mm(r.mean_error[steady]),
+                               steady_tip_error_mm=_mm(r.tip_error[steady])))
+    dur = (log.end_ns - log.start_ns) / 1e9
+    out = dict(samples=len(r.t_s), failures=r.failures, unaligned=log.unaligned,
+               incomplete_frames=log.incomplete_frames, clock_jumps=log.clock_jumps,
+               truncated=log.truncated, log_duration_s=dur, wall_s=r.wall_s,
+               samples_per_s=len(r.t_s) / r.wall_s if r.wall_s else float('nan'),
+               realtime_factor=dur / r.wall_s if r.wall_s else float('nan'),
+               mean_error_mm=_mm(r.mean_error), tip_error_mm=_mm(r.tip_error), groups=groups)
+    d = metrics.angle_error_deg(r.direction_model, r.direction_measured)
+    d = d[np.isfinite(d)]
+    if d.size:
+        out.update(direction_rmse_deg=float(np.sqrt(np.mean(d ** 2))),
+                   bend_plane_r2_min=float(np.nanmin(r.fit_r2)),
+                   bend_plane_rmse_max_mm=1e3 * float(np.nanmax(r.fit_rmse)))
+    return out
+
+
+def _mm(v) -> float:
+    v = np.asarray(v)
+    v = v[np.isfinite(v)]
+    return 1e3 * float(v.mean()) if v.size else float('nan')

@@ -1,0 +1,208 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Synthetic validation logs: the model as truth plus the effects real logs contain.
+
+Protocol (Section 4.1): inflate to ~90 kPa and deflate, three trials, under a constant load.
+Perturbations, each sized by a parameter: pressure-sensor noise and resolution (+-0.55 kPa,
+0.2 kPa, TruStability), motion-capture noise, an inflation/deflation lag (first-order lag
+with different time constants, which makes a hysteresis loop), and actuator-to-actuator
+variance (per-channel pressure gain and actuator position jitter in the "true" arm).
+Writes a rosbag2 log (MCAP or sqlite3) in the schema of ``bags/README.md`` with metadata
+saying it is synthetic.  Command line: ``softarm-synth-log --help``.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+import softarm_model as sm
+
+from . import bagio
+
+__all__ = ['Protocol', 'Perturbations', 'generate', 'main']
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """Pressure ramps: each trial inflates ``channels`` to ``peaks_pa`` and deflates."""
+
+    channels: tuple
+    peaks_pa: tuple
+    trials: int = 3
+    ramp_s: float = 5.0
+    hold_s: float = 1.0
+    rest_s: float = 1.0
+    pressure_rate_hz: float = 100.0
+    mocap_rate_hz: float = 50.0
+    wrench_rate_hz: float = 10.0
+
+
+@dataclass(frozen=True)
+class Perturbations:
+    """Sizes of the injected effects (0 disables one)."""
+
+    pressure_noise_pa: float = 275.0       # 1 sigma; +-0.55 kPa taken as 2 sigma
+    pressure_resolution_pa: float = 200.0
+    mocap_noise_m: float = 0.0003          # 1 sigma per axis
+    lag_inflate_s: float = 0.25            # first-order lag of the arm behind the pressure
+    lag_deflate_s: float = 0.6
+    channel_gain_sigma: float = 0.03       # actuator-to-actuator variance (pressure gain)
+    actuator_jitter_m: float = 0.0003      # actuator position variance in the true arm
+    seed: int = 1
+
+
+def pressure_schedule(protocol: Protocol) -> tuple[np.ndarray, np.ndarray]:
+    """(times [s], commanded pressures (n, n_channels) [Pa]) of the whole protocol."""
+    dt = 1.0 / protocol.pressure_rate_hz
+    one = np.concatenate([np.linspace(0, 1, int(protocol.ramp_s / dt), endpoint=False),
+                          np.ones(int(protocol.hold_s / dt)),
+                          np.linspace(1, 0, int(protocol.ramp_s / dt), endpoint=False),
+                          np.zeros(int(protocol.rest_s / dt))])
+    shape = np.tile(one, protocol.trials)
+    t = np.arange(len(shape)) * dt
+    return t, shape[:, None] * np.asarray(protocol.peaks_pa, float)[None, :]
+
+
+def lagged(t, p, tau_up, tau_down):
+    """First-order lag with a faster time constant while rising: a hysteresis loop."""
+    out = np.empty_like(p)
+    out[0] = p[0]
+    for k in range(1, len(t)):
+        dt = t[k] - t[k - 1]
+        tau = np.where(p[k] > out[k - 1], tau_up, tau_down)
+        a = 1.0 - np.exp(-dt / np.maximum(tau, 1e-9))
+        out[k] = out[k - 1] + a * (p[k] - out[k - 1])
+    return out
+
+
+def _true_arm(arm: sm.Arm, pert: Perturbations, rng) -> sm.Arm:
+    """The arm with jittered actuator positions (one offset per side for planar arms)."""
+    segs = []
+    for seg in arm.segments:
+        side = {}
+        acts = []
+        for a in seg.actuators:
+            if arm.planar:      # shift a whole side together: the arm stays mirror-symmetric
+                dx = side.setdefault((a.x, a.channel), rng.normal(0, pert.actuator_jitter_m))
+                acts.append(sm.Actuator(a.x + dx, a.y, a.channel))
+            else:
+                acts.append(sm.Actuator(a.x + rng.normal(0, pert.actuator_jitter_m),
+                                        a.y + rng.normal(0, pert.actuator_jitter_m), a.channel))
+        segs.append(dataclasses.replace(seg, actuators=tuple(acts)))
+    return dataclasses.replace(arm, name=arm.name + '_truth', segments=tuple(segs))
+
+
+def generate(arm: sm.Arm, scene: sm.Loads, protocol: Protocol, out: Path, *,
+             perturbations: Perturbations = Perturbations(), storage: str = 'mcap',
+             layout: str = 'pose_stamped', tip_wrench=None,
+             mocap_frame: tuple = ((0.4, 0.1, 0.05), 30.0), arm_file: str = '') -> dict:
+    """Write a synthetic log to ``out``; returns a summary (also stored in the metadata).
+
+    ``tip_wrench`` (force [N], torque [N m]) in the base frame acts on the true arm and is
+    recorded on ``/tip_wrench``; ``scene`` loads act but are not recorded (the replay gets
+    them from the scene file).
+    """
+    pert = perturbations
+    if tip_wrench is not None:
+        scene = dataclasses.replace(scene, tip_force=tuple(np.add(scene.tip_force,
+                                                                  tip_wrench[0])),
+                                    tip_moment=tuple(np.add(scene.tip_moment, tip_wrench[1])))
+    rng = np.random.default_rng(pert.seed)
+    idx = [arm.channels.index(c) for c in protocol.channels]
+    t, cmd = pressure_schedule(protocol)
+    full = np.zeros((len(t), len(arm.channels)))
+    full[:, idx] = cmd
+    gain = 1.0 + rng.normal(0.0, pert.channel_gain_sigma, len(arm.channels))
+    effective = lagged(t, full, pert.lag_inflate_s, pert.lag_deflate_s) * gain
+    truth_arm = _true_arm(arm, pert, rng)
+    mocap_every = max(1, int(round(protocol.pressure_rate_hz / protocol.mocap_rate_hz)))
+    wrench_every = max(1, int(round(protocol.pressure_rate_hz / protocol.wrench_rate_hz)))
+    states = sm.solve_sequence(truth_arm, list(effective[::mocap_every]), scene)
+    measured = full + rng.normal(0.0, pert.pressure_noise_pa, full.shape)
+    if pert.pressure_resolution_pa > 0:
+        measured = np.round(measured / pert.pressure_resolution_pa) * pert.pressure_resolution_pa
+    measured = np.maximum(measured, 0.0)
+    (tx, ty, tz), yaw = mocap_frame
+    c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
+    world_base = np.array([[c, -s, 0, tx], [s, c, 0, ty], [0, 0, 1, tz], [0, 0, 0, 1.0]])
+    t0 = 1_700_000_000 * 10 ** 9
+    meta = {'synthetic': True, 'arm': arm.name, 'arm_file': arm_file,
+            'protocol': dataclasses.asdict(protocol), 'perturbations': dataclasses.asdict(pert),
+            'channel_gain': gain.tolist(), 'scene': repr(scene),
+            'caveats': 'Synthetic: generated by softarm_model itself plus injected effects. It '
+                       'tests the replay pipeline and the metrics (recovering the injected '
+                       'error sizes); it cannot validate the model against a real arm.'}
+    failed = sum(not s.converged for s in states)
+    with bagio.BagWriter(out, storage) as bag:
+        bag.metadata(meta)
+        for k, tk in enumerate(t):
+            stamp = t0 + int(round(tk * 1e9))
+            for j, ch in enumerate(arm.channels):
+                bag.fluid_pressure(f'/pressure/{ch}', stamp, measured[k, j])
+            if tip_wrench is not None and k % wrench_every == 0:
+                bag.wrench('/tip_wrench', stamp, 'softarm_base', *tip_wrench)
+            if k % mocap_every == 0:
+                st = states[k // mocap_every]
+                if not st.converged:
+                    continue
+                poses = _to_world(world_base, st.plate_poses)
+                poses[:, :3] += rng.normal(0.0, pert.mocap_noise_m, poses[:, :3].shape)
+                if layout == 'pose_array':
+                    bag.pose_array('/mocap/plates', stamp, 'mocap', poses)
+                else:
+                    for i, row in enumerate(poses):
+                        bag.pose_stamped(f'/mocap/plate_{i}/pose', stamp, 'mocap', row)
+    meta.update(samples=int(len(t)), truth_failures=int(failed), path=str(out))
+    return meta
+
+
+def _to_world(world_base: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Plate poses (x y z qx qy qz qw) from the base frame into the mocap frame."""
+    from scipy.spatial.transform import Rotation
+    r = Rotation.from_matrix(world_base[:3, :3])
+    out = np.empty_like(poses)
+    out[:, :3] = poses[:, :3] @ world_base[:3, :3].T + world_base[:3, 3]
+    out[:, 3:] = (r * Rotation.from_quat(poses[:, 3:])).as_quat()
+    return out
+
+
+def main(argv=None) -> int:
+    """``softarm-synth-log``: write a synthetic validation log for an arm."""
+    ap = argparse.ArgumentParser(description='Write a synthetic softarm validation log.')
+    ap.add_argument('out', type=Path, help='output rosbag2 directory')
+    ap.add_argument('--arm', required=True, help='arm YAML file or bundled arm name')
+    ap.add_argument('--scene', type=Path, help='scene loads YAML (gravity, cables, ...)')
+    ap.add_argument('--channels', nargs='+', required=True, help='channels to pressurize')
+    ap.add_argument('--peaks-kpa', nargs='+', type=float, default=[90.0])
+    ap.add_argument('--trials', type=int, default=3)
+    ap.add_argument('--storage', choices=['mcap', 'sqlite3'], default='mcap')
+    ap.add_argument('--layout', choices=['pose_stamped', 'pose_array'], default='pose_stamped')
+    ap.add_argument('--tip-force', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
+                    help='N, base frame: a tip load acting and recorded on /tip_wrench')
+    ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--no-perturbations', action='store_true')
+    args = ap.parse_args(argv)
+    arm = sm.load_arm(args.arm)
+    scene = sm.loads_from_mapping(yaml.safe_load(args.scene.read_text()), source=str(
+        args.scene)) if args.scene else sm.Loads()
+    peaks = args.peaks_kpa * (len(args.channels) if len(args.peaks_kpa) == 1 else 1)
+    proto = Protocol(tuple(args.channels), tuple(1e3 * p for p in peaks), trials=args.trials)
+    pert = Perturbations(seed=args.seed) if not args.no_perturbations else Perturbations(
+        0, 0, 0, 0, 0, 0, 0, args.seed)
+    meta = generate(arm, scene, proto, args.out, perturbations=pert, storage=args.storage,
+                    layout=args.layout, arm_file=args.arm,
+                    tip_wrench=None if args.tip_force is None else (args.tip_force, (0, 0, 0)))
+    print(json.dumps({k: meta[k] for k in ('path', 'samples', 'truth_failures')}))
+    return 0
+
+
+if __name__ == '__main__':
+    import sys
+    sys.exit(main())
