@@ -1,0 +1,108 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""softarm-play: publish a log's input topics live, with the recorded timing.
+
+A small stand-in for ``ros2 bag play`` (not on PyPI): reads with rosbags, publishes with
+rclpy on the recorded topic names, keeps the recorded header stamps, and exits when the log
+ends.  Only the topics named on the command line (default: pressures and the tip wrench).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+from . import bagio
+
+_TYPES = {
+    'sensor_msgs/msg/FluidPressure': ('sensor_msgs.msg', 'FluidPressure'),
+    'std_msgs/msg/Float64MultiArray': ('std_msgs.msg', 'Float64MultiArray'),
+    'std_msgs/msg/Float32MultiArray': ('std_msgs.msg', 'Float32MultiArray'),
+    'geometry_msgs/msg/WrenchStamped': ('geometry_msgs.msg', 'WrenchStamped'),
+}
+
+
+def _rclpy_class(msgtype):
+    import importlib
+    mod, name = _TYPES[msgtype]
+    return getattr(importlib.import_module(mod), name)
+
+
+def _convert(msg, cls):
+    """rosbags dataclass -> rclpy message, field by field (recursively)."""
+    out = cls()
+    for name in out.get_fields_and_field_types():
+        value = getattr(msg, name)
+        if hasattr(value, '__msgtype__'):
+            value = _convert(value, type(getattr(out, name)))
+        elif hasattr(value, 'tolist'):
+            value = value.tolist()
+        setattr(out, name, value)
+    return out
+
+
+def play(path: Path, topics, rate: float = 1.0, start_delay: float = 1.0, log=print) -> int:
+    """Publish ``topics`` of the log at ``rate`` times real time; returns messages sent."""
+    node = rclpy.create_node('softarm_player')
+    reader = bagio.open_reader(path)
+    reader.open()
+    sent = 0
+    try:
+        conns = [c for c in reader.connections if c.topic in topics and c.msgtype in _TYPES]
+        if not conns:
+            raise SystemExit(f'softarm-play: none of {sorted(topics)} in {path}; the log has '
+                             f'{sorted(c.topic for c in reader.connections)}')
+        pubs, classes = {}, {}
+        for c in conns:
+            classes[c.topic] = _rclpy_class(c.msgtype)
+            qos = qos_profile_sensor_data if 'pressure' in c.topic else QoSProfile(
+                depth=10, reliability=ReliabilityPolicy.RELIABLE)
+            pubs[c.topic] = node.create_publisher(classes[c.topic], c.topic, qos)
+        end = time.monotonic() + start_delay           # let subscribers match
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        t_log0, t_wall0 = None, time.monotonic()
+        for conn, t, raw in reader.messages(connections=conns):
+            if t_log0 is None:
+                t_log0 = t
+            wait = t_wall0 + (t - t_log0) / 1e9 / rate - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            pubs[conn.topic].publish(_convert(reader.deserialize(raw, conn.msgtype),
+                                              classes[conn.topic]))
+            sent += 1
+        log(f'softarm-play: sent {sent} messages in {time.monotonic() - t_wall0:.1f} s')
+    finally:
+        reader.close()
+        node.destroy_node()
+    return sent
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='softarm-play', description=__doc__.split('\n')[0])
+    ap.add_argument('bag', type=Path)
+    ap.add_argument('--topics', nargs='*', default=None,
+                    help='topics to publish (default: every pressure and wrench topic)')
+    ap.add_argument('--rate', type=float, default=1.0, help='playback speed factor')
+    args, ros_args = ap.parse_known_args(argv)
+    rclpy.init(args=ros_args)
+    try:
+        reader = bagio.open_reader(args.bag)
+        reader.open()
+        names = args.topics or [c.topic for c in reader.connections if c.msgtype in _TYPES]
+        reader.close()
+        play(args.bag, set(names), args.rate)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
