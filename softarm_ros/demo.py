@@ -50,12 +50,19 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='softarm-demo', description=__doc__.split('\n')[0])
     ap.add_argument('--log', choices=sorted(LOGS), default='planar')
     ap.add_argument('--rate', type=float, default=1.0, help='playback speed factor')
+    ap.add_argument('--bag', type=Path, help='another log (with --arm and --scene)')
+    ap.add_argument('--arm', help='arm file or bundled name for --bag')
+    ap.add_argument('--scene', type=Path, help='scene loads YAML for --bag')
     args = ap.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', '77')
-    bag, arm_name, scene_file = (ROOT / p if '/' in p else p for p in LOGS[args.log])
+    if args.bag:
+        bag, arm_name, scene_file = args.bag, args.arm or 'planar_30mm', args.scene
+    else:
+        bag, arm_name, scene_file = (ROOT / p if '/' in p else p for p in LOGS[args.log])
     arm = sm.load_arm(arm_name)
-    scene = sm.loads_from_mapping(yaml.safe_load(Path(scene_file).read_text()))
+    scene = sm.loads_from_mapping(yaml.safe_load(Path(scene_file).read_text())) \
+        if scene_file else sm.Loads()
     from .replay.logread import read_log
     from .replay.metrics import to_base_frame
     log = read_log(bag, arm)
@@ -81,6 +88,10 @@ def main(argv=None) -> int:
         {kv.key: kv.value for kv in m.status[0].values}), 10)
     print(f'softarm demo: {arm.name} on {Path(bag).name} (synthetic log), ROS_DOMAIN_ID='
           f'{os.environ["ROS_DOMAIN_ID"]}, loopback discovery', flush=True)
+    ready = time.monotonic() + 60.0        # the node is up once it listens for pressures
+    topic = f'/pressure/{arm.channels[0]}'
+    while mon.count_subscribers(topic) == 0 and time.monotonic() < ready:
+        rclpy.spin_once(mon, timeout_sec=0.1)
     player = subprocess.Popen(_exe('softarm-play', 'softarm_ros.player') + [str(bag), '--rate', str(args.rate)])
     t_last = time.monotonic()
     try:

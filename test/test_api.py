@@ -102,10 +102,12 @@ def test_mirrored_inputs_give_a_mirrored_shape(pl, pr, fx, fz, my):
 
 
 @FAST
-@given(p=st.lists(st.floats(0, 100e3), min_size=6, max_size=6), fz=st.floats(-0.4, 0.0),
+@given(p=st.lists(st.floats(0, 60e3), min_size=6, max_size=6), fz=st.floats(-0.3, 0.0),
        k=st.integers(0, 5))
 def test_spatial_rotational_symmetry(p, fz, k):
-    # Rotating the pressures by k actuators rotates the shape by k * 60 deg about z.
+    # Rotating the pressures by k actuators rotates the shape by k * 60 deg about z.  Kept
+    # to moderate pressures: near 100 kPa with a tip load the curled arm is close to a fold
+    # with several equilibria, where branch choice (not symmetry) decides the answer.
     loads = sm.Loads(tip_force=(0, 0, fz), gravity=(0, 0, -9.81))
     a = sm.solve(SPATIAL, p, loads)
     b = sm.solve(SPATIAL, p[-k:] + p[:-k] if k else p, loads)

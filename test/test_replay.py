@@ -1,0 +1,192 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Logs: synthetic round trips, both storage formats and layouts, bad logs, the CLI, and the
+player + node + monitor chain end to end."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import softarm_model as sm
+
+pytest.importorskip('rosbags')
+from softarm_ros import bagio  # noqa: E402
+from softarm_ros.replay import LogError, TopicMap, read_log, replay, summarize  # noqa: E402
+from softarm_ros.synthetic import Perturbations, Protocol, generate  # noqa: E402
+
+from conftest import ROOT, ros_env  # noqa: E402
+
+ARM = sm.load_arm('planar_30mm')
+SCENE = sm.Loads(cables=(sm.Cable(0.67, (-0.3, 0.0, 0.235)),))
+SHORT = Protocol(('right',), (80e3,), trials=1, ramp_s=1.0, hold_s=0.3, rest_s=0.2)
+NONE = Perturbations(0, 0, 0, 0, 0, 0, 0)
+
+
+def _log(tmp_path, name='log', pert=NONE, **kw):
+    out = tmp_path / name
+    generate(ARM, SCENE, SHORT, out, perturbations=pert, **kw)
+    return out
+
+
+def _run(path, arm=ARM, scene=SCENE, **kw):
+    log = read_log(path, arm, **kw)
+    res = replay(log, arm, scene)
+    return log, res, summarize(res, log)
+
+
+def test_clean_log_replays_with_no_error(tmp_path):
+    log, res, s = _run(_log(tmp_path))
+    assert s['samples'] == len(log.samples) > 50 and s['failures'] == 0
+    assert s['tip_error_mm'] < 0.01 and s['mean_error_mm'] < 0.01
+    assert bagio.custom_metadata(tmp_path / 'log')['synthetic'] is True
+
+
+def test_mocap_noise_is_recovered(tmp_path):
+    sigma = 1e-3
+    _l, _r, s = _run(_log(tmp_path, pert=Perturbations(0, 0, sigma, 0, 0, 0, 0, seed=3)))
+    # Plate minus base-plate noise: sigma sqrt(2) per axis; mean norm 2 sqrt(2/pi) of that.
+    expect = 1e3 * sigma * np.sqrt(2) * 2 * np.sqrt(2 / np.pi)
+    assert s['mean_error_mm'] == pytest.approx(expect, rel=0.15)
+
+
+def test_inflation_lag_shows_as_hysteresis(tmp_path):
+    slow = Protocol(('right',), (90e3,), trials=1, ramp_s=3.0, hold_s=1.0, rest_s=0.5)
+    out = tmp_path / 'lag'
+    generate(ARM, SCENE, slow, out, perturbations=Perturbations(0, 0, 0, 0.3, 0.8, 0, 0))
+    _l, res, s = _run(out)
+    mid = [g for g in s['groups'] if g['pressure_kpa'] in (30.0, 40.0, 50.0)]
+    top = [g for g in s['groups'] if g['pressure_kpa'] == 90.0]
+    assert min(g['tip_error_mm'] for g in mid) > 2 * top[0]['steady_tip_error_mm']
+    assert s['tip_error_mm'] > 1.0
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+@pytest.mark.parametrize('layout', ['pose_stamped', 'pose_array'])
+def test_storage_formats_and_layouts_agree(tmp_path, storage, layout):
+    pert = Perturbations(seed=5)
+    _l, ref, _s = _run(_log(tmp_path, 'ref', pert))
+    _l, res, _s = _run(_log(tmp_path, 'x', pert, storage=storage, layout=layout))
+    assert np.allclose(res.tip_error, ref.tip_error, atol=1e-12, equal_nan=True)
+
+
+def test_bare_mcap_file_reads(tmp_path):
+    path = _log(tmp_path)
+    bare = next(path.glob('*.mcap'))
+    _l, _r, s = _run(bare)
+    assert s['tip_error_mm'] < 0.01
+
+
+def _write(path, fn, storage='mcap'):
+    with bagio.BagWriter(path, storage) as bag:
+        fn(bag)
+    return path
+
+
+def test_missing_topics_are_listed(tmp_path):
+    def only_pressure(bag):
+        for ch in ARM.channels:
+            bag.fluid_pressure(f'/pressure/{ch}', 1, 0.0)
+    path = _write(tmp_path / 'nomocap', only_pressure)
+    with pytest.raises(LogError, match=r"missing measurement topics.*pose topics in the log"):
+        read_log(path, ARM)
+
+    def only_mocap(bag):
+        bag.pose_array('/mocap/plates', 1, 'mocap', np.tile([0, 0, 0, 0, 0, 0, 1.0], (7, 1)))
+    path = _write(tmp_path / 'nopress', only_mocap)
+    with pytest.raises(LogError, match=r"missing pressure topics: \['/pressure/left'.*"
+                                       r"the log has \['/mocap/plates'\]"):
+        read_log(path, ARM)
+
+
+def test_wrong_message_type_is_named(tmp_path):
+    def wrong(bag):
+        bag.pose_stamped('/pressure/left', 1, 'x', [0, 0, 0, 0, 0, 0, 1.0])
+        bag.fluid_pressure('/pressure/right', 1, 0.0)
+        bag.pose_array('/mocap/plates', 1, 'mocap', np.tile([0, 0, 0, 0, 0, 0, 1.0], (7, 1)))
+    with pytest.raises(LogError, match=r"'/pressure/left' has type geometry_msgs/msg/"
+                                       r"PoseStamped; expected sensor_msgs/msg/FluidPressure"):
+        read_log(_write(tmp_path / 'wrong', wrong), ARM)
+
+
+def test_unknown_body_names(tmp_path):
+    path = _log(tmp_path)
+    bodies = TopicMap(bodies=tuple((k, f'/vrpn/body{k}/pose') for k in range(7)))
+    with pytest.raises(LogError, match=r"missing measurement topics: \['/vrpn/body0/pose'"):
+        read_log(path, ARM, bodies)
+    with pytest.raises(LogError, match=r'names plates \[9\]'):
+        read_log(path, ARM, TopicMap(bodies=((9, '/x'),)))
+
+
+def test_empty_log(tmp_path):
+    path = _write(tmp_path / 'empty', lambda bag: None)
+    with pytest.raises(LogError, match='empty log'):
+        read_log(path, ARM)
+
+
+def test_clock_jumps_are_reported(tmp_path):
+    def jumpy(bag):
+        for k, stamp in enumerate([5, 6, 7, 3, 8]):
+            t = k * 10_000_000
+            for ch in ARM.channels:
+                bag.write(f'/pressure/{ch}', t, bagio._T['sensor_msgs/msg/FluidPressure'](
+                    header=bagio._header(stamp * 10 ** 9, ''), fluid_pressure=0.0,
+                    variance=0.0))
+            free = sm.solve(ARM, [0.0, 0.0]).plate_poses
+            bag.pose_array('/mocap/plates', t + 1, 'mocap', free)
+    log = read_log(_write(tmp_path / 'jumps', jumpy), ARM)
+    assert log.clock_jumps == 2 and len(log.samples) == 5
+
+
+def test_truncated_log_keeps_what_was_read(tmp_path):
+    path = _log(tmp_path, 'trunc', storage='sqlite3')
+    full = read_log(path, ARM)
+    db = next(path.glob('*.db3'))
+    import sqlite3
+    con = sqlite3.connect(db)
+    con.execute('UPDATE messages SET data = X\'00\' WHERE id > (SELECT MAX(id) / 2 FROM '
+                'messages)')
+    con.commit()
+    con.close()
+    part = read_log(path, ARM)
+    assert part.truncated and 'samples kept' in part.truncated
+    assert 0 < len(part.samples) < len(full.samples)
+
+
+def test_cli_writes_every_report(tmp_path):
+    path = _log(tmp_path, pert=Perturbations(seed=2))
+    scene = tmp_path / 'scene.yaml'
+    scene.write_text('cables: [{tension: 0.67, anchor: [-0.3, 0.0, 0.235]}]\n')
+    out = tmp_path / 'report'
+    res = subprocess.run([sys.executable, '-m', 'softarm_ros.replay.cli', str(path), '--arm',
+                          'planar_30mm', '--scene', str(scene), '--out', str(out), '--quiet'],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert 'tip err [mm]' in res.stdout and 'real time' in res.stdout
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['synthetic'] and summary['samples'] > 50
+    for name in ('samples.csv', 'centerlines.png', 'tip_error.png'):
+        assert (out / name).stat().st_size > 100
+    mcap = read_log(out / 'replay_mcap', ARM)
+    assert '/softarm/plate_poses' in mcap.topics and '/softarm/tip' in mcap.topics
+    bad = subprocess.run([sys.executable, '-m', 'softarm_ros.replay.cli', str(tmp_path /
+                          'nope'), '--arm', 'planar_30mm', '--quiet'], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and 'no such log' in bad.stderr
+
+
+@pytest.mark.ros
+def test_player_node_monitor_chain(tmp_path):
+    pytest.importorskip('rclpy')
+    path = _log(tmp_path)         # unperturbed: the live chain must reproduce the truth
+    scene = tmp_path / 'scene.yaml'
+    scene.write_text('cables: [{tension: 0.67, anchor: [-0.3, 0.0, 0.235]}]\n')
+    res = subprocess.run([sys.executable, '-m', 'softarm_ros.demo', '--bag', str(path),
+                          '--arm', 'planar_30mm', '--scene', str(scene), '--rate', '2'],
+                         cwd=ROOT, env=ros_env(71), capture_output=True, text=True,
+                         timeout=180)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert 'summary' in res.stdout and 'tip error [mm]' in res.stdout
+    mean = float(res.stdout.split('tip error [mm]')[1].split('mean')[1].split()[0])
+    assert mean < 3.0      # pressure ramp between a pressure stamp and the nearest mocap frame
