@@ -7,9 +7,17 @@ The kernels are plain Python written in numba's subset.  With numba installed (e
 variable ``SOFTARM_NO_JIT=1``, the very same source runs as pure Python (slower, same
 answers to rounding).
 """
+import hashlib
 import os
+from pathlib import Path
 
 __all__ = ['njit', 'JIT_ENABLED']
+
+# numba validates a cached function against its own source file only, not against the
+# functions it calls in other modules: a change to _kernels.py would leave a stale
+# solve_packed in _newton's cache.  All kernel files are therefore hashed together and
+# their cache entries dropped when any of them changes.
+_KERNEL_FILES = ('_law_kernels.py', '_kernels.py', '_newton.py')
 
 JIT_ENABLED = False
 if os.environ.get('SOFTARM_NO_JIT', '') not in ('1', 'true', 'yes'):
@@ -18,6 +26,28 @@ if os.environ.get('SOFTARM_NO_JIT', '') not in ('1', 'true', 'yes'):
         JIT_ENABLED = True
     except ImportError:  # pragma: no cover - exercised by the pure-Python test
         _numba = None
+
+
+def _drop_stale_cache():
+    here = Path(__file__).resolve().parent
+    try:
+        digest = hashlib.sha256(b''.join((here / f).read_bytes() for f in _KERNEL_FILES)
+                                + _numba.__version__.encode()).hexdigest()
+        cache = here / '__pycache__'
+        stamp = cache / 'softarm_kernels.sha256'
+        if stamp.is_file() and stamp.read_text() == digest:
+            return
+        for f in _KERNEL_FILES:
+            for old in cache.glob(f'{f[:-3]}.*.nb[ic]'):
+                old.unlink()
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:  # pragma: no cover - read-only install: numba uses its user cache
+        pass
+
+
+if JIT_ENABLED:
+    _drop_stale_cache()
 
 
 def njit(func):

@@ -95,6 +95,11 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
     [lo, hi]; returns (v0, v1, v2, ok, iterations, j00, j01, j11) with the in-plane
     Jacobian entries at the solution (used to predict the next section's state).
     """
+    for i in range(a0, a1):
+        e = v0 - 1.0 - bx[i] * v1 - (by[i] * v2 if n_v == 3 else 0.0)
+        if not lo < e < hi:
+            v0, v1, v2 = 1.0, 0.0, 0.0       # a guess outside the strain bounds: restart
+            break
     r0, r1, r2, j00, j01, j02, j11, j12, j22 = _section_residual(
         law_id, lc, a0, a1, bx, by, p, w, n_v, v0, v1, v2, N, T1, T2)
     norm = abs(r0) + (abs(r1) + abs(r2)) / amax

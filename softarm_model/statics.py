@@ -205,7 +205,11 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
         status, it2, nfev2, norm, node, u, jac = _continuation(ca, cl, p, out, n_m, n_u,
                                                                tol, max_iter)
         it, nfev, path = it + it2, nfev + nfev2, 'shooting+continuation'
-    return _state(ca, p, out, status, path, norm, it, nfev, u, jac, cl.dropped, node)
+    note = None
+    if have_j and path != 'shooting':
+        note = ('branch lost: no equilibrium near the start state (a fold or snap-through); '
+                're-solved by load continuation from the unloaded shape')
+    return _state(ca, p, out, status, path, norm, it, nfev, u, jac, cl.dropped, node, note)
 
 
 def _continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
@@ -233,7 +237,8 @@ def _continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
             norm, node, u, jac)
 
 
-def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, dropped, node):
+def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, dropped, node,
+           note=None):
     converged = status == nw.SH_CONVERGED
     failure = None
     if not converged:
@@ -243,7 +248,7 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         out[0][:] = np.nan
     pos, rot, lam, kap, nax, bpr, mom, thb, strain, force, region, stats = _views(ca, out)
     law = ca.arm.law
-    warnings = []
+    warnings = [note] if note else []
     validity = Validity()
     if converged:
         lo, hi = law.strain_domain

@@ -1,0 +1,40 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""A fast seeded subset of bench/stress.py: every solve ends converged or typed."""
+import sys
+
+import numpy as np
+
+from conftest import ROOT
+
+sys.path.insert(0, str(ROOT / 'bench'))
+import stress  # noqa: E402
+
+
+def test_random_scenes_end_converged_or_typed():
+    recs = [stress.one((10_000 + i,)) for i in range(250)]
+    bugs = [r for r in recs if r['outcome'] in ('BUG', 'input_error')]
+    assert not bugs, bugs[:3]
+    conv = [r for r in recs if r['outcome'] == 'converged']
+    assert len(conv) > 0.7 * len(recs)
+    assert all(r['residual'] <= 1e-8 for r in conv)
+    failed = [r for r in recs if r['outcome'] == 'failed']
+    assert all(r['reason'] in ('load_beyond_capacity', 'no_section_equilibrium',
+                               'iteration_limit', 'stalled') for r in failed)
+    assert max(r['evaluations'] for r in recs if 'evaluations' in r) < 20000
+
+
+def test_ramps_are_continuous_and_warm_equals_cold():
+    # Jumps only where the solver flags a lost branch (a fold: the 20 mm segment under a
+    # 0.5 N opposing load snaps through); elsewhere warm and cold solves agree.
+    out = stress.ramps(4, seed=3)
+    for r in out:
+        assert r['converged'] > 0.5 * r['steps']
+        assert r['jumps'] == r['flagged_jumps'], r
+        if r['jumps'] == 0:
+            assert r['warm_cold_same_branch'] == r['compared'], r
+
+
+def test_far_warm_starts_converge():
+    res = stress.far_warm_starts(seed=1, n=30)
+    assert res.get('converged', 0) == 30
