@@ -133,13 +133,33 @@ def ramps(n_ramps: int, seed: int):
         jumps = len(big)
         lost = [any('branch lost' in w for w in x.warnings) for x in ok]
         # A jump belongs to a flagged branch change within two steps (a fold steepens the
-        # path just before the snap).
+        # path just before the snap); an unflagged one is refined 50x to tell a steep but
+        # continuous path from a real discontinuity.
         flagged = sum(any(lost[max(0, k - 1):k + 4]) for k in big)
+        steep = 0
+        for k in big:
+            if any(lost[max(0, k - 1):k + 4]):
+                continue
+            a, b = ok[k], ok[k + 1]
+            fa = np.array(a.pressures) if r % 2 else None
+            sub = np.linspace(0.0, 1.0, 51)
+            if r % 2:
+                seq = sm.solve_sequence(arm, [fa + f * (b.pressures - fa) for f in sub],
+                                        seq_l, start=a)
+            else:
+                i0 = [s_ is a for s_ in st].index(True)
+                la, lb = loads[i0].tip_force[0], loads[i0 + 1].tip_force[0]
+                seq = sm.solve_sequence(arm, [a.pressures] * 51, [sm.Loads(
+                    tip_force=(la + f * (lb - la), 0, 0)) for f in sub], start=a)
+            sub_tips = np.array([x.tip_position for x in seq if x.converged])
+            fine = np.linalg.norm(np.diff(sub_tips, axis=0), axis=1).max(initial=0.0)
+            steep += int(fine < 0.25 * steps[k] and len(sub_tips) == 51)
         diffs = [np.linalg.norm(a.tip_position - b.tip_position) for a, b in
                  zip(st[::20], cold) if a.converged and b.converged]
         out.append(dict(arm=arm.name, kind='pressure' if r % 2 else 'load',
                         converged=int(sum(s.converged for s in st)), steps=len(st),
-                        jumps=jumps, flagged_jumps=int(flagged), max_step_mm=1e3 * float(steps.max(initial=0)),
+                        jumps=jumps, flagged_jumps=int(flagged), steep_continuous=steep,
+                        max_step_mm=1e3 * float(steps.max(initial=0)),
                         median_step_mm=1e3 * med,
                         warm_cold_max_mm=1e3 * float(max(diffs, default=0.0)),
                         warm_cold_same_branch=int(sum(d < 1e-4 for d in diffs)),
@@ -209,7 +229,8 @@ def main(argv=None):
     rj = summary['ramps']
     print(f"ramps: {len(rj)} x 201 steps, {sum(r['jumps'] for r in rj)} jumps (> 10x median "
           f"step) in {sum(r['jumps'] > 0 for r in rj)} ramps, "
-          f"{sum(r['flagged_jumps'] for r in rj)} of them flagged as branch changes; "
+          f"{sum(r['flagged_jumps'] for r in rj)} of them flagged as branch changes, "
+          f"{sum(r['steep_continuous'] for r in rj)} steep but continuous on refinement; "
           f"warm vs cold same branch "
           f"{sum(r['warm_cold_same_branch'] for r in rj)}/{sum(r['compared'] for r in rj)}")
     print(f"far warm starts: {summary['far_warm_starts']}")

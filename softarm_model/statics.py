@@ -33,7 +33,8 @@ DEFAULT_STEPS = 18          # RK4 steps per segment (rounded up to fill every pl
 DEFAULT_TOL = 1e-8          # scaled shooting residual [N] (tip moment / length, tip force)
 DEFAULT_MAX_ITER = 40
 METHODS = ('auto', 'closed_form', 'constant_curvature', 'shooting')
-_MAX_CONTINUATION = 200
+_MAX_CONTINUATION = 200       # continuation steps
+_MAX_EVALUATIONS = 3000        # arm integrations one continuation may spend
 _NO_LOAD = Loads()
 _COLD_ITER = 10             # Newton iterations a cold start gets before continuation
 
@@ -232,6 +233,9 @@ def _continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
             d *= 0.5
             if d < 1.0 / 4096:
                 break
+        if nfev > _MAX_EVALUATIONS:
+            return (f'iteration_limit (evaluation budget {_MAX_EVALUATIONS} spent at '
+                    f'{100 * alpha:.1f} % of the load)', iters, nfev, norm, node, u, jac)
     fail = 'load_beyond_capacity' if alpha > 0.0 else nw.SH_REASONS[status]
     return (f'{fail} (equilibrium followed to {100 * alpha:.1f} % of the load)', iters, nfev,
             norm, node, u, jac)

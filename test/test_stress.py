@@ -30,7 +30,7 @@ def test_ramps_are_continuous_and_warm_equals_cold():
     out = stress.ramps(4, seed=3)
     for r in out:
         assert r['converged'] > 0.5 * r['steps']
-        assert r['jumps'] == r['flagged_jumps'], r
+        assert r['jumps'] == r['flagged_jumps'] + r['steep_continuous'], r
         if r['jumps'] == 0:
             assert r['warm_cold_same_branch'] == r['compared'], r
 
