@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
-EXTRAS ?= fast,ros,plot,test
+EXTRAS ?= fast,ros,plot,test,dask
 
 .PHONY: run test bench stress lint clean setup
 

@@ -25,6 +25,7 @@ setup(
                 'mcap-ros2-support>=0.5'],
         'plot': ['matplotlib>=3.7', 'tqdm>=4'],
         'test': ['pytest>=7', 'hypothesis>=6', 'colcon-common-extensions'],
+        'dask': ['dask>=2024', 'distributed>=2024'],
     },
     zip_safe=True,
     maintainer='softarm developers',
@@ -38,6 +39,7 @@ setup(
             'softarm-synth-log = softarm_ros.synthetic:main',
             'softarm-play = softarm_ros.player:main',
             'softarm-demo = softarm_ros.demo:main',
+            'softarm-design = softarm_model.cli_design:main',
         ],
     },
 )

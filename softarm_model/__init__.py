@@ -10,8 +10,10 @@ Pure numpy/scipy (numba optional, extra ``[fast]``); knows nothing of ROS.
 >>> state.converged
 True
 """
+from . import analysis, kinematics, special_cases
 from .actuators import (REGION_NAMES, ActuatorLaw, CustomLaw, LawEvaluation,
                         LinearElasticLaw, McKibbenLaw, law_from_mapping)
+from .batch import BatchResult, batch_solve
 from .design import Actuator, Arm, Segment, arm_from_mapping, bundled_arm_path, load_arm
 from .errors import ConfigError, InputError
 from .loads import Cable, Friction, Loads, PointForce, loads_from_mapping
@@ -23,6 +25,7 @@ __all__ = [
     'McKibbenLaw', 'law_from_mapping', 'Actuator', 'Arm', 'Segment', 'arm_from_mapping',
     'bundled_arm_path', 'load_arm', 'ConfigError', 'InputError', 'Cable', 'Friction', 'Loads',
     'PointForce', 'loads_from_mapping', 'ArmState', 'Validity', 'DEFAULT_STEPS', 'DEFAULT_TOL', 'METHODS',
-    'pressure_vector', 'ramp', 'solve', 'solve_sequence',
+    'pressure_vector', 'ramp', 'solve', 'solve_sequence', 'BatchResult', 'batch_solve',
+    'analysis', 'kinematics', 'special_cases',
 ]
 __version__ = '0.1.0'

@@ -135,6 +135,11 @@ class Arm:
                                   'be resolved; put the line on the x axis and use planar: true',
                                   key=f'segments[{k}].actuators')
 
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop('_compiled', None)        # solver arrays: rebuilt on demand, not pickled
+        return state
+
     @property
     def length(self) -> float:
         """Total undeformed length [m]."""

@@ -1,0 +1,181 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Design analysis of Section 5: loaded workspaces, tip paths, load capacity along the reach.
+
+Loads called *opposing* pull perpendicular to the tip, against the bend (a follower load in
+the tip plate frame, -x for an arm bent toward +x); *assisting* loads pull with it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+from scipy.integrate import trapezoid
+from scipy.spatial import ConvexHull, Delaunay
+
+from .batch import batch_solve
+from .design import Arm
+from .errors import InputError
+from .loads import Loads
+from .statics import solve, solve_sequence
+
+__all__ = ['random_pressures', 'Workspace', 'workspace', 'region_area', 'pressure_tip_path',
+           'inextensible_tip', 'follower_load', 'capacity', 'ReachCapacity', 'reach_capacity']
+
+
+def random_pressures(arm: Arm, n: int, seed: int = 0, p_max: Optional[float] = None,
+                     mode: str = 'one_side') -> np.ndarray:
+    """(n, n_channels) random pressures [Pa] on [0, p_max].
+
+    ``mode='one_side'``: per segment one random channel gets a random pressure, the others
+    none (reaches the workspace edges); ``'all'``: every channel independently.
+    """
+    rng = np.random.default_rng(seed)
+    p_max = arm.law.p_max if p_max is None else p_max
+    if mode == 'all':
+        return rng.uniform(0.0, p_max, (n, len(arm.channels)))
+    if mode != 'one_side':
+        raise InputError(f"mode={mode!r}; allowed: ['one_side', 'all']")
+    out = np.zeros((n, len(arm.channels)))
+    for seg in arm.segments:
+        chans = sorted({arm.channels.index(a.channel) for a in seg.actuators})
+        pick = rng.choice(chans, n)
+        out[np.arange(n), pick] = rng.uniform(0.0, p_max, n)
+    return out
+
+
+def region_area(points: np.ndarray, alpha: float) -> tuple[float, np.ndarray]:
+    """Area [m^2] of the alpha shape of 2-D points (Delaunay triangles whose circumradius
+    is below ``alpha`` [m]) and its boundary edges (k, 2, 2)."""
+    pts = np.asarray(points, float)
+    tri = Delaunay(pts)
+    a, b, c = (pts[tri.simplices[:, i]] for i in range(3))
+    la, lb, lc = (np.linalg.norm(x - y, axis=1) for x, y in ((b, c), (a, c), (a, b)))
+    area = 0.5 * np.abs(np.cross(b - a, c - a))
+    with np.errstate(divide='ignore', invalid='ignore'):
+        circ = la * lb * lc / (4.0 * area)
+    keep = (area > 0) & (circ < alpha)
+    edges = {}
+    for s in tri.simplices[keep]:
+        for e in ((s[0], s[1]), (s[1], s[2]), (s[2], s[0])):
+            key = tuple(sorted(e))
+            edges[key] = edges.get(key, 0) + 1
+    boundary = np.array([[pts[i], pts[j]] for (i, j), k in edges.items() if k == 1])
+    return float(area[keep].sum()), boundary.reshape(-1, 2, 2)
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Tip positions [m] of random actuations, and the reachable region's size."""
+
+    tips: np.ndarray
+    converged: np.ndarray
+    hull_area: float        # m^2, convex hull of the tips in the bend plane
+    region_area: float      # m^2, alpha shape (the non-convex region)
+    boundary: np.ndarray    # (k, 2, 2) alpha-shape boundary edges, plane coordinates [m]
+
+
+def workspace(arm: Arm, n: int = 10000, seed: int = 0, loads: Optional[Loads] = None,
+              processes: Optional[int] = 1, alpha: Optional[float] = None, **kw) -> Workspace:
+    """Unloaded (or loaded) workspace by random pressures (Fig. 12: 10,000 sets)."""
+    res = batch_solve(arm, random_pressures(arm, n, seed), loads, processes=processes,
+                      warm=False, **kw)
+    tips = res.tip_positions[res.converged]
+    plane = tips[:, [0, 2]] if arm.planar else tips[:, :2]
+    hull = ConvexHull(plane).volume if len(plane) > 2 else 0.0
+    area, edges = region_area(plane, alpha or 0.05 * arm.length) if len(plane) > 3 else (0.0,
+                                                                                    None)
+    return Workspace(res.tip_positions, res.converged, float(hull), area, edges)
+
+
+def pressure_tip_path(arm: Arm, channel: str, n: int = 41, loads: Optional[Loads] = None,
+                      p_max: Optional[float] = None) -> list:
+    """States along a pressure sweep 0..p_max of one channel (warm-started, Fig. 11a/b)."""
+    p_max = arm.law.p_max if p_max is None else p_max
+    return solve_sequence(arm, [{channel: p} for p in np.linspace(0.0, p_max, n)], loads)
+
+
+def inextensible_tip(state) -> np.ndarray:
+    """Tip [m] of a planar shape rebuilt with its base curvature but no stretch (Fig. 11a)."""
+    s, k = state.s, state.base_curvature
+    th = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(s) * (k[1:] + k[:-1]))])
+    x = trapezoid(np.sin(th), s)
+    z = trapezoid(np.cos(th), s)
+    return np.array([x, 0.0, z])
+
+
+def follower_load(magnitude: float, opposing: bool = True, bend_sign: float = 1.0) -> Loads:
+    """A tip load perpendicular to the tip plate, against (or with) a bend toward ``bend_sign``
+    x (+1: the arm bends toward +x)."""
+    f = -magnitude * bend_sign if opposing else magnitude * bend_sign
+    return Loads(tip_force_local=(f, 0.0, 0.0))
+
+
+def capacity(arm: Arm, pressures, load_of, f_max: float = 20.0, n: int = 40,
+             tol: float = 1e-3) -> tuple[float, list]:
+    """Largest load magnitude [N] with an equilibrium, following the load from zero.
+
+    ``load_of(f) -> Loads``.  Steps of ``f_max / n`` find the first failure, then bisection
+    (warm-started from the last equilibrium) brackets the limit to ``tol`` [N].  Returns
+    (capacity, converged states along the ramp).
+    """
+    states, prev, lo = [], None, 0.0
+    hi = None
+    for f in np.linspace(0.0, f_max, n + 1):
+        st = solve(arm, pressures, load_of(f), start=prev, continuation=prev is None)
+        if not st.converged:
+            hi = f
+            break
+        states.append(st)
+        prev, lo = st, f
+    if hi is None:
+        return f_max, states
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        st = solve(arm, pressures, load_of(mid), start=prev, continuation=False)
+        if st.converged:
+            states.append(st)
+            prev, lo = st, mid
+        else:
+            hi = mid
+    return lo, states
+
+
+@dataclass(frozen=True)
+class ReachCapacity:
+    """Fig. 11d: opposing load held at each point of the tip path at full pressure.
+
+    ``s`` [m]: arc length along the tip path measured outward from its end nearest the
+    centerline (x = 0); ``load`` [N]: the load that holds the tip there (the most it can
+    resist at that point); ``tips`` the path; ``capacity`` the bracketed limit load.
+    """
+
+    s: np.ndarray
+    load: np.ndarray
+    tips: np.ndarray
+    capacity: float
+
+    def reach_for(self, load: float) -> float:
+        """Largest S [m] at which at least ``load`` [N] can be held (0 if nowhere)."""
+        ok = self.load >= load
+        return float(self.s[ok].max()) if ok.any() else 0.0
+
+
+def reach_capacity(arm: Arm, channel: str, p_max: Optional[float] = None, n: int = 60,
+                   f_max: float = 10.0) -> ReachCapacity:
+    """Opposing follower load ramped at ``p_max`` until equilibrium ends (bracketed)."""
+    p_max = arm.law.p_max if p_max is None else p_max
+    free = solve(arm, {channel: p_max})
+    sign = float(np.sign(free.tip_position[0]) or 1.0)
+    cap, _states = capacity(arm, {channel: p_max}, lambda f: follower_load(f, True, sign),
+                            f_max=f_max, n=n)
+    loads = np.linspace(0.0, cap, n)
+    seq = solve_sequence(arm, [{channel: p_max}] * n, [follower_load(f, True, sign)
+                                                        for f in loads])
+    ok = np.array([s.converged for s in seq])
+    tips = np.array([s.tip_position for s in seq])[ok]
+    loads = loads[ok]
+    seg = np.linalg.norm(np.diff(tips, axis=0), axis=1)
+    s_from_center = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
+    return ReachCapacity(s_from_center, loads, tips, cap)

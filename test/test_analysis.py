@@ -1,0 +1,111 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Design analysis (Section 5): batch solves, workspaces, load capacity along the reach.
+The paper's qualitative findings must come out of the model."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import softarm_model as sm
+from softarm_model import analysis as an
+from softarm_model.batch import batch_solve
+
+from conftest import ROOT
+
+WIDTHS = (20, 30, 40, 50, 60)
+
+
+@pytest.fixture(scope='module')
+def reach():
+    return {w: an.reach_capacity(sm.load_arm(f'planar_{w}mm'), 'right') for w in WIDTHS}
+
+
+def test_batch_equals_single_solves_in_and_out_of_process():
+    arm = sm.load_arm('planar_30mm')
+    p = np.column_stack([np.zeros(12), np.linspace(0, 100e3, 12)])
+    loads = sm.Loads(tip_force=(-0.3, 0, 0))
+    one = batch_solve(arm, p, loads, processes=1)
+    two = batch_solve(arm, p, loads, processes=2, chunks=3)
+    ref = np.array([sm.solve(arm, r, loads).tip_position for r in p])
+    assert one.converged.all() and two.converged.all()
+    assert np.allclose(one.tip_positions, ref, atol=1e-5)
+    assert np.allclose(two.tip_positions, one.tip_positions, atol=1e-5)
+    assert one.plate_poses.shape == (12, 7, 7)
+
+
+def test_batch_on_a_local_dask_cluster():
+    distributed = pytest.importorskip('distributed')
+    arm = sm.load_arm('planar_30mm')
+    p = np.column_stack([np.zeros(8), np.linspace(0, 80e3, 8)])
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        res = batch_solve(arm, p, backend='dask', client=client, chunks=2)
+    ref = batch_solve(arm, p)
+    assert np.allclose(res.tip_positions, ref.tip_positions, atol=1e-12)
+
+
+def test_capacity_grows_with_width_and_every_width_holds_half_a_newton(reach):
+    caps = [reach[w].capacity for w in WIDTHS]
+    assert all(a < b for a, b in zip(caps, caps[1:])), caps
+    assert min(caps) > 0.5
+
+
+def test_reach_for_a_given_load_narrows_with_width(reach):
+    r = {w: reach[w].reach_for(0.5) for w in WIDTHS}
+    assert r[20] > r[60]                               # the paper: 0.23 m vs 0.09 m
+    assert r[30] > r[40] > r[50] > r[60]
+
+
+def test_workspace_extremes_carry_the_least_load(reach):
+    for w, rc in reach.items():
+        far = np.argmax(rc.s)
+        assert rc.load[far] == pytest.approx(0.0)       # the unloaded edge holds nothing
+        assert np.all(np.diff(rc.load[np.argsort(rc.s)]) <= 1e-12), w
+
+
+def test_tapered_arm_reaches_more_and_holds_more_than_the_constant_arm():
+    res = {}
+    for name in ('four_segment_40mm', 'four_segment_tapered'):
+        arm = sm.load_arm(name)
+        ws = an.workspace(arm, n=2000, seed=1)
+        p = {c: 100e3 for c in arm.channels if c.endswith('right')}
+        cap, _ = an.capacity(arm, p, lambda f: an.follower_load(f, True, 1.0), f_max=5.0)
+        res[name] = (ws.region_area, cap)
+    assert res['four_segment_tapered'][0] > res['four_segment_40mm'][0]
+    assert res['four_segment_tapered'][1] > res['four_segment_40mm'][1]
+
+
+def test_unloaded_tip_path_shortens_with_stretch():
+    arm = sm.load_arm('planar_30mm')
+    path = an.pressure_tip_path(arm, 'right', n=11)
+    flat = an.inextensible_tip(path[-1])
+    assert np.linalg.norm(path[-1].tip_position) < np.linalg.norm(flat)   # compressive stretch
+
+
+def test_random_pressures_modes():
+    arm = sm.load_arm('four_segment_tapered')
+    p = an.random_pressures(arm, 100, seed=0)
+    per_seg = p.reshape(100, 4, 2)
+    assert np.all((per_seg > 0).sum(axis=2) <= 1) and p.max() <= 100e3
+    assert an.random_pressures(arm, 10, mode='all').shape == (10, 8)
+    with pytest.raises(sm.InputError):
+        an.random_pressures(arm, 10, mode='most')
+
+
+@pytest.mark.parametrize('cmd', [['workspace', '--n', '300', '--processes', '1'],
+                                 ['tip-paths', '--loads', '0.2'],
+                                 ['capacity', '--arms', 'planar_30mm', 'planar_60mm'],
+                                 ['compare', '--n', '300', '--loads', '0.2',
+                                  '--processes', '1']])
+def test_design_cli(tmp_path, cmd):
+    res = subprocess.run([sys.executable, '-m', 'softarm_model.cli_design', '--out',
+                          str(tmp_path), *cmd], cwd=ROOT, capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    data = json.loads((tmp_path / f'{cmd[0]}.json').read_text())
+    assert data
+    assert list(tmp_path.glob('*.png'))
