@@ -25,6 +25,29 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / 'bench' / 'out'
+ECHO = '''
+import sys, rclpy
+from rclpy.qos import qos_profile_sensor_data
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import FluidPressure
+rclpy.init()
+n = rclpy.create_node('softarm_echo')
+pub = n.create_publisher(PointStamped, 'tip', 10)
+def cb(m):
+    out = PointStamped()
+    out.header = m.header
+    out.point.x = m.fluid_pressure
+    pub.publish(out)
+for ch in sys.argv[1:]:
+    n.create_subscription(FluidPressure, 'pressure/' + ch, cb, qos_profile_sensor_data)
+n.create_publisher(PointStamped, 'tip_wrench_sink', 1)
+from geometry_msgs.msg import WrenchStamped
+n.create_subscription(WrenchStamped, 'tip_wrench', lambda m: None, 10)
+try:
+    rclpy.spin(n)
+except KeyboardInterrupt:
+    pass
+'''
 CASES = {
     'planar_30mm loaded': ('planar_30mm', [], (-0.67, 0.0, 0.0), 'right'),
     'spatial_40mm gravity': ('spatial_40mm', ['-p', 'gravity:=[0.0, 0.0, -9.81]'],
@@ -38,7 +61,7 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def run_case(name, rates, seconds):
+def run_case(name, rates, seconds, echo=False):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped, WrenchStamped
@@ -48,12 +71,20 @@ def run_case(name, rates, seconds):
     arm_name, extra, force, driven = CASES[name]
     arm = sm.load_arm(arm_name)
     exe = Path(sys.executable).parent / 'softarm_estimator'
-    node = subprocess.Popen([str(exe), '--ros-args', '-p', f'arm_config:={arm_name}', '-p',
-                             'load_timeout:=0.0', '-p', 'max_rate_hz:=2000.0', *extra],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    if echo:      # baseline: a bare rclpy node republishing the driven channel (no model)
+        node = subprocess.Popen([sys.executable, '-c', ECHO, driven],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        name = name + ' [echo baseline]'
+    else:
+        node = subprocess.Popen([str(exe), '--ros-args', '-p', f'arm_config:={arm_name}',
+                                 '-p', 'load_timeout:=0.0', '-p', 'max_rate_hz:=2000.0',
+                                 *extra], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx)
     cli = rclpy.create_node('softarm_bench_client', context=ctx)
+    ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    ex.add_node(cli)
+    spin = ex.spin_once
     got, diag = [], {}
     cli.create_subscription(PointStamped, 'tip', lambda m: got.append(
         (time.time_ns(), m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec)), 100)
@@ -63,9 +94,10 @@ def run_case(name, rates, seconds):
             for c in arm.channels]
     wpub = cli.create_publisher(WrenchStamped, 'tip_wrench', 10)
     end = time.monotonic() + 60
-    while (any(p.get_subscription_count() == 0 for p in pubs)
+    needed = [pubs[arm.channels.index(driven)]] if echo else pubs
+    while (any(p.get_subscription_count() == 0 for p in needed)
            or wpub.get_subscription_count() == 0) and time.monotonic() < end:
-        rclpy.spin_once(cli, timeout_sec=0.05)
+        spin(timeout_sec=0.05)
     w = WrenchStamped()
     w.header.frame_id = 'softarm_base'
     w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = force
@@ -74,7 +106,7 @@ def run_case(name, rates, seconds):
     results = []
     for rate in rates:
         for _warm in range(2):
-            rclpy.spin_once(cli, timeout_sec=0.2)
+            spin(timeout_sec=0.2)
         got.clear()
         d0 = int(diag.get('dropped_inputs', 0))
         cpu0, t0 = cpu_seconds(node.pid), time.monotonic()
@@ -82,7 +114,7 @@ def run_case(name, rates, seconds):
         while time.monotonic() - t0 < seconds:
             target = t0 + k * period
             while time.monotonic() < target:
-                rclpy.spin_once(cli, timeout_sec=max(0.0, target - time.monotonic()))
+                spin(timeout_sec=max(0.0, target - time.monotonic()))
             now = time.time_ns()
             p = 45e3 * (1 - math.cos(2 * math.pi * 0.5 * (k * period)))
             for i, pub in enumerate(pubs):
@@ -94,7 +126,7 @@ def run_case(name, rates, seconds):
         cpu = cpu_seconds(node.pid) - cpu0
         tail = time.monotonic() + 1.2
         while time.monotonic() < tail:
-            rclpy.spin_once(cli, timeout_sec=0.05)
+            spin(timeout_sec=0.05)
         lat = np.array([(r - s) / 1e6 for r, s in got])
         results.append(dict(case=name, rate_hz=rate, published=k, received=len(got),
                             received_hz=len(got) / elapsed,
@@ -108,6 +140,7 @@ def run_case(name, rates, seconds):
               f"{r['dropped_inputs']:5d} inputs, latency median {r['latency_median_ms']:.2f} "
               f"ms p99 {r['latency_p99_ms']:.2f} ms, node CPU {r['node_cpu_percent']:.0f} %, "
               f"solve median {r['solve_median_ms']} ms", flush=True)
+    ex.shutdown()
     cli.destroy_node()
     rclpy.shutdown(context=ctx)
     node.send_signal(2)
@@ -125,6 +158,7 @@ def main(argv=None):
     OUT.mkdir(parents=True, exist_ok=True)
     res = []
     for name in CASES:
+        res += run_case(name, args.rates, args.seconds, echo=True)
         res += run_case(name, args.rates, args.seconds)
     (OUT / 'node.json').write_text(json.dumps(res, indent=1))
     print(f'wrote {OUT / "node.json"}')

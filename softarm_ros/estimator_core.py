@@ -30,6 +30,7 @@ class Settings:
     pressure_resolution_pa: float = 200.0     # TruStability resolution (Section 4.1)
     pressure_tolerance_pa: float = 1000.0     # beyond [0, p_max] by more than this: rejected
     load_timeout_s: float = 1.0               # 0: a wrench never goes stale
+    channel_timeout_s: float = 0.1            # a silent channel no longer holds samples back
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,8 @@ class EstimatorCore:
         self.n = len(arm.channels)
         self._lock = threading.Lock()
         self._channel = np.full(self.n, np.nan)       # per-channel mode: latest values
+        self._fresh = np.zeros(self.n, bool)          # updated since the last sample
+        self._seen = np.full(self.n, -(2 ** 62))      # receive time per channel [ns]
         self._pending: Optional[Sample] = None
         self._wrench: Optional[tuple] = None          # (force, torque, follower, recv time)
         self._loads = scene
@@ -115,14 +118,23 @@ class EstimatorCore:
 
     def submit_channel(self, index: int, pressure: float, stamp_ns: int,
                        now_ns: int) -> Optional[str]:
-        """Update one channel [Pa]; queues a sample once every channel has been seen."""
+        """Update one channel [Pa].  A sample is queued once every channel has a fresh
+        reading since the last sample (one per sensor cycle, however many channels), or
+        when a channel has been silent for ``channel_timeout_s`` (its last value is used).
+        """
         if not np.isfinite(pressure):
             return self._bad(f'non-finite pressure on channel {self.arm.channels[index]!r}')
         with self._lock:
             self._channel[index] = pressure
+            self._fresh[index] = True
+            self._seen[index] = now_ns
             vec = self._channel.copy()
-        if np.any(np.isnan(vec)):
-            return None                                  # still waiting for a channel
+            stale = now_ns - self._seen.min() > self.settings.channel_timeout_s * 1e9
+            ready = bool(self._fresh.all()) or (stale and not np.any(np.isnan(vec)))
+            if ready:
+                self._fresh[:] = False
+        if not ready:
+            return None                     # waiting for the other channels of this cycle
         return self.submit_pressures(vec, stamp_ns, now_ns)
 
     def submit_wrench(self, force, torque, follower: bool, now_ns: int) -> Optional[str]:

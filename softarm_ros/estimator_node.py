@@ -231,6 +231,9 @@ class EstimatorNode(Node):
 
 def main(args=None):
     """Entry point of ``softarm_estimator`` (``ros2 run softarm_ros softarm_estimator``)."""
+    # The solver thread must get the GIL promptly after a callback queues an input: the
+    # default 5 ms switch interval showed up as ~2 ms median latency.
+    sys.setswitchinterval(2e-4)
     rclpy.init(args=args)
     node = None
     try:

@@ -87,3 +87,25 @@ def test_parameter_file_uses_the_declared_names():
         assert check(s.name, s.default) is None, s.name
     assert 'allowed' in check('input_mode', 'both')
     assert 'outside' in check('max_rate_hz', -1.0)
+
+
+def test_per_channel_inputs_make_one_sample_per_sensor_cycle():
+    core = EstimatorCore(ARM, sm.Loads())
+    for k in range(3):
+        t = k * 10_000_000
+        assert core.submit_channel(0, 0.0, t, t) is None
+        assert not core.has_pending()                     # waiting for channel 'right'
+        core.submit_channel(1, 10e3 * (k + 1), t, t)
+        assert core.solve_next().sample.pressures[1] == 10e3 * (k + 1)
+    assert core.stats.dropped == 0
+
+
+def test_a_silent_channel_stops_holding_samples_back():
+    core = EstimatorCore(ARM, sm.Loads(), Settings(channel_timeout_s=0.1))
+    core.submit_channel(0, 0.0, 0, 0)
+    core.submit_channel(1, 20e3, 0, 0)
+    core.solve_next()
+    core.submit_channel(1, 30e3, 1, int(0.05 * S))
+    assert not core.has_pending()
+    core.submit_channel(1, 40e3, 2, int(0.2 * S))        # channel 'left' silent for 0.2 s
+    assert core.solve_next().sample.pressures.tolist() == [0.0, 40e3]
