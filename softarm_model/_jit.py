@@ -17,7 +17,7 @@ __all__ = ['njit', 'JIT_ENABLED']
 # functions it calls in other modules: a change to _kernels.py would leave a stale
 # solve_packed in _newton's cache.  All kernel files are therefore hashed together and
 # their cache entries dropped when any of them changes.
-_KERNEL_FILES = ('_law_kernels.py', '_kernels.py', '_newton.py')
+_KERNEL_FILES = ('_jit.py', '_law_kernels.py', '_kernels.py', '_newton.py')
 
 JIT_ENABLED = False
 if os.environ.get('SOFTARM_NO_JIT', '') not in ('1', 'true', 'yes'):
