@@ -16,6 +16,7 @@ setup(
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/config/arms', glob('config/arms/*.yaml')),
     ],
+    package_data={'softarm_model': ['arms/*.yaml']},   # arms/ links to config/arms
     python_requires='>=3.10',
     install_requires=['numpy>=1.24', 'scipy>=1.10', 'pyyaml>=6'],
     extras_require={
@@ -24,7 +25,7 @@ setup(
                 'ros-jazzy-rmw-fastrtps-cpp', 'rosbags>=0.10', 'mcap>=1.1',
                 'mcap-ros2-support>=0.5'],
         'plot': ['matplotlib>=3.7', 'tqdm>=4'],
-        'test': ['pytest>=7', 'hypothesis>=6', 'colcon-common-extensions'],
+        'test': ['pytest>=7', 'hypothesis>=6', 'colcon-common-extensions', 'wheel'],
         'dask': ['dask>=2024', 'distributed>=2024'],
     },
     zip_safe=True,

@@ -179,7 +179,7 @@ def bundled_arm_path(name: str) -> Path:
         'AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
     if len(here.parents) > 4:              # <prefix>/lib/pythonX.Y/site-packages/softarm_model
         prefixes.insert(0, here.parents[3])
-    candidates = [here.parent / 'config' / 'arms'] + [p / share for p in prefixes]
+    candidates = [here / 'arms', here.parent / 'config' / 'arms'] + [p / share for p in prefixes]
     for folder in candidates:
         path = folder / f'{name}.yaml'
         if path.is_file():

@@ -139,3 +139,43 @@ def test_readme_example_runs():
                      sm.Loads(tip_force=(-0.67, 0.0, 0.0), gravity=(0.0, 0.0, -9.81)))
     assert state.tip_position.shape == (3,) and state.plate_positions.shape == (7, 3)
     assert state.plate_poses.shape == (7, 7) and state.converged
+
+
+def test_plain_install_without_extras_gives_a_working_model(tmp_path):
+    """`pip install .` (no extras): the installed package solves with numpy/scipy only."""
+    target = tmp_path / 'site'
+    subprocess.run([sys.executable, '-m', 'pip', 'install', '--quiet', '--no-deps',
+                    '--no-build-isolation', '--target', str(target), str(ROOT)], check=True,
+                    capture_output=True, timeout=300)
+    code = ('import sys; sys.modules["numba"] = None; sys.path.insert(0, sys.argv[1]);'
+            'import softarm_model as sm; assert sm.__file__.startswith(sys.argv[1]);'
+            'assert not sm._jit.JIT_ENABLED;'
+            's = sm.solve(sm.load_arm("planar_30mm"), {"right": 5e4},'
+            '             sm.Loads(tip_force=(-0.2, 0, 0)), steps=6);'
+            'print(s.converged, [m for m, v in sys.modules.items() if v is not None and'
+            '      m.split(".")[0] in ("numba", "rclpy", "rosbags", "mcap")])')
+    out = subprocess.run([sys.executable, '-c', code, str(target)], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[0] == 'True' and out.stdout.strip().endswith('[]')
+
+
+def test_custom_law_runs_in_the_solver_and_matches_the_builtin_twin():
+    code = '''
+import dataclasses, json, softarm_model as sm
+def kern(c, e, p):
+    return c[0] * (e - c[1] * p), c[0], -c[0] * c[1], 6
+arm = sm.load_arm("planar_30mm")
+custom = dataclasses.replace(arm, law=sm.CustomLaw(kern, [400.0, -2e-6]))
+twin = dataclasses.replace(arm, law=sm.LinearElasticLaw(400.0, -2e-6))
+loads = sm.Loads(tip_force=(-0.3, 0, 0))
+a = sm.solve(custom, {"right": 5e4}, loads, steps=6)
+b = sm.solve(twin, {"right": 5e4}, loads, steps=6)
+print(json.dumps([a.converged, a.tip_position.tolist(), b.tip_position.tolist()]))
+'''
+    env = dict(os.environ, SOFTARM_NO_JIT='1')       # the custom path compiles otherwise
+    out = subprocess.run([sys.executable, '-c', code], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    ok, a, b = json.loads(out.stdout)
+    assert ok and np.allclose(a, b, atol=1e-12)
