@@ -22,6 +22,9 @@ run: $(STAMP)
 test: $(STAMP)
 	.ci/isolated $(PY) -m pytest -q
 
+lint: $(STAMP)
+	$(VENV)/bin/ruff check --line-length 99 --select E,F,W --ignore E741 softarm_model softarm_ros bench test
+
 bench: $(STAMP)
 	$(PY) bench/bench_solver.py
 

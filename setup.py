@@ -25,7 +25,7 @@ setup(
                 'ros-jazzy-rmw-fastrtps-cpp', 'rosbags>=0.10', 'mcap>=1.1',
                 'mcap-ros2-support>=0.5'],
         'plot': ['matplotlib>=3.7', 'tqdm>=4'],
-        'test': ['pytest>=7', 'hypothesis>=6', 'colcon-common-extensions', 'wheel'],
+        'test': ['pytest>=7', 'hypothesis>=6', 'colcon-common-extensions', 'wheel', 'ruff'],
         'dask': ['dask>=2024', 'distributed>=2024'],
     },
     zip_safe=True,

@@ -84,7 +84,7 @@ def bench_scene(name, quick):
     if auto not in methods:
         methods.remove('closed_form')
     steps_list = [6, 12, 18, 24, 48] if not quick else [6, 18, 48]
-    tols = [1e-4, 1e-6, 1e-9]
+    tols = sorted({1e-4, 1e-6, sm.DEFAULT_TOL, 1e-10}, reverse=True)
     rows = []
     for method in methods:
         for steps in steps_list:

@@ -5,7 +5,6 @@
 from pathlib import Path
 
 import matplotlib
-import numpy as np
 
 import softarm_model as sm
 

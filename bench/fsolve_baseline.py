@@ -3,7 +3,8 @@
 """The paper's approach as a baseline: the discretized equilibrium equations (Eqs. 13-15 at
 every node, shape by Eq. 2 with the trapezoid rule, loads evaluated on that shape) handed
 to ``scipy.optimize.fsolve`` with its finite-difference Jacobian, started cold from the
-unloaded constant-curvature shape at the same pressures (as our solver's cold start).  Planar arms of any segment count and single-segment spatial arms; fixed
+unloaded constant-curvature shape at the same pressures (as our solver's cold start).
+Planar arms of any segment count and single-segment spatial arms; fixed
 tip forces, tip moments, gravity, plate masses and cables.
 """
 from __future__ import annotations
@@ -19,7 +20,7 @@ class FsolveBaseline:
 
     def __init__(self, arm: sm.Arm, n: int):
         self.arm, self.law = arm, arm.law
-        s, seg, a_off = [0.0], [0], []
+        s, seg = [0.0], [0]
         base = 0.0
         for k, segm in enumerate(arm.segments):
             pts = base + np.linspace(0.0, segm.length, n + 1)[1:]

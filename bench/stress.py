@@ -222,7 +222,8 @@ def main(argv=None):
           f"{dict(reasons)}")
     print(f"by family: {by_kind}")
     print(f"converged in domain {summary['converged_in_domain']}, out of domain "
-          f"{summary['converged_out_of_domain']}; max residual {summary['max_residual_converged']:.2e} N")
+          f"{summary['converged_out_of_domain']}; max residual "
+          f"{summary['max_residual_converged']:.2e} N")
     print(f"time per solve: median {summary['median_time_ms']:.2f} ms, p99 "
           f"{summary['p99_time_ms']:.1f} ms, worst {summary['worst_time_ms']:.0f} ms (seed "
           f"{summary['worst_seed']}), max evaluations {summary['max_evaluations']}")

@@ -18,13 +18,15 @@ from .design import Actuator, Arm, Segment, arm_from_mapping, bundled_arm_path, 
 from .errors import ConfigError, InputError
 from .loads import Cable, Friction, Loads, PointForce, loads_from_mapping
 from .result import ArmState, Validity
-from .statics import DEFAULT_STEPS, DEFAULT_TOL, METHODS, pressure_vector, ramp, solve, solve_sequence
+from .statics import (DEFAULT_STEPS, DEFAULT_TOL, METHODS, pressure_vector, ramp, solve,
+                      solve_sequence)
 
 __all__ = [
     'REGION_NAMES', 'ActuatorLaw', 'CustomLaw', 'LawEvaluation', 'LinearElasticLaw',
     'McKibbenLaw', 'law_from_mapping', 'Actuator', 'Arm', 'Segment', 'arm_from_mapping',
     'bundled_arm_path', 'load_arm', 'ConfigError', 'InputError', 'Cable', 'Friction', 'Loads',
-    'PointForce', 'loads_from_mapping', 'ArmState', 'Validity', 'DEFAULT_STEPS', 'DEFAULT_TOL', 'METHODS',
+    'PointForce', 'loads_from_mapping', 'ArmState', 'Validity', 'DEFAULT_STEPS', 'DEFAULT_TOL',
+    'METHODS',
     'pressure_vector', 'ramp', 'solve', 'solve_sequence', 'BatchResult', 'batch_solve',
     'analysis', 'kinematics', 'special_cases',
 ]

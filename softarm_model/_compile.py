@@ -213,6 +213,7 @@ def _compile_loads(ca: CompiledArm, loads: Loads) -> CompiledLoads:
     LI = np.array([n_f, len(cab_t)], np.int64)
     LF = np.concatenate([fa.ravel(), fm.ravel(), fb.ravel(), qm, qm_loc, f_loc, cab_t,
                          cab_a.ravel()])
-    return CompiledLoads(LI=LI, LF=LF, fa=fa, fm=fm, fb=fb, qm=qm, qm_loc=qm_loc, f_loc=f_loc, cab_t=cab_t,
+    return CompiledLoads(LI=LI, LF=LF, fa=fa, fm=fm, fb=fb, qm=qm, qm_loc=qm_loc, f_loc=f_loc,
+                         cab_t=cab_t,
                          cab_a=cab_a, n_f=n_f, point_forces=pf, gravity=g,
                          dropped=dropped)

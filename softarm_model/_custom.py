@@ -29,7 +29,7 @@ def _compile(func, ns):
 
 
 def solve_packed_for(kernel):
-    """Return a ``solve_packed`` whose law is ``kernel(c, strain, p_pa) -> (F, dF/de, dF/dP, r)``."""
+    """A ``solve_packed`` whose law is ``kernel(c, strain, p_pa) -> (F, dF/de, dF/dP, r)``."""
     hit = _CACHE.get(kernel)
     if hit is not None:
         return hit

@@ -13,7 +13,7 @@ import numpy as np
 from ._jit import njit
 from ._kernels import (ST_LOCAL_FAIL, ST_OK, _record, _rot_bend, _section_frame, integrate,
                        section_solve)
-from ._law_kernels import free_contraction_strain, law_eval
+from ._law_kernels import free_contraction_strain
 
 SH_CONVERGED = 0
 SH_LOCAL_FAIL = 1       # no section equilibrium at the starting guess
@@ -161,7 +161,8 @@ def constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, 
         a0, a1, amax = seg_a[k], seg_a[k + 1], amaxs[k]
         j0, j1 = seg_st[k], seg_st[k + 1]
         n_v = 3 if spatial else 2
-        lam, k1, k2, ok, _it, _a, _b, _c = section_solve(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax,
+        lam, k1, k2, ok, _it, _a, _b, _c = section_solve(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw,
+                                                         amax,
                                              n_v, 0.0, 0.0, 0.0, guess[k, 0], guess[k, 1],
                                              guess[k, 2] if spatial else 0.0)
         if not ok:

@@ -10,7 +10,7 @@ class InputError(ValueError):
 
 
 class ConfigError(InputError):
-    """A configuration file or mapping is invalid; the message names file, key and allowed values."""
+    """A configuration file or mapping is invalid; the message names file, key and allowed."""
 
     def __init__(self, message: str, *, source: str = '<mapping>', key: str = ''):
         where = f'{source}: {key}: ' if key else f'{source}: '

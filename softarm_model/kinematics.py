@@ -70,6 +70,6 @@ def neutral_axis_from_base_curve(stretch, s_curvature):
 
 
 def bend_direction(theta_b, s_curvature):
-    """Bend direction [rad] in (-pi, pi]: theta_b, flipped by pi where the curvature is negative."""
+    """Bend direction [rad] in (-pi, pi]: theta_b, turned by pi where the curvature is < 0."""
     tb = np.asarray(theta_b, float) + np.where(np.asarray(s_curvature) < 0.0, np.pi, 0.0)
     return np.angle(np.exp(1j * tb))

@@ -42,7 +42,8 @@ class ArmState:
     ``s_curvature`` kappa_s = d theta / ds [1/m] (Eq. 1), ``internal_moment`` (n, 3) [N m] of
     the distal loads, ``axial_force`` [N]; per node and actuator ``strains``, ``forces`` [N]
     and ``regions`` (codes, see :data:`REGION_NAMES`; NaN / -1 off the node's segment).
-    Per segment ``bend_angle`` theta_b [rad] and ``segment_nodes`` (its base node).  Solver diagnostics: ``converged``,
+    Per segment ``bend_angle`` theta_b [rad] and ``segment_nodes`` (its base node).
+    Solver diagnostics: ``converged``,
     ``failure`` (None or a reason), ``residual`` (scaled, N), ``iterations``,
     ``evaluations`` (integrations of the arm), ``method`` (the path that computed it) and
     ``warnings``.

@@ -167,7 +167,8 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
         raise InputError(f'loads must be a Loads, got {type(loads).__name__}')
     if method not in METHODS:
         raise InputError(f'method={method!r}; allowed: {list(METHODS)}')
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= 100000:
+    if (isinstance(steps, bool) or not isinstance(steps, (int, np.integer))
+            or not 1 <= steps <= 100000):
         raise InputError(f'steps must be an integer in [1, 100000], got {steps!r}')
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
         raise InputError(f'tol must be a finite number > 0 N, got {tol!r}')
@@ -177,7 +178,8 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
     out = _buffers(ca)
     unloaded = loads.is_unloaded(arm.mass)
     if method == 'auto':
-        method = ('closed_form' if ca.minimal else 'constant_curvature') if unloaded else 'shooting'
+        method = 'shooting' if not unloaded else (
+            'closed_form' if ca.minimal else 'constant_curvature')
     if method in ('closed_form', 'constant_curvature'):
         if not unloaded:
             raise InputError(f'method={method!r} needs an unloaded arm; these loads act: {loads}')

@@ -92,7 +92,8 @@ def main(argv=None) -> int:
     topic = f'/pressure/{arm.channels[0]}'
     while mon.count_subscribers(topic) == 0 and time.monotonic() < ready:
         rclpy.spin_once(mon, timeout_sec=0.1)
-    player = subprocess.Popen(_exe('softarm-play', 'softarm_ros.player') + [str(bag), '--rate', str(args.rate)])
+    player = subprocess.Popen(_exe('softarm-play', 'softarm_ros.player')
+                              + [str(bag), '--rate', str(args.rate)])
     t_last = time.monotonic()
     try:
         while player.poll() is None:

@@ -1,7 +1,6 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
 """The estimator logic without a ROS graph: queueing, reuse, stale loads, statistics."""
-from pathlib import Path
 
 import numpy as np
 import yaml

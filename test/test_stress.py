@@ -3,7 +3,6 @@
 """A fast seeded subset of bench/stress.py: every solve ends converged or typed."""
 import sys
 
-import numpy as np
 
 from conftest import ROOT
 
