@@ -181,3 +181,24 @@ def test_invalid_parameter_fails_fast():
     rc = node.proc.wait(timeout=60)
     out = node.proc.stdout.read()
     assert rc == 2 and "allowed: ['per_channel', 'array']" in out
+
+
+def test_runtime_parameters_are_checked_by_the_callback(array_node):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    _node, client, _pub, _w = array_node
+    params = AsyncParameterClient(client.node, 'softarm_estimator')
+    assert params.wait_for_services(timeout_sec=10.0)
+
+    def set_(name, value):
+        fut = params.set_parameters([Parameter(name, value=value)])
+        assert client.wait_for(fut.done, 10)
+        return fut.result().results[0]
+    bad = set_('max_rate_hz', -5.0)                      # the descriptor's range
+    assert not bad.successful and 'out' in bad.reason
+    zero = set_('friction_direction', [0.0, 0.0, 0.0])   # the node's own callback
+    assert not zero.successful and 'non-zero' in zero.reason
+    ro = set_('input_mode', 'per_channel')
+    assert not ro.successful and ('read-only' in ro.reason or 'read only' in ro.reason)
+    assert set_('tolerance', 1e-7).successful
+    assert set_('tolerance', 1e-8).successful
