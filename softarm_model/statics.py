@@ -255,7 +255,7 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
     pos, rot, lam, kap, nax, bpr, mom, thb, strain, force, region, stats = _views(ca, out)
     law = ca.arm.law
     warnings = [note] if note else []
-    validity = Validity()
+    validity = Validity(in_domain=False)          # nothing to trust without an equilibrium
     if converged:
         lo, hi = law.strain_domain
         n_out = int(stats[2])

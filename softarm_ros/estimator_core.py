@@ -102,7 +102,8 @@ class EstimatorCore:
                           f' + {tol:.0f} Pa')
         return np.maximum(p, 0.0), None
 
-    def _bad(self, why: str) -> str:
+    def report_bad(self, why: str) -> str:
+        """Count a rejected input (also used by the node for checks it makes itself)."""
         with self._lock:
             self.stats.bad_inputs += 1
             self.stats.last_problem = why
@@ -112,7 +113,7 @@ class EstimatorCore:
         """Queue a full pressure vector [Pa]; returns a reason if it was rejected."""
         p, why = self._check(np.asarray(pressures, float).reshape(-1))
         if why:
-            return self._bad(why)
+            return self.report_bad(why)
         self._queue(p, stamp_ns, now_ns)
         return None
 
@@ -123,7 +124,7 @@ class EstimatorCore:
         when a channel has been silent for ``channel_timeout_s`` (its last value is used).
         """
         if not np.isfinite(pressure):
-            return self._bad(f'non-finite pressure on channel {self.arm.channels[index]!r}')
+            return self.report_bad(f'non-finite pressure on channel {self.arm.channels[index]!r}')
         with self._lock:
             self._channel[index] = pressure
             self._fresh[index] = True
@@ -141,7 +142,7 @@ class EstimatorCore:
         """Set the measured tip wrench (base frame, or tip frame when ``follower``)."""
         f, t = np.asarray(force, float), np.asarray(torque, float)
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(t))):
-            return self._bad(f'non-finite wrench {f.tolist()} N, {t.tolist()} N m')
+            return self.report_bad(f'non-finite wrench {f.tolist()} N, {t.tolist()} N m')
         with self._lock:
             self._wrench = (tuple(f), tuple(t), follower, now_ns)
             self._loads = self._compose(self._wrench)
@@ -206,7 +207,7 @@ class EstimatorCore:
             state = sm.solve(self.arm, sample.pressures, sample.loads, start=self._prev,
                              steps=self.settings.steps, tol=self.settings.tolerance)
         except sm.InputError as err:                     # e.g. a point force off the arm
-            return Outcome(sample, None, problem=self._bad(str(err)))
+            return Outcome(sample, None, problem=self.report_bad(str(err)))
         dt = time.perf_counter() - t0
         self.stats.solves += 1
         self.stats.times.append(dt)

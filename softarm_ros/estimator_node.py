@@ -143,7 +143,7 @@ class EstimatorNode(Node):
     def _on_wrench(self, msg):
         frame = msg.header.frame_id
         if frame not in (self.frame, self._p('tip_frame'), ''):
-            why = self.core._bad(f'unknown wrench frame {frame!r}; use {self.frame!r} or '
+            why = self.core.report_bad(f'unknown wrench frame {frame!r}; use {self.frame!r} or '
                                  f'{self._p("tip_frame")!r}')
             self.get_logger().warn(why, throttle_duration_sec=2.0)
             return
