@@ -11,7 +11,8 @@ import types
 from . import _jit, _kernels, _law_kernels, _newton
 
 _KERNELS = ('_section_residual', '_solve3', 'section_solve', '_rot_bend', '_section_frame',
-            '_stage', '_record', 'integrate', '_residual', '_run', '_norm', '_fd_jacobian',
+            '_stage', '_record', 'actuator_pass',
+            'integrate', '_residual', '_run', '_norm', '_fd_jacobian',
             'shoot', 'constant_curvature', '_stats', 'solve_packed')
 _CACHE = {}
 

@@ -197,9 +197,9 @@ def _stage(law_id, lc, lo, hi, a0, a1, an, ay, p, w, amax, rkb, th, m0, m1, m2,
 
 
 @njit
-def _record(j, law_id, lc, f0, f1, fx, fy, fp, rkb, cb, sb, pk, th, xp, zp, lam, kap,
-            m0, m1, m2, nax, pos, rot, lam_o, kap_o, mom, nax_o, strain, force, region, bpr):
-    """Store node ``j``: pose, section state and every actuator's strain, force, region."""
+def _record(j, rkb, cb, sb, pk, th, xp, zp, lam, kap, m0, m1, m2, nax, pos, rot, lam_o, kap_o,
+            mom, nax_o):
+    """Store node ``j``: pose and section state (actuators follow in ``actuator_pass``)."""
     for i in range(3):
         pos[j, i] = pk[i] + rkb[i, 0] * xp + rkb[i, 2] * zp
     _section_frame(rkb, cb, sb, th, rot[j])
@@ -207,16 +207,29 @@ def _record(j, law_id, lc, f0, f1, fx, fy, fp, rkb, cb, sb, pk, th, xp, zp, lam,
     kap_o[j] = kap
     mom[j, 0], mom[j, 1], mom[j, 2] = m0, m1, m2
     nax_o[j] = nax
-    # Out-of-plane moment balance (Eq. 15 along s): sum F a_b - M . e_n.
-    c, s = math.cos(th), math.sin(th)
-    resid = -(m0 * (rkb[0, 0] * c - rkb[0, 2] * s) + m1 * (rkb[1, 0] * c - rkb[1, 2] * s)
-              + m2 * (rkb[2, 0] * c - rkb[2, 2] * s))
-    for i in range(f0, f1):
-        e = lam - 1.0 - (fx[i] * cb + fy[i] * sb) * kap
-        f, _d, _dp, reg = law_eval(law_id, lc, e, fp[i])
-        strain[j, i], force[j, i], region[j, i] = e, f, reg
-        resid += f * (-fx[i] * sb + fy[i] * cb)
-    bpr[j] = resid
+
+
+@njit
+def actuator_pass(law_id, lc, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, mom, strain,
+                  force, region, bpr):
+    """Every actuator's strain, force and region per node, and the Eq. 15 residual along s
+    (sum F a_b - M . e_n) that the single-bend-plane assumption neglects.  Run once on the
+    final shape, not in every shooting evaluation."""
+    n_seg = len(seg_st) - 1
+    for k in range(n_seg):
+        cb, sb = math.cos(thb[k]), math.sin(thb[k])
+        last = seg_st[k + 1] + 1 if k == n_seg - 1 else seg_st[k + 1]
+        for j in range(seg_st[k], last):
+            lam, kap = lam_o[j], kap_o[j]
+            resid = 0.0
+            for i in range(3):
+                resid -= mom[j, i] * (rot[j, i, 0] * cb + rot[j, i, 1] * sb)
+            for i in range(seg_f[k], seg_f[k + 1]):
+                e = lam - 1.0 - (fx[i] * cb + fy[i] * sb) * kap
+                f, _d, _dp, reg = law_eval(law_id, lc, e, fp[i])
+                strain[j, i], force[j, i], region[j, i] = e, f, reg
+                resid += f * (-fx[i] * sb + fy[i] * cb)
+            bpr[j] = resid
 
 
 @njit
@@ -279,9 +292,8 @@ def integrate(u, n_m, n_f, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_
                 fs0, fs1, fs2, pv)
             if not ok:
                 return ST_LOCAL_FAIL, j
-            _record(j, law_id, lc, seg_f[k], seg_f[k + 1], fx, fy, fp, rkb, cb, sb, pk, th, xp,
-                    zp, pv[0], pv[1], m0, m1, m2, nax, pos, rot, lam_o, kap_o, mom, nax_o, strain,
-                    force, region, bpr)
+            _record(j, rkb, cb, sb, pk, th, xp, zp, pv[0], pv[1], m0, m1, m2, nax, pos, rot,
+                    lam_o, kap_o, mom, nax_o)
             fs0 = alpha * fm[j, 0] + fv0
             fs1 = alpha * fm[j, 1] + fv1
             fs2 = alpha * fm[j, 2] + fv2
@@ -322,9 +334,8 @@ def integrate(u, n_m, n_f, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_
                 fs0, fs1, fs2, pv)
             if not ok:
                 return ST_LOCAL_FAIL, jt
-            _record(jt, law_id, lc, seg_f[k], seg_f[k + 1], fx, fy, fp, rkb, cb, sb, pk, th,
-                    xp, zp, pv[0], pv[1], m0, m1, m2, nax, pos, rot, lam_o, kap_o, mom, nax_o,
-                    strain, force, region, bpr)
+            _record(jt, rkb, cb, sb, pk, th, xp, zp, pv[0], pv[1], m0, m1, m2, nax, pos, rot,
+                    lam_o, kap_o, mom, nax_o)
         # Next segment's base frame and origin.
         tmp = np.empty((3, 3))
         _section_frame(rkb, cb, sb, th, tmp)

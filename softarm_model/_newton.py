@@ -11,8 +11,8 @@ import math
 import numpy as np
 
 from ._jit import njit
-from ._kernels import (ST_LOCAL_FAIL, ST_OK, _record, _rot_bend, _section_frame, integrate,
-                       section_solve)
+from ._kernels import (ST_LOCAL_FAIL, ST_OK, _record, _rot_bend, _section_frame,
+                       actuator_pass, integrate, section_solve)
 from ._law_kernels import free_contraction_strain
 
 SH_CONVERGED = 0
@@ -190,9 +190,8 @@ def constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, 
                     pk[i] += rkb[i, 0] * xp + rkb[i, 2] * zp
                 rk = frame
                 break
-            _record(j, law_id, lc, seg_f[k], seg_f[k + 1], fx, fy, fp, rkb, cb, sb, pk, th, xp,
-                    zp, lam, kap, 0.0, 0.0, 0.0, 0.0, pos, rot, lam_o, kap_o, mom, nax_o,
-                    strain, force, region, bpr)
+            _record(j, rkb, cb, sb, pk, th, xp, zp, lam, kap, 0.0, 0.0, 0.0, 0.0, pos, rot,
+                    lam_o, kap_o, mom, nax_o)
             if j < j1:
                 s += h[j]
     return ST_OK, -1
@@ -311,6 +310,8 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
         st, node = constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st,
                                       h, spatial, an, seg_f, fx, fy, fp, pos, rot, lam_o,
                                       kap_o, mom, nax_o, thb, strain, force, region, bpr, guess)
+        actuator_pass(law_id, lc, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, mom, strain,
+                      force, region, bpr)
         _stats(strain, dom_lo, dom_hi, bpr, stats)
         return (SH_CONVERGED if st == ST_OK else SH_LOCAL_FAIL), 0, 1, 0.0, node
     n_f, n_cab = LI[0], LI[1]
@@ -329,5 +330,7 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
          alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, an, seg_f, fx, fy, fp)
     O = (pos, rot, lam_o, kap_o, mom, nax_o, thb, strain, force, region, bpr)
     res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O)
+    actuator_pass(law_id, lc, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, mom, strain,
+                  force, region, bpr)
     _stats(strain, dom_lo, dom_hi, bpr, stats)
     return res

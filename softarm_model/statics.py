@@ -252,6 +252,7 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         where = f' at s = {ca.s[min(node, len(ca.s) - 1)]:.4f} m' if node >= 0 else ''
         failure = reason + where
         out[0][:] = np.nan
+        out[1][:] = -1
     pos, rot, lam, kap, nax, bpr, mom, thb, strain, force, region, stats = _views(ca, out)
     law = ca.arm.law
     warnings = [note] if note else []
