@@ -25,23 +25,33 @@ __all__ = ['random_pressures', 'Workspace', 'workspace', 'region_area', 'pressur
 
 
 def random_pressures(arm: Arm, n: int, seed: int = 0, p_max: Optional[float] = None,
-                     mode: str = 'one_side') -> np.ndarray:
+                     mode: str = 'auto') -> np.ndarray:
     """(n, n_channels) random pressures [Pa] on [0, p_max].
 
     ``mode='one_side'``: per segment one random channel gets a random pressure, the others
-    none (reaches the workspace edges); ``'all'``: every channel independently.
+    none (reaches the planar workspace edges); ``'adjacent_pair'``: per segment two
+    neighbouring channels (in actuator order) get random pressures, which sweeps every bend
+    direction of a spatial ring; ``'all'``: every channel independently; ``'auto'``:
+    ``one_side`` for planar arms, ``adjacent_pair`` for spatial ones.
     """
     rng = np.random.default_rng(seed)
     p_max = arm.law.p_max if p_max is None else p_max
+    if mode == 'auto':
+        mode = 'one_side' if arm.planar else 'adjacent_pair'
     if mode == 'all':
         return rng.uniform(0.0, p_max, (n, len(arm.channels)))
-    if mode != 'one_side':
-        raise InputError(f"mode={mode!r}; allowed: ['one_side', 'all']")
+    if mode not in ('one_side', 'adjacent_pair'):
+        raise InputError(f"mode={mode!r}; allowed: ['auto', 'one_side', 'adjacent_pair', "
+                         "'all']")
     out = np.zeros((n, len(arm.channels)))
+    rows = np.arange(n)
     for seg in arm.segments:
-        chans = sorted({arm.channels.index(a.channel) for a in seg.actuators})
-        pick = rng.choice(chans, n)
-        out[np.arange(n), pick] = rng.uniform(0.0, p_max, n)
+        chans = list(dict.fromkeys(arm.channels.index(a.channel) for a in seg.actuators))
+        pick = rng.integers(0, len(chans), n)
+        out[rows, np.asarray(chans)[pick]] = rng.uniform(0.0, p_max, n)
+        if mode == 'adjacent_pair':
+            nxt = np.asarray(chans)[(pick + 1) % len(chans)]
+            out[rows, nxt] = rng.uniform(0.0, p_max, n)
     return out
 
 

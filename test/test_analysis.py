@@ -79,6 +79,14 @@ def test_tapered_arm_reaches_more_and_holds_more_than_the_constant_arm():
     assert res['four_segment_tapered'][1] > res['four_segment_40mm'][1]
 
 
+def test_spatial_workspace_covers_every_direction():
+    arm = sm.load_arm('spatial_40mm')
+    ws = an.workspace(arm, n=600, seed=2, loads=sm.Loads(gravity=(0, 0, -9.81)))
+    ang = np.degrees(np.arctan2(ws.tips[:, 1], ws.tips[:, 0]))
+    assert ws.converged.all() and np.histogram(ang, bins=12, range=(-180, 180))[0].min() > 0
+    assert ws.region_area > 0.01
+
+
 def test_unloaded_tip_path_shortens_with_stretch():
     arm = sm.load_arm('planar_30mm')
     path = an.pressure_tip_path(arm, 'right', n=11)
@@ -92,6 +100,9 @@ def test_random_pressures_modes():
     per_seg = p.reshape(100, 4, 2)
     assert np.all((per_seg > 0).sum(axis=2) <= 1) and p.max() <= 100e3
     assert an.random_pressures(arm, 10, mode='all').shape == (10, 8)
+    ring = sm.load_arm('spatial_40mm')
+    q = an.random_pressures(ring, 200, seed=1)                # auto: adjacent pairs
+    assert np.all((q > 0).sum(axis=1) <= 2) and (q > 0).sum(axis=1).mean() > 1.9
     with pytest.raises(sm.InputError):
         an.random_pressures(arm, 10, mode='most')
 
