@@ -62,7 +62,8 @@ def region_area(points: np.ndarray, alpha: float) -> tuple[float, np.ndarray]:
     tri = Delaunay(pts)
     a, b, c = (pts[tri.simplices[:, i]] for i in range(3))
     la, lb, lc = (np.linalg.norm(x - y, axis=1) for x, y in ((b, c), (a, c), (a, b)))
-    area = 0.5 * np.abs(np.cross(b - a, c - a))
+    u, v = b - a, c - a
+    area = 0.5 * np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
     with np.errstate(divide='ignore', invalid='ignore'):
         circ = la * lb * lc / (4.0 * area)
     keep = (area > 0) & (circ < alpha)

@@ -36,8 +36,11 @@ def test_batch_equals_single_solves_in_and_out_of_process():
     assert one.plate_poses.shape == (12, 7, 7)
 
 
-def test_batch_on_a_local_dask_cluster():
+def test_batch_on_a_local_dask_cluster(monkeypatch):
     distributed = pytest.importorskip('distributed')
+    from distributed.comm import inproc
+    # In-process cluster: keep dask from probing a route to 8.8.8.8 for its own address.
+    monkeypatch.setattr(inproc, 'get_ip', lambda *a, **k: '127.0.0.1')
     arm = sm.load_arm('planar_30mm')
     p = np.column_stack([np.zeros(8), np.linspace(0, 80e3, 8)])
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
