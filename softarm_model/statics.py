@@ -150,6 +150,27 @@ def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter):
                            ca.I, ca.G, cl.LI, cl.LF, out[0], out[1], _EMPTY2)
 
 
+def _checked(arm, pressures, loads, start, method, steps, tol, max_iter):
+    """Validate the arguments of :func:`solve`; returns (pressures [Pa], loads)."""
+    if not isinstance(arm, Arm):
+        raise InputError(f'arm must be an Arm (see load_arm), got {type(arm).__name__}')
+    p = pressure_vector(arm, pressures)
+    loads = _NO_LOAD if loads is None else loads
+    if not isinstance(loads, Loads):
+        raise InputError(f'loads must be a Loads, got {type(loads).__name__}')
+    if method not in METHODS:
+        raise InputError(f'method={method!r}; allowed: {list(METHODS)}')
+    for name, value, hi in (('steps', steps, 100000), ('max_iter', max_iter, 10000)):
+        if (isinstance(value, bool) or not isinstance(value, (int, np.integer))
+                or not 1 <= value <= hi):
+            raise InputError(f'{name} must be an integer in [1, {hi}], got {value!r}')
+    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise InputError(f'tol must be a finite number > 0 N, got {tol!r}')
+    if start is not None and not isinstance(start, ArmState):
+        raise InputError(f'start must be an ArmState, got {type(start).__name__}')
+    return p, loads
+
+
 def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional[ArmState] = None,
           method: str = 'auto', steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
           max_iter: int = DEFAULT_MAX_ITER, continuation: bool = True) -> ArmState:
@@ -159,21 +180,7 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
     ``start``: a previous state to warm-start from (follows its branch).  ``method``: one of
     :data:`METHODS`.  ``steps``: RK4 steps per segment; ``tol``: shooting tolerance [N].
     """
-    if not isinstance(arm, Arm):
-        raise InputError(f'arm must be an Arm (see load_arm), got {type(arm).__name__}')
-    p = pressure_vector(arm, pressures)
-    loads = _NO_LOAD if loads is None else loads
-    if not isinstance(loads, Loads):
-        raise InputError(f'loads must be a Loads, got {type(loads).__name__}')
-    if method not in METHODS:
-        raise InputError(f'method={method!r}; allowed: {list(METHODS)}')
-    if (isinstance(steps, bool) or not isinstance(steps, (int, np.integer))
-            or not 1 <= steps <= 100000):
-        raise InputError(f'steps must be an integer in [1, 100000], got {steps!r}')
-    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
-        raise InputError(f'tol must be a finite number > 0 N, got {tol!r}')
-    if start is not None and not isinstance(start, ArmState):
-        raise InputError(f'start must be an ArmState, got {type(start).__name__}')
+    p, loads = _checked(arm, pressures, loads, start, method, steps, tol, max_iter)
     ca = compile_arm(arm, int(steps))
     out = _buffers(ca)
     unloaded = loads.is_unloaded(arm.mass)
