@@ -9,6 +9,7 @@ The node feeds it converted messages (SI units, int nanosecond stamps) and publi
 from __future__ import annotations
 
 import collections
+import dataclasses
 import threading
 import time
 from dataclasses import dataclass, field
@@ -73,7 +74,7 @@ class EstimatorCore:
     """Thread-safe input slot plus solver; one instance per arm."""
 
     def __init__(self, arm: sm.Arm, scene: sm.Loads, settings: Settings = Settings()):
-        self.arm, self.scene, self.settings = arm, scene, settings
+        self.arm, self._scene, self.settings = arm, scene, settings
         self.n = len(arm.channels)
         self._lock = threading.Lock()
         self._channel = np.full(self.n, np.nan)       # per-channel mode: latest values
@@ -149,20 +150,27 @@ class EstimatorCore:
             self._stale_warned = False
         return None
 
+    @property
+    def scene(self) -> sm.Loads:
+        """The configured loads (gravity, cables, friction) the wrench is added to."""
+        return self._scene
+
+    @scene.setter
+    def scene(self, value: sm.Loads):
+        with self._lock:
+            self._scene = value
+            self._loads = self._compose(self._wrench)
+
     def _compose(self, wrench) -> sm.Loads:
         if wrench is None:
-            return self.scene
+            return self._scene
         f, t, follower, _ = wrench
-        s = self.scene
+        s = self._scene
         if follower:
-            return sm.Loads(tip_force=s.tip_force, tip_moment=s.tip_moment,
-                            tip_force_local=np.add(s.tip_force_local, f),
-                            tip_moment_local=np.add(s.tip_moment_local, t), gravity=s.gravity,
-                            cables=s.cables, point_forces=s.point_forces, friction=s.friction)
-        return sm.Loads(tip_force=np.add(s.tip_force, f), tip_moment=np.add(s.tip_moment, t),
-                        tip_force_local=s.tip_force_local, tip_moment_local=s.tip_moment_local,
-                        gravity=s.gravity, cables=s.cables, point_forces=s.point_forces,
-                        friction=s.friction)
+            return dataclasses.replace(s, tip_force_local=tuple(np.add(s.tip_force_local, f)),
+                                       tip_moment_local=tuple(np.add(s.tip_moment_local, t)))
+        return dataclasses.replace(s, tip_force=tuple(np.add(s.tip_force, f)),
+                                   tip_moment=tuple(np.add(s.tip_moment, t)))
 
     def _queue(self, p, stamp_ns, now_ns):
         with self._lock:
@@ -170,7 +178,7 @@ class EstimatorCore:
             if (self._wrench is not None and timeout > 0
                     and now_ns - self._wrench[3] > timeout * 1e9):
                 self._wrench = None
-                self._loads = self.scene
+                self._loads = self._scene
                 self.stats.stale_loads += 1
             if self._pending is not None:
                 self.stats.dropped += 1                  # newest wins, never queued

@@ -108,3 +108,12 @@ def test_a_silent_channel_stops_holding_samples_back():
     assert not core.has_pending()
     core.submit_channel(1, 40e3, 2, int(0.2 * S))        # channel 'left' silent for 0.2 s
     assert core.solve_next().sample.pressures.tolist() == [0.0, 40e3]
+
+
+def test_changing_the_scene_applies_to_the_next_sample():
+    core = EstimatorCore(ARM, sm.Loads())
+    core.submit_wrench([-0.2, 0, 0], [0, 0, 0], False, 0)
+    core.scene = sm.Loads(friction=sm.Friction(0.3, (-1, 0, 0)))
+    core.submit_pressures([0.0, 50e3], 1, 1)
+    loads = core.solve_next().sample.loads
+    assert loads.friction is not None and loads.tip_force == (-0.2, 0.0, 0.0)
