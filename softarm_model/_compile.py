@@ -27,15 +27,7 @@ class CompiledArm:
     steps: int
     spatial: bool
     law_id: int
-    lc: np.ndarray
-    lo: float
-    hi: float
     seg_a: np.ndarray       # group offsets per segment (n_seg + 1)
-    ax: np.ndarray
-    ay: np.ndarray
-    aw: np.ndarray          # group multiplicity
-    amaxs: np.ndarray       # largest offset per segment [m]
-    group_channel: np.ndarray
     actuator_group: np.ndarray   # group of each arm actuator (arm order)
     seg_st: np.ndarray      # step offsets per segment (n_seg + 1)
     h: np.ndarray           # step lengths [m]
@@ -133,10 +125,7 @@ def _compile_arm(arm: Arm, steps: int) -> CompiledArm:
     n = n_st + 1
     return CompiledArm(I=I, G=G, n_out=n * (3 + 9 + 4 + 3) + n_seg + 2 * n * n_a + 4,
         arm=arm, steps=steps, spatial=not arm.planar, law_id=law.law_id,
-        lc=np.ascontiguousarray(law.coefficients, float), lo=float(law.solver_strain_bounds[0]),
-        hi=float(law.solver_strain_bounds[1]), seg_a=np.asarray(seg_a, np.int64),
-        ax=np.asarray(ax), ay=np.asarray(ay), aw=np.asarray(aw), amaxs=np.asarray(amaxs),
-        group_channel=np.asarray(gch, np.int64), actuator_group=np.asarray(agroup, np.int64),
+        seg_a=np.asarray(seg_a, np.int64), actuator_group=np.asarray(agroup, np.int64),
         seg_st=np.asarray(seg_st, np.int64), h=h, s=s,
         plate_index=np.asarray(plate_index, np.int64), plate_mass=np.asarray(plate_mass),
         mass_beyond_a=mass_a, mass_beyond_m=mass_m, mass_beyond_b=mass_b,

@@ -234,8 +234,8 @@ def actuator_pass(law_id, lc, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o,
 
 @njit
 def integrate(u, n_m, n_f, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
-              fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, an, seg_f, fx, fy, fp,
-              pos, rot, lam_o, kap_o, mom, nax_o, thb, strain, force, region, bpr, res):
+              fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, an,
+              pos, rot, lam_o, kap_o, mom, nax_o, thb, res):
     """Integrate the arm from the base for shooting unknowns ``u``; fill outputs and ``res``.
 
     Returns (status, node index of a failed section solve or -1).

@@ -29,8 +29,7 @@ SH_REASONS = ('converged', 'no_section_equilibrium', 'iteration_limit', 'stalled
 def _run(u, A, O, res):
     return integrate(u, A[0], A[1], A[2], A[3], A[4], A[5], A[6], A[7], A[8], A[9], A[10],
                      A[11], A[12], A[13], A[14], A[15], A[16], A[17], A[18], A[19], A[20],
-                     A[21], A[22], A[23], A[24], A[25], A[26], A[27], A[28], O[0], O[1], O[2],
-                     O[3], O[4], O[5], O[6], O[7], O[8], O[9], O[10], res)
+                     A[21], A[22], A[23], A[24], O[0], O[1], O[2], O[3], O[4], O[5], O[6], res)
 
 
 @njit
@@ -147,8 +146,7 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O):
 
 @njit
 def constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h, spatial,
-                       an, seg_f, fx, fy, fp, pos, rot, lam_o, kap_o, mom, nax_o, thb, strain,
-                       force, region, bpr, guess):
+                       pos, rot, lam_o, kap_o, mom, nax_o, thb, guess):
     """Unloaded arm: one section solve per segment, exact arcs between nodes (Sec. 3.3).
 
     ``guess`` (n_seg, 3) holds (lam, k1, k2) starting values and receives the solutions.
@@ -308,8 +306,7 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
         return SH_LOCAL_FAIL, 0, 0, 0.0, 0
     if mode >= 1:
         st, node = constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st,
-                                      h, spatial, an, seg_f, fx, fy, fp, pos, rot, lam_o,
-                                      kap_o, mom, nax_o, thb, strain, force, region, bpr, guess)
+                                      h, spatial, pos, rot, lam_o, kap_o, mom, nax_o, thb, guess)
         actuator_pass(law_id, lc, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, mom, strain,
                       force, region, bpr)
         _stats(strain, dom_lo, dom_hi, bpr, stats)
@@ -327,8 +324,8 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     cab_t = LF[o:o + n_cab]
     cab_a = LF[o + n_cab:o + 4 * n_cab].reshape((n_cab, 3))
     A = (n_m, n_f, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h, fa, fm, fb,
-         alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, an, seg_f, fx, fy, fp)
-    O = (pos, rot, lam_o, kap_o, mom, nax_o, thb, strain, force, region, bpr)
+         alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, an)
+    O = (pos, rot, lam_o, kap_o, mom, nax_o, thb)
     res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O)
     actuator_pass(law_id, lc, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, mom, strain,
                   force, region, bpr)
