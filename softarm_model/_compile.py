@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._layout import out_offsets
 from .design import Arm
 from .errors import InputError
 from .loads import Loads
@@ -40,9 +41,14 @@ class CompiledArm:
     plates_beyond: np.ndarray   # (n_steps, n_plates) bool: plate p distal of step j
     minimal: bool           # structurally minimal segments only (closed form applies)
     length: float
-    I: np.ndarray           # packed integer layout (see _newton.solve_packed)
+    I: np.ndarray           # packed integer layout (see _entry.solve_packed)
     G: np.ndarray           # packed float layout
-    n_out: int              # size of the float output buffer
+    out_offsets: np.ndarray  # output layout (_layout.OUT_FIELDS)
+
+    @property
+    def n_out(self) -> int:
+        """Size of the float output buffer."""
+        return int(self.out_offsets[-1])
 
     @property
     def n_nodes(self) -> int:
@@ -55,26 +61,31 @@ class CompiledArm:
         return len(self.actuator_group)
 
 
-def compile_arm(arm: Arm, steps: int) -> CompiledArm:
-    """Build (or fetch from the arm's cache) the kernel arrays for ``steps`` per segment."""
+def compile_arm(arm: Arm, steps: int, three_d: bool = False) -> CompiledArm:
+    """Build (or fetch from the arm's cache) the kernel arrays for ``steps`` per segment.
+
+    ``three_d`` compiles a planar arm for the 3-D kernel (every actuator at its own x, y),
+    which out-of-plane loads need; spatial arms are always 3-D.
+    """
     cache = arm.__dict__.setdefault('_compiled', {})
-    hit = cache.get(steps)
+    key = (steps, bool(three_d or not arm.planar))
+    hit = cache.get(key)
     if hit is None:
-        hit = cache[steps] = _compile_arm(arm, steps)
+        hit = cache[key] = _compile_arm(arm, steps, not key[1])
     return hit
 
 
-def _compile_arm(arm: Arm, steps: int) -> CompiledArm:
+def _compile_arm(arm: Arm, steps: int, planar: bool) -> CompiledArm:
     ax, ay, aw, gch, seg_a, agroup, amaxs = [], [], [], [], [0], [], []
     minimal = True
     for seg in arm.segments:
         groups = {}
         for a in seg.actuators:
-            key = (round(a.x, 12), 0.0, a.channel) if arm.planar else (a.x, a.y, a.channel)
+            key = (round(a.x, 12), 0.0, a.channel) if planar else (a.x, a.y, a.channel)
             if key not in groups:
                 groups[key] = len(ax)
                 ax.append(a.x)
-                ay.append(0.0 if arm.planar else a.y)
+                ay.append(0.0 if planar else a.y)
                 aw.append(0.0)
                 gch.append(arm.channels.index(a.channel))
             aw[groups[key]] += 1.0
@@ -83,7 +94,7 @@ def _compile_arm(arm: Arm, steps: int) -> CompiledArm:
         n = seg_a[-1] - seg_a[-2]
         pos = np.column_stack([ax[seg_a[-2]:], ay[seg_a[-2]:]])
         xs = {round(x, 12) for x in ax[seg_a[-2]:]}
-        minimal &= (n == 2 and len(xs) == 2) if arm.planar else (n == 3)
+        minimal &= (n == 2 and len(xs) == 2) if planar else (n == 3)
         amaxs.append(float(np.max(np.linalg.norm(pos, axis=1))))
     # Grid: every plate interval gets ceil(steps * interval / length) RK4 steps.
     h, seg_st, plate_index, s_nodes = [], [0], [0], [0.0]
@@ -118,13 +129,13 @@ def _compile_arm(arm: Arm, steps: int) -> CompiledArm:
     a_ch = [arm.channels.index(a.channel) for seg in arm.segments for a in seg.actuators]
     lc = np.ascontiguousarray(law.coefficients, float)
     n_seg, n_g, n_st, n_a = len(arm.segments), len(ax), len(h), len(fx)
-    I = np.concatenate([[law.law_id, 0 if arm.planar else 1, n_seg, n_g, n_st, n_a, len(lc)],
+    I = np.concatenate([[law.law_id, 0 if planar else 1, n_seg, n_g, n_st, n_a, len(lc)],
                         seg_a, seg_st, seg_f, gch, a_ch]).astype(np.int64)
     G = np.concatenate([[*law.solver_strain_bounds, *law.strain_domain], lc, ax, ay, aw,
                         amaxs, h, fx, fy]).astype(float)
     n = n_st + 1
-    return CompiledArm(I=I, G=G, n_out=n * (3 + 9 + 4 + 3) + n_seg + 2 * n * n_a + 4,
-        arm=arm, steps=steps, spatial=not arm.planar, law_id=law.law_id,
+    return CompiledArm(I=I, G=G, out_offsets=out_offsets(n, n_a, n_seg),
+        arm=arm, steps=steps, spatial=not planar, law_id=law.law_id,
         seg_a=np.asarray(seg_a, np.int64), actuator_group=np.asarray(agroup, np.int64),
         seg_st=np.asarray(seg_st, np.int64), h=h, s=s,
         plate_index=np.asarray(plate_index, np.int64), plate_mass=np.asarray(plate_mass),
@@ -183,7 +194,8 @@ def _compile_loads(ca: CompiledArm, loads: Loads) -> CompiledLoads:
         # A planar arm carries in-plane loads only (assumption 4): drop the rest, report it.
         dropped = float(max([abs(tip[1]), abs(f_loc[1]), abs(qm[0]), abs(qm[2]),
                              abs(qm_loc[0]), abs(qm_loc[2]), np.abs(pf[:, 1]).max(initial=0.0),
-                             abs(g[1]) * ca.arm.mass]))
+                             abs(g[1]) * ca.arm.mass,
+                             float(cab_t[np.abs(cab_a[:, 1]) > 0.0].sum(initial=0.0))]))
         g = g * np.array([1.0, 0.0, 1.0])
         pf[:, 1] = 0.0
         tip[1] = f_loc[1] = 0.0

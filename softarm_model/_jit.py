@@ -11,13 +11,18 @@ import hashlib
 import os
 from pathlib import Path
 
-__all__ = ['njit', 'JIT_ENABLED']
+__all__ = ['njit', 'JIT_ENABLED', 'REGISTRY']
 
 # numba validates a cached function against its own source file only, not against the
 # functions it calls in other modules: a change to _kernels.py would leave a stale
 # solve_packed in _newton's cache.  All kernel files are therefore hashed together and
 # their cache entries dropped when any of them changes.
-_KERNEL_FILES = ('_jit.py', '_law_kernels.py', '_kernels.py', '_newton.py')
+_KERNEL_FILES = ('_jit.py', '_layout.py', '_law_kernels.py', '_kernels.py', '_free.py',
+                 '_newton.py', '_unloaded.py', '_entry.py')
+
+#: Every kernel decorated with :func:`njit`, by name: its plain-Python function.  A
+#: ``CustomLaw`` re-binds all of them (``_custom``), so no hand-kept list can miss one.
+REGISTRY = {}
 
 JIT_ENABLED = False
 if os.environ.get('SOFTARM_NO_JIT', '') not in ('1', 'true', 'yes'):
@@ -51,7 +56,11 @@ if JIT_ENABLED:
 
 
 def njit(func):
-    """Compile ``func`` with ``numba.njit(cache=True)`` when available, else return it."""
+    """Register ``func`` and compile it with ``numba.njit(cache=True)`` when available."""
+    old = REGISTRY.get(func.__name__)
+    if old is not None and old.__module__ != func.__module__:
+        raise RuntimeError(f'two kernels named {func.__name__!r}')  # pragma: no cover
+    REGISTRY[func.__name__] = func
     if JIT_ENABLED:
         return _numba.njit(cache=True, error_model='numpy')(func)
     return func

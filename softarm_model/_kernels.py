@@ -210,36 +210,46 @@ def _record(j, rkb, cb, sb, pk, th, xp, zp, lam, kap, m0, m1, m2, nax, pos, rot,
 
 
 @njit
-def actuator_pass(law_id, lc, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, mom, strain,
-                  force, region, bpr):
-    """Every actuator's strain, force and region per node, and the Eq. 15 residual along s
-    (sum F a_b - M . e_n) that the single-bend-plane assumption neglects.  Run once on the
-    final shape, not in every shooting evaluation."""
+def actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, curv,
+                  mom, strain, force, region, bpr):
+    """Every actuator's strain, force and region per node, and the section moment imbalance
+    ``|sum F_i a_i - (-M . e_y, M . e_x)|`` along s (Eqs. 14-15): in the fixed plane this is
+    the Eq. 15 residual the single-bend-plane assumption neglects; in the free plane it is
+    the section solves' own residual.  Fixed mode first writes the curvature vector
+    ``kappa (cos theta_b, sin theta_b)``.  Run once on the final shape."""
     n_seg = len(seg_st) - 1
     for k in range(n_seg):
         cb, sb = math.cos(thb[k]), math.sin(thb[k])
         last = seg_st[k + 1] + 1 if k == n_seg - 1 else seg_st[k + 1]
         for j in range(seg_st[k], last):
-            lam, kap = lam_o[j], kap_o[j]
-            resid = 0.0
+            if not free:
+                curv[j, 0], curv[j, 1] = kap_o[j] * cb, kap_o[j] * sb
+            lam, kx, ky = lam_o[j], curv[j, 0], curv[j, 1]
+            rx, ry = 0.0, 0.0
             for i in range(3):
-                resid -= mom[j, i] * (rot[j, i, 0] * cb + rot[j, i, 1] * sb)
+                rx += mom[j, i] * rot[j, i, 1]
+                ry -= mom[j, i] * rot[j, i, 0]
             for i in range(seg_f[k], seg_f[k + 1]):
-                e = lam - 1.0 - (fx[i] * cb + fy[i] * sb) * kap
+                e = lam - 1.0 - fx[i] * kx - fy[i] * ky
                 f, _d, _dp, reg = law_eval(law_id, lc, e, fp[i])
                 strain[j, i], force[j, i], region[j, i] = e, f, reg
-                resid += f * (-fx[i] * sb + fy[i] * cb)
-            bpr[j] = resid
+                rx += f * fx[i]
+                ry += f * fy[i]
+            bpr[j] = math.hypot(rx, ry)
 
 
 @njit
-def integrate(u, n_m, n_f, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
-              fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, an,
-              pos, rot, lam_o, kap_o, mom, nax_o, thb, res):
-    """Integrate the arm from the base for shooting unknowns ``u``; fill outputs and ``res``.
+def integrate(u, A, O, res):
+    """Integrate the arm from the base for shooting unknowns ``u`` (fixed bend plane).
 
-    Returns (status, node index of a failed section solve or -1).
+    ``A`` is a :class:`~._layout.ShootIn`, ``O`` a :class:`~._layout.NodeOut`; fills the
+    outputs and ``res``.  Returns (status, node index of a failed section solve or -1).
     """
+    n_m, n_f, law_id, lc, lo, hi = A.n_m, A.n_f, A.law_id, A.lc, A.lo, A.hi
+    seg_a, ax, ay, aw, amaxs, p, seg_st, h = (A.seg_a, A.ax, A.ay, A.aw, A.amaxs, A.p,
+                                              A.seg_st, A.h)
+    fa, fm, fb, alpha, spatial, an = A.fa, A.fm, A.fb, A.alpha, A.spatial, A.an
+    pos, rot, lam_o, kap_o, mom, nax_o, thb = O.pos, O.rot, O.lam, O.kap, O.mom, O.nax, O.thb
     m0, m1, m2 = 0.0, 0.0, 0.0
     if n_m == 1:
         m1 = u[0]
@@ -342,8 +352,8 @@ def integrate(u, n_m, n_f, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_
         for i in range(3):
             pk[i] = pk[i] + rkb[i, 0] * xp + rkb[i, 2] * zp
         rk = tmp
-    _residual(n_m, n_f, rk, pk, m0, m1, m2, fv0, fv1, fv2, alpha, qm, qm_loc, f_loc,
-              cab_t, cab_a, res)
+    _residual(n_m, n_f, rk, pk, m0, m1, m2, fv0, fv1, fv2, alpha, A.qm, A.qm_loc, A.f_loc,
+              A.cab_t, A.cab_a, res)
     for i in range(len(res)):
         if not math.isfinite(res[i]):
             return ST_NONFINITE, -1

@@ -20,9 +20,11 @@ import yaml
 from .actuators import ActuatorLaw, McKibbenLaw, law_from_mapping
 from .errors import ConfigError
 
-__all__ = ['Actuator', 'Segment', 'Arm', 'load_arm', 'arm_from_mapping', 'bundled_arm_path']
+__all__ = ['Actuator', 'Segment', 'Arm', 'load_arm', 'arm_from_mapping', 'bundled_arm_path',
+           'BEND_PLANES']
 
 _MIN_SPACING = 1e-6  # m: two actuators closer than this are coincident
+BEND_PLANES = ('free', 'fixed')
 
 
 @dataclass(frozen=True)
@@ -100,8 +102,13 @@ class Segment:
 class Arm:
     """A chain of segments joined at plates, with one actuator law and named channels.
 
-    ``planar`` arms bend in the x-z plane only (bend angle fixed at 0, Section 3.3);
-    ``channels`` fixes the order of pressure arrays.
+    ``planar`` arms bend in the x-z plane under in-plane loads (bend angle 0, Section 3.3);
+    out-of-plane loads are solved in 3-D, where the actuators' y offsets give the
+    out-of-plane stiffness, unless ``planar_only`` (the paper's assumption 4: drop them and
+    warn).  ``bend_plane`` picks the spatial model: ``'free'`` (default) balances all three
+    section equations (Eqs. 13-15) at every section, so the bend direction may turn along s;
+    ``'fixed'`` is the paper's single bend plane per segment (assumption 4), which neglects
+    the Eq. 15 residual along s.  ``channels`` fixes the order of pressure arrays.
     """
 
     name: str
@@ -109,8 +116,13 @@ class Arm:
     law: ActuatorLaw = field(default_factory=McKibbenLaw)
     planar: bool = True
     channels: tuple = ()
+    bend_plane: str = 'free'
+    planar_only: bool = False
 
     def __post_init__(self):
+        if self.bend_plane not in BEND_PLANES:
+            raise ConfigError(f'must be one of {list(BEND_PLANES)}, got {self.bend_plane!r}',
+                              key='bend_plane')
         if not self.segments:
             raise ConfigError('needs at least one segment', key='segments')
         seen = []
@@ -167,7 +179,7 @@ class Arm:
 
 # --------------------------------------------------------------------------- YAML loading
 
-_ARM_KEYS = {'name', 'actuator_law', 'planar', 'segments', 'channels', 'notes'}
+_ARM_KEYS = {'name', 'actuator_law', 'planar', 'segments', 'channels', 'notes', 'bend_plane'}
 _SEG_KEYS = {'length', 'mass', 'plates', 'plate_mass', 'actuators', 'ring', 'pair', 'notes'}
 
 
@@ -308,6 +320,11 @@ def arm_from_mapping(data: Mapping[str, Any], *, source: str = '<mapping>') -> A
     segments = tuple(_segment(s, source, f'segments[{k}]') for k, s in enumerate(segs))
     law = law_from_mapping(data.get('actuator_law'), source=source)
     planar = data.get('planar', 'auto')
+    planar_only = planar is True
+    bend_plane = data.get('bend_plane', 'free')
+    if bend_plane not in BEND_PLANES:
+        raise ConfigError(f'must be one of {list(BEND_PLANES)}, got {bend_plane!r}',
+                          source=source, key='bend_plane')
     if planar == 'auto':
         planar = all(s.is_mirror_symmetric() for s in segments)
     elif not isinstance(planar, bool):
@@ -316,6 +333,7 @@ def arm_from_mapping(data: Mapping[str, Any], *, source: str = '<mapping>') -> A
     channels = tuple(str(c) for c in data.get('channels', ()))
     try:
         return Arm(name=str(data.get('name', Path(source).stem)), segments=segments, law=law,
-                   planar=planar, channels=channels)
+                   planar=planar, channels=channels, bend_plane=bend_plane,
+                   planar_only=planar_only)
     except ConfigError as err:
         raise ConfigError(err.detail, source=source, key=err.key) from err

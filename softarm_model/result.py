@@ -42,7 +42,13 @@ class ArmState:
     ``s_curvature`` kappa_s = d theta / ds [1/m] (Eq. 1), ``internal_moment`` (n, 3) [N m] of
     the distal loads, ``axial_force`` [N]; per node and actuator ``strains``, ``forces`` [N]
     and ``regions`` (codes, see :data:`REGION_NAMES`; NaN / -1 off the node's segment).
-    Per segment ``bend_angle`` theta_b [rad] and ``segment_nodes`` (its base node).
+    ``curvature`` (n, 2) [1/m] is the curvature vector (kappa_x, kappa_y) in the
+    cross-section frame; in the free bend plane ``s_curvature`` is its magnitude.
+    Per segment ``bend_angle`` theta_b [rad] (at the segment base) and ``segment_nodes``
+    (its base node).  ``bend_plane``: ``'planar'`` (the 2-D path), ``'fixed'`` (the paper's
+    single bend plane) or ``'free'`` (all three section equations at every section).
+    ``start``: ``'cold'`` or ``'warm'``; ``snapped`` is True where a warm start lost its
+    branch (a fold) and the state was re-solved from the unloaded shape.
     Solver diagnostics: ``converged``,
     ``failure`` (None or a reason), ``residual`` (scaled, N), ``iterations``,
     ``evaluations`` (integrations of the arm), ``method`` (the path that computed it) and
@@ -74,6 +80,10 @@ class ArmState:
     shooting_unknowns: Optional[np.ndarray] = None
     jacobian: Optional[np.ndarray] = field(default=None, repr=False)
     arm_name: str = ''
+    curvature: Optional[np.ndarray] = None
+    bend_plane: str = 'planar'
+    start: str = 'cold'
+    snapped: bool = False
 
     @property
     def tip_position(self) -> np.ndarray:
@@ -105,6 +115,19 @@ class ArmState:
     def bend_direction(self) -> np.ndarray:
         """Bend direction [rad] per segment: theta_b flipped by pi where curvature < 0."""
         return bend_direction(self.bend_angle, self.s_curvature[self.segment_nodes])
+
+    @property
+    def node_bend_direction(self) -> np.ndarray:
+        """Bend direction [rad] per node: atan2(kappa_y, kappa_x) in the cross-section frame
+        (whose x axis is actuator 1's direction carried along without twist)."""
+        return np.arctan2(self.curvature[:, 1], self.curvature[:, 0])
+
+    @property
+    def segment_bend_direction(self) -> np.ndarray:
+        """(n_segments, 2) bend direction [rad] at each segment's base and tip node."""
+        tips = np.append(self.segment_nodes[1:], len(self.s) - 1)
+        d = self.node_bend_direction
+        return np.column_stack([d[self.segment_nodes], d[tips]])
 
     @property
     def region_names(self) -> np.ndarray:

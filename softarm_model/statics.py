@@ -19,9 +19,11 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
+from . import _entry as en
 from . import _newton as nw
 from ._compile import CompiledArm, CompiledLoads, compile_arm, compile_loads
-from .design import Arm
+from ._layout import out_views
+from .design import BEND_PLANES, Arm
 from .errors import InputError
 from .loads import Loads
 from .result import ArmState, Validity
@@ -66,24 +68,12 @@ def _buffers(ca: CompiledArm):
     return np.full(ca.n_out, np.nan), np.full(ca.n_nodes * ca.n_actuators, -1, np.int64)
 
 
-def _views(ca: CompiledArm, out):
-    """Named views into the packed output buffers (layout of ``_newton.solve_packed``)."""
-    layout = ca.__dict__.get('_layout')
-    if layout is None:
-        n, n_a, n_seg = ca.n_nodes, ca.n_actuators, len(ca.seg_a) - 1
-        shapes = [(n, 3), (n, 3, 3), (n,), (n,), (n,), (n,), (n, 3), (n_seg,), (n, n_a),
-                  (n, n_a), (4,)]
-        layout, o = [], 0
-        for sh in shapes:
-            size = int(np.prod(sh))
-            layout.append((o, o + size, sh))
-            o += size
-        ca.__dict__['_layout'] = layout
+def _views(ca: CompiledArm, out) -> dict:
+    """Named views into the packed output buffers (:data:`._layout.OUT_FIELDS`)."""
     buf, reg = out
-    v = [buf[a:b].reshape(sh) for a, b, sh in layout]
-    pos, rot, lam, kap, nax, bpr, mom, thb, strain, force, stats = v
-    return (pos, rot, lam, kap, nax, bpr, mom, thb, strain, force,
-            reg.reshape(ca.n_nodes, ca.n_actuators), stats)
+    v = out_views(buf, ca.n_nodes, ca.n_actuators, len(ca.seg_a) - 1)
+    v['regions'] = reg.reshape(ca.n_nodes, ca.n_actuators)
+    return v
 
 
 _NO_LOADS = (np.zeros(2, np.int64), np.zeros(0))
@@ -94,15 +84,16 @@ def _unloaded(ca: CompiledArm, p, out, closed_form: bool):
     guess = np.zeros((len(ca.seg_a) - 1, 3))
     guess[:, 0] = 1.0
     st, _it, _fe, _norm, node = _entry(ca)(
-        2 if closed_form else 1, _EMPTY, _EMPTY2, False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I,
-        ca.G, *_NO_LOADS, out[0], out[1], guess)
+        en.MODE_CLOSED_FORM if closed_form else en.MODE_CONSTANT_CURVATURE, _EMPTY, _EMPTY2,
+        False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I, ca.G, *_NO_LOADS, ca.out_offsets, out[0],
+        out[1], guess)
     return st, node
 
 
 def _entry(ca: CompiledArm):
     """The packed kernel entry for this arm's law (built-in or a CustomLaw)."""
     if ca.law_id in (0, 1):
-        return nw.solve_packed
+        return en.solve_packed
     from ._custom import solve_packed_for
     return solve_packed_for(ca.arm.law.kernel())
 
@@ -114,7 +105,7 @@ _EMPTY2 = np.zeros((0, 0))
 def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray:
     """Shooting unknowns from the loads acting on the unloaded shape in ``out``."""
     v = _views(ca, out)
-    pos, rot = v[0], v[1]
+    pos, rot = v['backbone'], v['rotations']
     r_pl = pos[ca.plate_index]
     m = np.cross(r_pl, cl.point_forces).sum(axis=0) + cl.qm + rot[-1] @ cl.qm_loc
     tip_fixed = cl.fb[-1] - cl.point_forces[-1] - ca.mass_beyond_b[-1] * cl.gravity
@@ -127,7 +118,7 @@ def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray
     mid = 0.5 * (pos[1:] + pos[:-1])
     w = (ca.mass_beyond_a - ca.mass_beyond_b)[:, None] * cl.gravity[None, :]
     m += np.cross(mid, w).sum(axis=0)
-    u = [m[1]] if n_m == 1 else [m[0], m[1]]
+    u = [m[1]] if n_m == 1 else list(m[:n_m])
     if cl.n_f == 2:
         u += [ft[0], ft[2]]
     elif cl.n_f == 3:
@@ -136,6 +127,7 @@ def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray
 
 
 def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter):
+    mode = en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED
     n = len(u)
     fscale = cl.__dict__.get('_fscale')
     if fscale is None:
@@ -146,11 +138,11 @@ def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter):
     uscale[:n_m] *= ca.length
     rscale = np.ones(n)
     rscale[:n_m] /= ca.length
-    return _entry(ca)(0, u, jac, have_j, uscale, rscale, tol, max_iter, float(alpha), p,
-                           ca.I, ca.G, cl.LI, cl.LF, out[0], out[1], _EMPTY2)
+    return _entry(ca)(mode, u, jac, have_j, uscale, rscale, tol, max_iter, float(alpha), p,
+                      ca.I, ca.G, cl.LI, cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2)
 
 
-def _checked(arm, pressures, loads, start, method, steps, tol, max_iter):
+def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane):
     """Validate the arguments of :func:`solve`; returns (pressures [Pa], loads)."""
     if not isinstance(arm, Arm):
         raise InputError(f'arm must be an Arm (see load_arm), got {type(arm).__name__}')
@@ -160,6 +152,9 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter):
         raise InputError(f'loads must be a Loads, got {type(loads).__name__}')
     if method not in METHODS:
         raise InputError(f'method={method!r}; allowed: {list(METHODS)}')
+    if bend_plane is not None and bend_plane not in BEND_PLANES:
+        raise InputError(f'bend_plane={bend_plane!r}; allowed: {list(BEND_PLANES)} or None '
+                         '(the arm file\'s choice)')
     for name, value, hi in (('steps', steps, 100000), ('max_iter', max_iter, 10000)):
         if (isinstance(value, bool) or not isinstance(value, (int, np.integer))
                 or not 1 <= value <= hi):
@@ -173,15 +168,18 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter):
 
 def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional[ArmState] = None,
           method: str = 'auto', steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
-          max_iter: int = DEFAULT_MAX_ITER, continuation: bool = True) -> ArmState:
+          max_iter: int = DEFAULT_MAX_ITER, continuation: bool = True,
+          bend_plane: Optional[str] = None) -> ArmState:
     """Solve the equilibrium shape of ``arm`` at ``pressures`` [Pa] under ``loads``.
 
     ``pressures``: mapping channel -> Pa, or a sequence in ``arm.channels`` order.
     ``start``: a previous state to warm-start from (follows its branch).  ``method``: one of
     :data:`METHODS`.  ``steps``: RK4 steps per segment; ``tol``: shooting tolerance [N].
+    ``bend_plane``: ``'free'`` or ``'fixed'`` overrides ``arm.bend_plane`` for spatial arms.
     """
-    p, loads = _checked(arm, pressures, loads, start, method, steps, tol, max_iter)
+    p, loads = _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane)
     ca = compile_arm(arm, int(steps))
+    plane = 'planar' if arm.planar else (bend_plane or arm.bend_plane)
     out = _buffers(ca)
     unloaded = loads.is_unloaded(arm.mass)
     if method == 'auto':
@@ -194,12 +192,19 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
             raise InputError('method=closed_form needs a structurally minimal arm (2 actuator '
                              'columns planar, 3 actuators spatial)')
         st, node = _unloaded(ca, p, out, method == 'closed_form')
-        return _state(ca, p, out, st, method, 0.0, 0, 1, None, None, 0.0, node)
+        return _state(ca, p, out, st, method, 0.0, 0, 1, None, None, 0.0, node, plane=plane)
     cl = compile_loads(ca, loads)
-    n_m = 2 if ca.spatial else 1
+    if plane == 'planar' and cl.dropped > 1e-12 and not arm.planar_only and _has_width(arm):
+        # Out-of-plane loads on a planar arm: the full 3-D equilibrium (free bend plane).
+        ca = compile_arm(arm, int(steps), three_d=True)
+        cl = compile_loads(ca, loads)
+        plane, out = 'free', _buffers(ca)
+    n_m = 3 if plane == 'free' else (2 if ca.spatial else 1)
     n_u = n_m + cl.n_f
-    if (start is not None and start.converged and start.shooting_unknowns is not None
-            and len(start.shooting_unknowns) == n_u and start.arm_name == arm.name):
+    warm = (start is not None and start.converged and start.shooting_unknowns is not None
+            and len(start.shooting_unknowns) == n_u and start.arm_name == arm.name
+            and start.bend_plane == plane)
+    if warm:
         u, jac, have_j = start.shooting_unknowns.copy(), start.jacobian.copy(), True
     else:
         st, _node = _unloaded(ca, p, out, False)
@@ -216,10 +221,17 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
                                                                tol, max_iter)
         it, nfev, path = it + it2, nfev + nfev2, 'shooting+continuation'
     note = None
-    if have_j and path != 'shooting':
+    snapped = bool(have_j and path != 'shooting' and status == nw.SH_CONVERGED)
+    if snapped:
         note = ('branch lost: no equilibrium near the start state (a fold or snap-through); '
                 're-solved by load continuation from the unloaded shape')
-    return _state(ca, p, out, status, path, norm, it, nfev, u, jac, cl.dropped, node, note)
+    return _state(ca, p, out, status, path, norm, it, nfev, u, jac, cl.dropped, node, note,
+                  plane=plane, start='warm' if warm else 'cold', snapped=snapped)
+
+
+def _has_width(arm: Arm) -> bool:
+    """True if every segment has actuators off the x axis (out-of-plane stiffness)."""
+    return all(not seg.is_collinear() for seg in arm.segments)
 
 
 def _continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
@@ -251,7 +263,7 @@ def _continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
 
 
 def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, dropped, node,
-           note=None):
+           note=None, *, plane='planar', start='cold', snapped=False):
     converged = status == nw.SH_CONVERGED
     failure = None
     if not converged:
@@ -260,10 +272,13 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         failure = reason + where
         out[0][:] = np.nan
         out[1][:] = -1
-    pos, rot, lam, kap, nax, bpr, mom, thb, strain, force, region, stats = _views(ca, out)
+    v = _views(ca, out)
+    stats = v['stats']
     law = ca.arm.law
     warnings = [note] if note else []
     validity = Validity(in_domain=False)          # nothing to trust without an equilibrium
+    if ca.spatial and ca.arm.planar:
+        dropped = 0.0                             # solved in 3-D: nothing ignored
     if converged:
         lo, hi = law.strain_domain
         n_out = int(stats[2])
@@ -282,13 +297,15 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
                             bend_plane_residual=float(stats[3]), out_of_plane_load=dropped)
     return ArmState(
         converged=converged, method=method, residual=float(norm), iterations=int(iters),
-        evaluations=int(nfev), failure=failure, pressures=p, s=ca.s, backbone=pos,
-        rotations=rot, stretch=lam, s_curvature=kap, internal_moment=mom, axial_force=nax,
-        bend_angle=thb, strains=strain, forces=force, regions=region,
-        plate_index=ca.plate_index, segment_nodes=ca.seg_st[:-1],
+        evaluations=int(nfev), failure=failure, pressures=p, s=ca.s, backbone=v['backbone'],
+        rotations=v['rotations'], stretch=v['stretch'], s_curvature=v['s_curvature'],
+        internal_moment=v['internal_moment'], axial_force=v['axial_force'],
+        bend_angle=v['bend_angle'], strains=v['strains'], forces=v['forces'],
+        regions=v['regions'], plate_index=ca.plate_index, segment_nodes=ca.seg_st[:-1],
         validity=validity, warnings=tuple(warnings),
         shooting_unknowns=None if u is None or not converged else u.copy(),
-        jacobian=None if jac is None or not converged else jac.copy(), arm_name=ca.arm.name)
+        jacobian=None if jac is None or not converged else jac.copy(), arm_name=ca.arm.name,
+        curvature=v['curvature'], bend_plane=plane, start=start, snapped=snapped)
 
 
 def solve_sequence(arm: Arm, pressures: Sequence, loads: Sequence | Loads | None = None,

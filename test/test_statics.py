@@ -82,14 +82,19 @@ def test_eq27_as_printed_is_misprinted():
     assert abs(printed - derived) > 0.5
 
 
-def test_constant_curvature_for_any_unloaded_uniform_segment(arms):
+# RK4 at 18 steps on this arc: measured 2e-9 m in the fixed plane (one angle integrated) and
+# 5e-8 m in the free plane (the whole frame integrated); both fall 16x per doubling of steps.
+@pytest.mark.parametrize('bend_plane, atol', [('fixed', 2e-8), ('free', 5e-7)])
+def test_constant_curvature_for_any_unloaded_uniform_segment(arms, bend_plane, atol):
     arm = arms['spatial_40mm']
     p = {'a1': 70e3, 'a2': 20e3}
     cc = sm.solve(arm, p)
-    sh = sm.solve(arm, p, method='shooting')
+    sh = sm.solve(arm, p, method='shooting', bend_plane=bend_plane)
     assert cc.method == 'constant_curvature'
     assert np.allclose(cc.s_curvature, cc.s_curvature[0])
-    assert np.linalg.norm(cc.tip_position - sh.tip_position) < 1e-8
+    assert np.linalg.norm(cc.tip_position - sh.tip_position) < atol
+    fine = sm.solve(arm, p, method='shooting', bend_plane=bend_plane, steps=72)
+    assert np.linalg.norm(cc.tip_position - fine.tip_position) < atol / 16 ** 2 * 4
 
 
 # ----------------------------------------------------------------- the elastica
@@ -205,8 +210,12 @@ def test_spatial_bend_direction_follows_pressure_ratio(arms):
     # The single-bend-plane assumption (Eq. 15 at s = 0 only): zero residual unloaded, a
     # reported, bounded residual along s under load with unequal pressures.
     assert sm.solve(arm, {'a1': 80e3, 'a2': 30e3}).validity.bend_plane_residual < 1e-10
-    base_moment = np.linalg.norm(mixed.internal_moment[0])
-    assert 1e-4 < mixed.validity.bend_plane_residual < base_moment
+    fixed = sm.solve(arm, {'a1': 80e3, 'a2': 30e3}, g, bend_plane='fixed')
+    base_moment = np.linalg.norm(fixed.internal_moment[0])
+    assert 1e-4 < fixed.validity.bend_plane_residual < base_moment
+    # The free plane balances Eq. 15 at every section, to the section solve's tolerance
+    # (LOCAL_TOL = 1e-10 N on the moment / largest offset: 2e-12 N m on this arm).
+    assert mixed.validity.bend_plane_residual < 1e-11
 
 
 def test_compressed_upright_arm_returns_documented_branch(arms):

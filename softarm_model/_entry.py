@@ -1,0 +1,124 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The packed entry point: one cheap dispatch from Python into the kernels.
+
+Input layouts are built by ``_compile.pack``; the output layout is :data:`._layout.OUT_FIELDS`
+(sliced with the offsets ``OFF``).
+"""
+import math
+
+import numpy as np
+
+from ._jit import njit
+from ._kernels import ST_OK, actuator_pass
+from ._layout import (F_BPR, F_CURV, F_FORCE, F_KAP, F_LAM, F_MOM, F_NAX, F_POS, F_ROT,
+                      F_STATS, F_STRAIN, F_THB, NodeOut, ShootIn)
+from ._newton import SH_CONVERGED, SH_LOCAL_FAIL, shoot
+from ._unloaded import closed_form_sections, constant_curvature
+
+MODE_SHOOT_FIXED = 0
+MODE_CONSTANT_CURVATURE = 1
+MODE_CLOSED_FORM = 2
+MODE_SHOOT_FREE = 3
+
+
+@njit
+def _stats(strain, dom_lo, dom_hi, bpr, stats):
+    """stats <- (min strain, max strain, strains outside [dom_lo, dom_hi], max |bpr|)."""
+    lo, hi, n_out, b = math.inf, -math.inf, 0, 0.0
+    for j in range(strain.shape[0]):
+        b = max(b, abs(bpr[j]))
+        for i in range(strain.shape[1]):
+            e = strain[j, i]
+            if math.isfinite(e):
+                lo, hi = min(lo, e), max(hi, e)
+                if e < dom_lo or e > dom_hi:
+                    n_out += 1
+    stats[0], stats[1], stats[2], stats[3] = lo, hi, n_out, b
+
+
+@njit
+def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, I, G, LI, LF,
+                 OFF, OUT, REG, guess):
+    """Single entry point over packed arrays.
+
+    ``mode``: :data:`MODE_SHOOT_FIXED` / :data:`MODE_SHOOT_FREE` (``u``, ``J`` updated in
+    place), :data:`MODE_CONSTANT_CURVATURE`, or :data:`MODE_CLOSED_FORM` (then constant
+    curvature).  Returns (status, iterations, evaluations, residual norm, failed node).
+    """
+    law_id, spatial, n_seg, n_g, n_st, n_a, n_lc = I[0], I[1] == 1, I[2], I[3], I[4], I[5], I[6]
+    o = 7
+    seg_a = I[o:o + n_seg + 1]
+    o += n_seg + 1
+    seg_st = I[o:o + n_seg + 1]
+    o += n_seg + 1
+    seg_f = I[o:o + n_seg + 1]
+    o += n_seg + 1
+    g_ch = I[o:o + n_g]
+    o += n_g
+    a_ch = I[o:o + n_a]
+    lo, hi, dom_lo, dom_hi = G[0], G[1], G[2], G[3]
+    o = 4
+    lc = G[o:o + n_lc]
+    o += n_lc
+    ax = G[o:o + n_g]
+    ay = G[o + n_g:o + 2 * n_g]
+    aw = G[o + 2 * n_g:o + 3 * n_g]
+    o += 3 * n_g
+    amaxs = G[o:o + n_seg]
+    o += n_seg
+    h = G[o:o + n_st]
+    o += n_st
+    fx = G[o:o + n_a]
+    fy = G[o + n_a:o + 2 * n_a]
+    p = np.empty(n_g)
+    for i in range(n_g):
+        p[i] = pch[g_ch[i]]
+    fp = np.empty(n_a)
+    for i in range(n_a):
+        fp[i] = pch[a_ch[i]]
+    n = n_st + 1
+    pos = OUT[OFF[F_POS]:OFF[F_POS + 1]].reshape((n, 3))
+    rot = OUT[OFF[F_ROT]:OFF[F_ROT + 1]].reshape((n, 3, 3))
+    lam_o = OUT[OFF[F_LAM]:OFF[F_LAM + 1]]
+    kap_o = OUT[OFF[F_KAP]:OFF[F_KAP + 1]]
+    nax_o = OUT[OFF[F_NAX]:OFF[F_NAX + 1]]
+    bpr = OUT[OFF[F_BPR]:OFF[F_BPR + 1]]
+    mom = OUT[OFF[F_MOM]:OFF[F_MOM + 1]].reshape((n, 3))
+    curv = OUT[OFF[F_CURV]:OFF[F_CURV + 1]].reshape((n, 2))
+    thb = OUT[OFF[F_THB]:OFF[F_THB + 1]]
+    strain = OUT[OFF[F_STRAIN]:OFF[F_STRAIN + 1]].reshape((n, n_a))
+    force = OUT[OFF[F_FORCE]:OFF[F_FORCE + 1]].reshape((n, n_a))
+    stats = OUT[OFF[F_STATS]:OFF[F_STATS + 1]]
+    region = REG.reshape((n, n_a))
+    free = mode == MODE_SHOOT_FREE
+    if mode == MODE_CLOSED_FORM and not closed_form_sections(law_id, lc, lo, hi, seg_a, ax, ay,
+                                                             p, spatial, guess):
+        return SH_LOCAL_FAIL, 0, 0, 0.0, 0
+    if mode == MODE_CONSTANT_CURVATURE or mode == MODE_CLOSED_FORM:
+        st, node = constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st,
+                                      h, spatial, pos, rot, lam_o, kap_o, mom, nax_o, thb, guess)
+        actuator_pass(law_id, lc, False, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o,
+                      curv, mom, strain, force, region, bpr)
+        _stats(strain, dom_lo, dom_hi, bpr, stats)
+        return (SH_CONVERGED if st == ST_OK else SH_LOCAL_FAIL), 0, 1, 0.0, node
+    n_f, n_cab = LI[0], LI[1]
+    n_m = 3 if free else (2 if spatial else 1)
+    fa = LF[0:3 * n_st].reshape((n_st, 3))
+    fm = LF[3 * n_st:6 * n_st].reshape((n_st, 3))
+    fb = LF[6 * n_st:9 * n_st].reshape((n_st, 3))
+    o = 9 * n_st
+    qm = LF[o:o + 3]
+    qm_loc = LF[o + 3:o + 6]
+    f_loc = LF[o + 6:o + 9]
+    o += 9
+    cab_t = LF[o:o + n_cab]
+    cab_a = LF[o + n_cab:o + 4 * n_cab].reshape((n_cab, 3))
+    A = ShootIn(n_m, n_f, free, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
+                fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, np.empty(n_g))
+    O = NodeOut(pos, rot, lam_o, kap_o, curv, mom, nax_o, thb)
+    res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O)
+    actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, curv,
+                  mom, strain, force, region, bpr)
+    _stats(strain, dom_lo, dom_hi, bpr, stats)
+    return res

@@ -1,0 +1,84 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The kernel interface as named data: one spec per packed block.
+
+* :data:`OUT_FIELDS` lays out the float output buffer: (name, shape) with symbolic sizes
+  ``n`` (nodes), ``a`` (actuators) and ``seg`` (segments).  :func:`out_offsets` turns it into
+  the offsets the kernel slices with (``OUT[off[F_X]:off[F_X + 1]]``), the output size is the
+  last offset, and :func:`out_views` gives the Python views by name.
+* :class:`ShootIn` and :class:`NodeOut` are the named records (numba compiles namedtuples)
+  that the integrators take instead of long positional argument lists.
+"""
+from collections import namedtuple
+
+import numpy as np
+
+__all__ = ['OUT_FIELDS', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut']
+
+OUT_FIELDS = (
+    ('backbone', ('n', 3)),         # base-curve points [m]
+    ('rotations', ('n', 3, 3)),     # cross-section frames
+    ('stretch', ('n',)),            # lambda_c
+    ('s_curvature', ('n',)),        # kappa_s [1/m] (signed in the fixed plane, |kappa| free)
+    ('axial_force', ('n',)),        # N [N]
+    ('bend_plane_residual', ('n',)),  # section moment imbalance [N m]
+    ('internal_moment', ('n', 3)),  # moment of the distal loads [N m]
+    ('curvature', ('n', 2)),        # curvature vector in the cross-section frame [1/m]
+    ('bend_angle', ('seg',)),       # theta_b per segment [rad]
+    ('strains', ('n', 'a')),
+    ('forces', ('n', 'a')),         # [N]
+    ('stats', (4,)),                # min strain, max strain, out-of-domain count, max bpr
+)
+_INDEX = {name: i for i, (name, _shape) in enumerate(OUT_FIELDS)}
+F_POS = _INDEX['backbone']
+F_ROT = _INDEX['rotations']
+F_LAM = _INDEX['stretch']
+F_KAP = _INDEX['s_curvature']
+F_NAX = _INDEX['axial_force']
+F_BPR = _INDEX['bend_plane_residual']
+F_MOM = _INDEX['internal_moment']
+F_CURV = _INDEX['curvature']
+F_THB = _INDEX['bend_angle']
+F_STRAIN = _INDEX['strains']
+F_FORCE = _INDEX['forces']
+F_STATS = _INDEX['stats']
+
+
+def _shape(spec, dims) -> tuple:
+    return tuple(dims[d] if isinstance(d, str) else d for d in spec)
+
+
+def out_offsets(n: int, n_a: int, n_seg: int) -> np.ndarray:
+    """Offsets of every :data:`OUT_FIELDS` entry (length fields + 1; the last is the size)."""
+    dims = {'n': n, 'a': n_a, 'seg': n_seg}
+    sizes = [int(np.prod(_shape(spec, dims))) for _name, spec in OUT_FIELDS]
+    return np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+
+
+def out_views(buf: np.ndarray, n: int, n_a: int, n_seg: int) -> dict:
+    """Named, shaped views into a packed output buffer."""
+    dims = {'n': n, 'a': n_a, 'seg': n_seg}
+    off = out_offsets(n, n_a, n_seg)
+    return {name: buf[off[i]:off[i + 1]].reshape(_shape(spec, dims))
+            for i, (name, spec) in enumerate(OUT_FIELDS)}
+
+
+#: Inputs of one shooting integration (arm geometry, law, pressures, loads on the grid).
+ShootIn = namedtuple('ShootIn', [
+    'n_m',          # base-moment unknowns: 1 planar, 2 fixed plane, 3 free plane
+    'n_f',          # shape-dependent tip-force unknowns
+    'free',         # free bend plane (the 3-D kernel)
+    'law_id', 'lc', 'lo', 'hi',            # law kernel, coefficients, solver strain bounds
+    'seg_a', 'ax', 'ay', 'aw', 'amaxs',     # actuator groups per segment, offsets [m], weights
+    'p',            # group pressures [Pa]
+    'seg_st', 'h',  # step offsets per segment, step lengths [m]
+    'fa', 'fm', 'fb',                       # fixed distal force at step start, mid, end [N]
+    'alpha',        # load fraction (continuation)
+    'qm', 'qm_loc', 'f_loc',                # tip moment, follower moment, follower force
+    'cab_t', 'cab_a',                       # cable tensions [N], anchors [m]
+    'spatial',      # the arm has a bend plane to resolve
+    'an',           # scratch: in-plane normal offsets per group
+])
+
+#: Per-node outputs written by an integration.
+NodeOut = namedtuple('NodeOut', ['pos', 'rot', 'lam', 'kap', 'curv', 'mom', 'nax', 'thb'])
