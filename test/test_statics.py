@@ -65,8 +65,9 @@ def _three_actuator_arm(radius=0.02):
 def test_spatial_closed_form_eqs_26_28(p1, p3):
     arm = _three_actuator_arm()
     cf = sc.spatial_three_actuator(arm.law, p1, p3, 0.02)
-    for method in ('closed_form', 'constant_curvature', 'shooting'):
-        st = sm.solve(arm, {'a1': p1, 'a3': p3}, method=method)
+    for method, plane in (('closed_form', 'free'), ('constant_curvature', 'fixed'),
+                          ('shooting', 'fixed'), ('shooting', 'free')):   # both bend planes
+        st = sm.solve(arm, {'a1': p1, 'a3': p3}, method=method, bend_plane=plane)
         assert st.converged
         assert math.cos(st.bend_direction[0] - cf['theta_b']) == pytest.approx(1.0, abs=1e-10)
         assert st.s_curvature[0] == pytest.approx(abs(cf['kappa_na']), rel=CLOSED_FORM_RTOL)
