@@ -44,6 +44,14 @@ SCENES = {
                               sm.Loads(tip_force=(0, 0, -0.29), gravity=G)),
     'four_segment_tapered': ('four_segment_tapered', RIGHT4, sm.Loads(tip_force=(-0.3, 0, 0))),
 }
+#: Spatial scenes timed in both bend-plane modes side by side (free is the default).
+PLANE_SCENES = {
+    'spatial_one_actuator': SCENES['spatial_one_actuator'],
+    'spatial_two_actuators': SCENES['spatial_two_actuators'],
+    'spatial_dual_100_20': ('spatial_40mm', {'a1': 100e3, 'a2': 20e3}, sm.Loads(gravity=G)),
+    'spatial_side_load': ('spatial_40mm', {'a1': 80e3}, sm.Loads(tip_force=(0, 0.01, 0))),
+    'spatial_horizontal': ('spatial_40mm', {'a3': 60e3}, sm.Loads(gravity=(-9.81, 0, 0))),
+}
 DEFAULT = (sm.DEFAULT_STEPS, sm.DEFAULT_TOL)
 
 
@@ -52,9 +60,9 @@ def _perturbed(p: dict, i: int) -> dict:
     return {k: v + (50.0 if i % 2 else -50.0) * (v > 0) for k, v in p.items()}
 
 
-def time_setting(arm, p, loads, steps, tol, method, n_cold, n_warm):
+def time_setting(arm, p, loads, steps, tol, method, n_cold, n_warm, **extra):
     """Median/p95 cold and warm times [us] and the state at the nominal inputs."""
-    kw = dict(steps=steps, tol=tol, method=method)
+    kw = dict(steps=steps, tol=tol, method=method, **extra)
     st = sm.solve(arm, p, loads, **kw)
     cold, warm = [], []
     for i in range(n_cold):
@@ -103,7 +111,19 @@ def bench_scene(name, quick):
 
 
 def bench_baseline(arm, p, loads, ref, ours, quick):
-    """fsolve on the discretized equations; our speed-up at equal (or better) tip error."""
+    """fsolve on the discretized equations; our speed-up at equal (or better) tip error.
+
+    The baseline solves the paper's fixed-bend-plane equations, so on spatial arms it is
+    compared with our fixed-plane solve against the fixed-plane reference.
+    """
+    if not arm.planar:
+        ref = sm.solve(arm, p, loads, steps=960, tol=1e-12, bend_plane='fixed')
+        ours = []
+        for steps in (6, 12, 18, 24, 48):
+            st, t = time_setting(arm, p, loads, steps, sm.DEFAULT_TOL, 'shooting',
+                                 10 if quick else 30, 20, bend_plane='fixed')
+            ours.append(dict(converged=st.converged, tip_error_mm=1e3 * float(
+                np.linalg.norm(st.tip_position - ref.tip_position)), **t))
     out = []
     for n in ([12, 24] if quick else [12, 24, 48]):
         base = FsolveBaseline(arm, n)
@@ -126,6 +146,53 @@ def bench_baseline(arm, p, loads, ref, ours, quick):
                 speedup_cold=best['time_ms'] * 1e3 / r['cold_median_us'],
                 speedup_warm=best['time_ms'] * 1e3 / r['warm_median_us'])
     return out, speedup
+
+
+def bench_bend_planes(quick):
+    """Free against fixed bend plane at the defaults, same scenes, same run: time and tip.
+
+    ``*_error_mm`` is each mode's tip error against its own converged reference (960 steps,
+    tol 1e-12); ``free_vs_fixed_mm`` is how far the two models' tips are apart.
+    """
+    out = {}
+    n_cold, n_warm = (10, 50) if quick else (30, 200)
+    for name, (arm_name, p, loads) in PLANE_SCENES.items():
+        arm = sm.load_arm(arm_name)
+        row = {}
+        for plane in ('fixed', 'free'):
+            ref = sm.solve(arm, p, loads, steps=960, tol=1e-12, bend_plane=plane)
+            kw = dict(steps=sm.DEFAULT_STEPS, tol=sm.DEFAULT_TOL, method='shooting')
+            st = sm.solve(arm, p, loads, bend_plane=plane, **kw)
+            cold, warm = [], []
+            for i in range(n_cold):
+                t = time.perf_counter()
+                sm.solve(arm, _perturbed(p, i), loads, bend_plane=plane, **kw)
+                cold.append(time.perf_counter() - t)
+            prev = st
+            for i in range(n_warm):
+                t = time.perf_counter()
+                nxt = sm.solve(arm, _perturbed(p, i), loads, start=prev, bend_plane=plane,
+                               **kw)
+                warm.append(time.perf_counter() - t)
+                prev = nxt if nxt.converged else prev
+            row[plane] = dict(converged=bool(st.converged and ref.converged),
+                              cold_median_us=1e6 * float(np.median(cold)),
+                              warm_median_us=1e6 * float(np.median(warm)),
+                              error_mm=1e3 * float(np.linalg.norm(st.tip_position
+                                                                  - ref.tip_position)),
+                              tip=ref.tip_position.tolist(),
+                              theta_b_deg=math.degrees(float(ref.bend_direction[0])))
+        f, x = row['free'], row['fixed']
+        row['free_vs_fixed_mm'] = 1e3 * float(np.linalg.norm(np.subtract(f['tip'], x['tip'])))
+        row['cold_ratio'] = f['cold_median_us'] / x['cold_median_us']
+        row['warm_ratio'] = f['warm_median_us'] / x['warm_median_us']
+        out[name] = row
+        print(f"{name:24s} free/fixed time: cold {row['cold_ratio']:.2f}x "
+              f"({f['cold_median_us']:.0f}/{x['cold_median_us']:.0f} us), warm "
+              f"{row['warm_ratio']:.2f}x ({f['warm_median_us']:.0f}/{x['warm_median_us']:.0f}"
+              f" us); tips apart {row['free_vs_fixed_mm']:.2f} mm; theta_b free "
+              f"{f['theta_b_deg']:.1f} fixed {x['theta_b_deg']:.1f} deg", flush=True)
+    return out
 
 
 def bench_elastica():
@@ -246,6 +313,20 @@ def main(argv=None):
                   if speed else ''), flush=True)
         if not args.no_plots:
             pareto_plot(name, rows, OUT / f'pareto_{name}.png')
+    planes = bench_bend_planes(args.quick)
+    report['bend_planes'] = planes
+    lines += ['## bend plane: free (default) against fixed (the paper), defaults', '',
+              '| scene | cold free/fixed [us] | ratio | warm free/fixed [us] | ratio | '
+              'tip err free/fixed [mm] | free vs fixed tip [mm] | theta_b free/fixed [deg] |',
+              '|' + '---|' * 8]
+    for name, r in planes.items():
+        f, x = r['free'], r['fixed']
+        lines.append(f"| {name} | {f['cold_median_us']:.0f}/{x['cold_median_us']:.0f} | "
+                     f"{r['cold_ratio']:.2f} | {f['warm_median_us']:.0f}/"
+                     f"{x['warm_median_us']:.0f} | {r['warm_ratio']:.2f} | "
+                     f"{f['error_mm']:.1e}/{x['error_mm']:.1e} | {r['free_vs_fixed_mm']:.2f} | "
+                     f"{f['theta_b_deg']:.1f}/{x['theta_b_deg']:.1f} |")
+    lines.append('')
     el = bench_elastica()
     res, seg = bench_scaling(args.quick)
     report.update(elastica=el, scaling_steps=res, scaling_segments=seg,

@@ -53,7 +53,7 @@ def random_scene(rng, arm: sm.Arm):
     """(kind, pressures, loads) drawn from the stress families."""
     n = len(arm.channels)
     kind = rng.choice(['random', 'random', 'extreme', 'near_straight', 'axial_compression',
-                       'beyond_capacity'])
+                       'beyond_capacity', 'side_load', 'horizontal_mount', 'tip_torque'])
     p = rng.uniform(0, P_MAX, n) * (rng.random(n) < 0.5)
     if kind == 'extreme':
         p = rng.choice([0.0, P_MAX], n)
@@ -63,7 +63,22 @@ def random_scene(rng, arm: sm.Arm):
         p = np.zeros(n)
     mag = {'random': rng.uniform(0, 1.0), 'extreme': rng.uniform(0, 1.0),
            'near_straight': rng.uniform(0, 0.3), 'axial_compression': rng.uniform(0, 3.0),
-           'beyond_capacity': rng.uniform(1.0, 20.0)}[kind]
+           'beyond_capacity': rng.uniform(1.0, 20.0), 'side_load': rng.uniform(0, 0.5),
+           'horizontal_mount': rng.uniform(0, 0.2), 'tip_torque': rng.uniform(0, 0.3)}[kind]
+    if kind in ('side_load', 'horizontal_mount', 'tip_torque'):
+        # Loads out of any bend plane: a side force (out of plane for planar arms too), a
+        # base mounted sideways (gravity in the cross-section plane), a tip torque with an
+        # axial (twisting) part.
+        a = rng.uniform(0, 2 * math.pi)
+        side = np.array([math.cos(a), math.sin(a), 0.0])
+        if kind == 'side_load':
+            return str(kind), p, sm.Loads(tip_force=tuple(mag * side))
+        if kind == 'horizontal_mount':
+            return str(kind), p, sm.Loads(gravity=tuple(9.81 * side),
+                                          tip_force=tuple(mag * side))
+        q = rng.normal(size=3)
+        q *= rng.uniform(0, 0.02) / np.linalg.norm(q)
+        return str(kind), p, sm.Loads(tip_moment=tuple(q), tip_force=tuple(mag * side))
     if kind == 'axial_compression':
         d = np.array([0.0, 0.0, -1.0])
     elif arm.planar:
@@ -104,8 +119,22 @@ def one(args):
                    in_domain=bool(st.validity.in_domain),
                    reason='' if ok else 'non-finite or residual above tol')
     else:
-        rec.update(outcome='failed', reason=st.failure.split(' (')[0].split(' at s')[0])
+        rec.update(outcome='failed', reason=st.failure.split(' (')[0].split(' at s')[0],
+                   confirmed=confirm_failure(arm, p, loads))
     return rec
+
+
+def confirm_failure(arm, p, loads) -> bool:
+    """Is a failure a real loss of equilibrium?  Try harder along two other paths: both
+    loading protocols in 50 steps at twice the resolution.  True if neither finds one."""
+    for protocol in ('pressure_under_load', 'load_at_pressure'):
+        try:
+            st = sm.ramp(arm, p, loads, protocol=protocol, n=50, steps=2 * sm.DEFAULT_STEPS)
+        except sm.InputError:
+            continue
+        if st.converged and st.residual <= sm.DEFAULT_TOL:
+            return False
+    return True
 
 
 def ramps(n_ramps: int, seed: int):
@@ -197,6 +226,7 @@ def main(argv=None):
     wall = time.perf_counter() - t0
     outcomes = collections.Counter(r['outcome'] for r in recs)
     reasons = collections.Counter(r['reason'] for r in recs if r['outcome'] == 'failed')
+    missed = [r for r in recs if r['outcome'] == 'failed' and not r['confirmed']]
     conv = [r for r in recs if r['outcome'] == 'converged']
     by_kind = {k: dict(collections.Counter(r['outcome'] for r in recs if r['kind'] == k))
                for k in sorted({r['kind'] for r in recs})}
@@ -212,6 +242,8 @@ def main(argv=None):
         p99_time_ms=1e3 * float(np.percentile(times, 99)),
         worst_time_ms=1e3 * worst['time'], worst_seed=worst['seed'],
         max_evaluations=max((r.get('evaluations', 0) for r in recs), default=0),
+        failures_confirmed=sum(r['outcome'] == 'failed' and r['confirmed'] for r in recs),
+        failures_missed=len(missed), missed=missed[:20],
         bugs=[r for r in recs if r['outcome'] == 'BUG'][:20])
     summary['ramps'] = ramps(args.ramps, args.seed)
     summary['far_warm_starts'] = far_warm_starts(args.seed)
@@ -221,6 +253,9 @@ def main(argv=None):
     print(f"convergence rate {100 * summary['convergence_rate']:.2f} %; failures by reason "
           f"{dict(reasons)}")
     print(f"by family: {by_kind}")
+    print(f"failures confirmed as a real loss of equilibrium (no protocol at 2x resolution "
+          f"finds one): {summary['failures_confirmed']}; equilibria the default solve missed: "
+          f"{summary['failures_missed']}")
     print(f"converged in domain {summary['converged_in_domain']}, out of domain "
           f"{summary['converged_out_of_domain']}; max residual "
           f"{summary['max_residual_converged']:.2e} N")

@@ -48,7 +48,9 @@ class ArmState:
     (its base node).  ``bend_plane``: ``'planar'`` (the 2-D path), ``'fixed'`` (the paper's
     single bend plane) or ``'free'`` (all three section equations at every section).
     ``start``: ``'cold'`` or ``'warm'``; ``snapped`` is True where a warm start lost its
-    branch (a fold) and the state was re-solved from the unloaded shape.
+    branch (a fold) and the state was re-solved from the unloaded shape.  ``branch``:
+    ``'unchecked'``, ``'unique'`` or ``'multiple'`` (``solve(..., check_branch=True)``: the
+    cold path ends elsewhere, at ``alternate_tip`` [m], or at a fold when that is None).
     Solver diagnostics: ``converged``,
     ``failure`` (None or a reason), ``residual`` (scaled, N), ``iterations``,
     ``evaluations`` (integrations of the arm), ``method`` (the path that computed it) and
@@ -84,6 +86,8 @@ class ArmState:
     bend_plane: str = 'planar'
     start: str = 'cold'
     snapped: bool = False
+    branch: str = 'unchecked'
+    alternate_tip: Optional[np.ndarray] = None
 
     @property
     def tip_position(self) -> np.ndarray:

@@ -14,6 +14,7 @@ state to follow a branch continuously (what the node and the replay do), or use
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Mapping, Optional, Sequence
 
@@ -29,7 +30,7 @@ from .loads import Loads
 from .result import ArmState, Validity
 
 __all__ = ['solve', 'solve_sequence', 'ramp', 'pressure_vector', 'DEFAULT_STEPS',
-           'DEFAULT_TOL', 'METHODS']
+           'DEFAULT_TOL', 'METHODS', 'BRANCH_ATOL']
 
 DEFAULT_STEPS = 18          # RK4 steps per segment (rounded up to fill every plate interval)
 DEFAULT_TOL = 1e-8          # scaled shooting residual [N] (tip moment / length, tip force)
@@ -39,6 +40,9 @@ _MAX_CONTINUATION = 200       # continuation steps
 _MAX_EVALUATIONS = 3000        # arm integrations one continuation may spend
 _NO_LOAD = Loads()
 _COLD_ITER = 10             # Newton iterations a cold start gets before continuation
+#: Warm and cold tips farther apart than this [m] are two equilibria.  Both answers are
+#: tolerance-limited: at DEFAULT_TOL they agree to ~1e-8 m where the equilibrium is unique.
+BRANCH_ATOL = 1e-6
 
 
 def pressure_vector(arm: Arm, pressures) -> np.ndarray:
@@ -169,13 +173,16 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_pl
 def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional[ArmState] = None,
           method: str = 'auto', steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
           max_iter: int = DEFAULT_MAX_ITER, continuation: bool = True,
-          bend_plane: Optional[str] = None) -> ArmState:
+          bend_plane: Optional[str] = None, check_branch: bool = False) -> ArmState:
     """Solve the equilibrium shape of ``arm`` at ``pressures`` [Pa] under ``loads``.
 
     ``pressures``: mapping channel -> Pa, or a sequence in ``arm.channels`` order.
     ``start``: a previous state to warm-start from (follows its branch).  ``method``: one of
     :data:`METHODS`.  ``steps``: RK4 steps per segment; ``tol``: shooting tolerance [N].
     ``bend_plane``: ``'free'`` or ``'fixed'`` overrides ``arm.bend_plane`` for spatial arms.
+    ``check_branch``: after a converged warm solve, also solve cold and compare: the state's
+    ``branch`` is then ``'unique'`` or ``'multiple'`` (the cold path reaches another
+    equilibrium, ``alternate_tip``, or none: a fold lies on it); else ``'unchecked'``.
     """
     p, loads = _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane)
     ca = compile_arm(arm, int(steps))
@@ -225,8 +232,16 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
     if snapped:
         note = ('branch lost: no equilibrium near the start state (a fold or snap-through); '
                 're-solved by load continuation from the unloaded shape')
-    return _state(ca, p, out, status, path, norm, it, nfev, u, jac, cl.dropped, node, note,
-                  plane=plane, start='warm' if warm else 'cold', snapped=snapped)
+    state = _state(ca, p, out, status, path, norm, it, nfev, u, jac, cl.dropped, node, note,
+                   plane=plane, start='warm' if warm else 'cold', snapped=snapped)
+    if check_branch and warm and state.converged:
+        cold = solve(arm, p, loads, method=method, steps=steps, tol=tol, max_iter=max_iter,
+                     continuation=continuation, bend_plane=bend_plane)
+        alt = cold.tip_position if cold.converged else None
+        multiple = alt is None or float(np.linalg.norm(alt - state.tip_position)) > BRANCH_ATOL
+        state = dataclasses.replace(state, branch='multiple' if multiple else 'unique',
+                                    alternate_tip=alt if multiple else None)
+    return state
 
 
 def _has_width(arm: Arm) -> bool:

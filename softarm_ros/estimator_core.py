@@ -32,6 +32,7 @@ class Settings:
     pressure_tolerance_pa: float = 1000.0     # beyond [0, p_max] by more than this: rejected
     load_timeout_s: float = 1.0               # 0: a wrench never goes stale
     channel_timeout_s: float = 0.1            # a silent channel no longer holds samples back
+    check_branch: bool = False                # also solve cold: flag multiple equilibria
 
 
 @dataclass(frozen=True)
@@ -63,6 +64,8 @@ class _Stats:
     bad_inputs: int = 0
     out_of_domain: int = 0
     stale_loads: int = 0
+    snaps: int = 0                  # a followed branch ended at a fold and was re-solved
+    multiple_equilibria: int = 0    # warm and cold answers differ (check_branch)
     backbones: int = 0
     markers: int = 0
     last_problem: str = ''
@@ -213,7 +216,8 @@ class EstimatorCore:
         t0 = time.perf_counter()
         try:
             state = sm.solve(self.arm, sample.pressures, sample.loads, start=self._prev,
-                             steps=self.settings.steps, tol=self.settings.tolerance)
+                             steps=self.settings.steps, tol=self.settings.tolerance,
+                             check_branch=self.settings.check_branch)
         except sm.InputError as err:                     # e.g. a point force off the arm
             return Outcome(sample, None, problem=self.report_bad(str(err)))
         dt = time.perf_counter() - t0
@@ -225,6 +229,8 @@ class EstimatorCore:
             return Outcome(sample, None, solve_time_s=dt, problem=self.stats.last_problem)
         if not state.validity.in_domain:
             self.stats.out_of_domain += 1
+        self.stats.snaps += state.snapped
+        self.stats.multiple_equilibria += state.branch == 'multiple'
         self._prev, self._last_solved = state, sample
         self.stats.last_state = state
         return Outcome(sample, state, solve_time_s=dt)
@@ -240,6 +246,7 @@ class EstimatorCore:
             'solves': st.solves, 'reused_results': st.reused, 'dropped_inputs': st.dropped,
             'bad_inputs': st.bad_inputs, 'convergence_failures': st.failures,
             'out_of_domain_inputs': st.out_of_domain, 'stale_loads': st.stale_loads,
+            'branch_snaps': st.snaps, 'multiple_equilibria': st.multiple_equilibria,
             'backbones_computed': st.backbones, 'markers_computed': st.markers,
             'solve_time_median_ms': f'{np.median(times):.3f}' if times.size else 'n/a',
             'solve_time_max_ms': f'{times.max():.3f}' if times.size else 'n/a',

@@ -160,22 +160,31 @@ def test_plain_install_without_extras_gives_a_working_model(tmp_path):
     assert out.stdout.split()[0] == 'True' and out.stdout.strip().endswith('[]')
 
 
-def test_custom_law_runs_in_the_solver_and_matches_the_builtin_twin():
+@pytest.mark.parametrize('jit', ['1', '0'])
+def test_custom_law_runs_in_the_solver_and_matches_the_builtin_twin(jit):
+    """Every kernel path (closed form, shooting, the free plane) re-bound to a user law, with
+    numba and without: the registry leaves no kernel on the built-in law."""
     code = '''
 import dataclasses, json, softarm_model as sm
 def kern(c, e, p):
     return c[0] * (e - c[1] * p), c[0], -c[0] * c[1], 6
-arm = sm.load_arm("planar_30mm")
-custom = dataclasses.replace(arm, law=sm.CustomLaw(kern, [400.0, -2e-6]))
-twin = dataclasses.replace(arm, law=sm.LinearElasticLaw(400.0, -2e-6))
-loads = sm.Loads(tip_force=(-0.3, 0, 0))
-a = sm.solve(custom, {"right": 5e4}, loads, steps=6)
-b = sm.solve(twin, {"right": 5e4}, loads, steps=6)
-print(json.dumps([a.converged, a.tip_position.tolist(), b.tip_position.tolist()]))
+out = []
+for name, p, loads in (("planar_30mm", {"right": 5e4}, sm.Loads(tip_force=(-0.3, 0, 0))),
+                       ("planar_30mm", {"right": 5e4}, None),
+                       ("spatial_40mm", {"a1": 5e4}, sm.Loads(tip_force=(0, 0.05, 0)))):
+    arm = sm.load_arm(name)
+    custom = dataclasses.replace(arm, law=sm.CustomLaw(kern, [400.0, -2e-6]))
+    twin = dataclasses.replace(arm, law=sm.LinearElasticLaw(400.0, -2e-6))
+    a = sm.solve(custom, p, loads, steps=6)
+    b = sm.solve(twin, p, loads, steps=6)
+    out.append([a.converged, a.method, b.method, a.tip_position.tolist(),
+                b.tip_position.tolist()])
+print(json.dumps(out))
 '''
-    env = dict(os.environ, SOFTARM_NO_JIT='1')       # the custom path compiles otherwise
+    env = dict(os.environ, SOFTARM_NO_JIT='0' if jit == '1' else '1')
     out = subprocess.run([sys.executable, '-c', code], cwd=ROOT, env=env,
-                         capture_output=True, text=True, timeout=300)
+                         capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
-    ok, a, b = json.loads(out.stdout)
-    assert ok and np.allclose(a, b, atol=1e-12)
+    for ok, ma, mb, a, b in json.loads(out.stdout):
+        # Same source, same arithmetic: equal to rounding (measured 0).
+        assert ok and ma == mb and np.allclose(a, b, atol=1e-12)

@@ -76,15 +76,16 @@ def test_tip_torque_on_a_bent_arm_matches_the_applied_moment_everywhere(arms):
 
 # --------------------------------------------- an independent free-plane implementation
 
-def _free_plane_scipy(arm, pressures, tip_force, gravity, m0):
-    """Integrate the free-plane statics from base moment ``m0`` with solve_ivp and fsolve per
-    section (Eqs. 7, 13-15; torsion-free frames).  Returns (tip position, tip moment)."""
+def _free_plane_scipy(arm, pressures, tip_force, gravity, m0, guess0=(1.0, 0.0, 0.0)):
+    """Integrate the free-plane statics from base moment ``m0`` with solve_ivp and a Newton
+    solve per section (Eqs. 7, 13-15; torsion-free frames), starting the first section from
+    ``guess0`` (lam, kx, ky).  Returns (tip position, tip moment)."""
     seg = arm.segments[0]
     a = seg.positions
     p = np.array([pressures.get(x.channel, 0.0) for x in seg.actuators])
     mu, length = seg.mass / seg.length, seg.length
     f_tip, g = np.asarray(tip_force, float), np.asarray(gravity, float)
-    guess = np.array([1.0, 0.0, 0.0])
+    guess = np.array(guess0, float)
 
     def rhs(s, y):
         r = y[3:12].reshape(3, 3).T             # columns e_x, e_y, e_z
@@ -105,7 +106,7 @@ def _free_plane_scipy(arm, pressures, tip_force, gravity, m0):
             res, jac = eqs(v)
             if np.abs(res).max() < 1e-13:
                 break
-            v = v - np.linalg.solve(jac, res)
+            v = v - np.linalg.lstsq(jac, res, rcond=None)[0]   # min-norm where singular
         else:
             v = fsolve(lambda w: eqs(w)[0], guess, fprime=lambda w: eqs(w)[1], xtol=1e-14)
         guess[:] = v
@@ -113,7 +114,8 @@ def _free_plane_scipy(arm, pressures, tip_force, gravity, m0):
         dr = np.column_stack([-kx * r[:, 2], -ky * r[:, 2], kx * r[:, 0] + ky * r[:, 1]])
         return np.concatenate([lam * r[:, 2], dr.T.ravel(), -lam * np.cross(r[:, 2], f)])
     y0 = np.concatenate([np.zeros(3), np.eye(3).ravel(), m0])
-    sol = solve_ivp(rhs, [0, length], y0, method='DOP853', rtol=1e-11, atol=1e-13)
+    sol = solve_ivp(rhs, [0, length], y0, method='DOP853', rtol=1e-11, atol=1e-13,
+                    max_step=length / 50)
     return sol.y[:3, -1], sol.y[12:, -1]
 
 
@@ -244,3 +246,53 @@ def test_registry_holds_every_kernel():
     for name in ('closed_form_sections', 'free_contraction_strain', 'integrate_free',
                  'integrate', 'shoot', 'solve_packed', 'section_solve', 'actuator_pass'):
         assert name in _jit.REGISTRY
+
+
+def test_narrow_planar_arm_bistability_is_flagged_and_both_answers_are_equilibria(arms):
+    """20 mm arm, 0.67 N pulling left, pressure raised under load: two real equilibria."""
+    arm = arms['planar_20mm']
+    loads = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
+    seq = sm.solve_sequence(arm, [{'right': p} for p in np.arange(0, 101e3, 5e3)], loads,
+                            check_branch=True)
+    assert all(st.converged for st in seq)
+    multiple = [st for st in seq if st.branch == 'multiple']
+    unique = [st for st in seq[1:] if st.branch == 'unique']
+    assert len(multiple) >= 5 and len(unique) >= 5
+    for st in multiple:
+        if st.alternate_tip is not None:          # the cold path reached another shape
+            assert np.linalg.norm(st.alternate_tip - st.tip_position) > 0.01
+    # Each flagged warm state is an equilibrium by the independent scipy integration (refined
+    # to 240 steps from the warm state itself, so the reference sees no RK4 error).
+    for st in multiple[::3]:
+        fine = sm.solve(arm, st.pressures, loads, start=st, steps=240, tol=1e-12)
+        # Same branch: 18 vs 240 RK4 steps differ by <= 7e-6 m here (curled states).
+        assert np.linalg.norm(fine.tip_position - st.tip_position) < 1e-4
+        # Strains reach -0.43 (the arm curls past 180 deg): the reference's plain Newton
+        # starts its first section near the answer, from our base section state.
+        tip, m_tip = _free_plane_scipy(arm, {'right': st.pressures[1]}, loads.tip_force,
+                                       (0, 0, 0), fine.internal_moment[0],
+                                       (fine.stretch[0], *fine.curvature[0]))
+        # Measured: tip moment <= 2e-9 N m (of a 0.1 N m base moment), tips <= 3e-9 m.
+        assert np.linalg.norm(m_tip) < 1e-7
+        assert np.linalg.norm(tip - fine.tip_position) < 1e-7
+
+
+def test_a_followed_branch_that_ends_at_a_fold_snaps_and_is_reported(arms):
+    arm = arms['planar_20mm']
+    loads = sm.Loads(tip_force=(-0.9, 0.0, 0.0))
+    seq = sm.solve_sequence(arm, [{'right': p} for p in np.arange(0, 101e3, 5e3)], loads)
+    snaps = [st for st in seq if st.snapped]
+    assert snaps and all(st.converged for st in seq)
+    st = snaps[0]
+    assert any('branch lost' in w for w in st.warnings)
+    cold = sm.solve(arm, st.pressures, loads)
+    assert np.linalg.norm(cold.tip_position - st.tip_position) < 1e-7
+
+
+def test_unique_equilibria_are_reported_unique(arms):
+    arm = arms['spatial_40mm']
+    loads = sm.Loads(gravity=GRAVITY_DOWN, tip_force=(0.0, 0.0, -0.29))
+    seq = sm.solve_sequence(arm, [{'a1': 81.8e3, 'a5': p} for p in np.arange(0, 61e3, 6e3)],
+                            loads, check_branch=True)
+    assert seq[0].branch == 'unchecked' and seq[0].start == 'cold'
+    assert all(st.branch == 'unique' and st.start == 'warm' for st in seq[1:])

@@ -5,6 +5,7 @@
 name: four_segment_tapered
 actuator_law: {type: mckibben}
 planar: auto
+bend_plane: free     # free: Eqs. 13-15 at every section | fixed: the paper's single plane
 channels: [s1_left, s1_right, s2_left, s2_right, s3_left, s3_right, s4_left, s4_right]
 segments:
   - length: 0.125

@@ -6,6 +6,7 @@
 name: planar_20mm
 actuator_law: {type: mckibben}
 planar: auto
+bend_plane: free     # free: Eqs. 13-15 at every section | fixed: the paper's single plane
 channels: [left, right]
 segments:
   - length: 0.235

@@ -5,6 +5,7 @@
 name: spatial_40mm
 actuator_law: {type: mckibben}
 planar: false
+bend_plane: free     # free: Eqs. 13-15 at every section | fixed: the paper's single plane
 segments:
   - length: 0.235
     mass: 0.062

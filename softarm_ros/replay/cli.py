@@ -52,7 +52,8 @@ def main(argv=None) -> int:
             bar.close()
             bar = tqdm(total=len(log.samples), desc='solving', unit='sample', leave=False,
                        file=sys.stderr)
-        res = replay(log, arm, _scene(args.scene, log.metadata), Settings(steps=args.steps),
+        settings = Settings(steps=args.steps, check_branch=True)
+        res = replay(log, arm, _scene(args.scene, log.metadata), settings,
                      progress=bar.update if bar is not None else None)
         if bar is not None:
             bar.close()

@@ -29,6 +29,15 @@ def table(summary: dict) -> str:
     lines.append(f"all: whole-length average {summary['mean_error_mm']:.2f} mm, tip "
                  f"{summary['tip_error_mm']:.2f} mm over {summary['samples']} samples "
                  f"({summary['failures']} without equilibrium)")
+    if summary.get('multiple_equilibria') or summary.get('branch_snaps'):
+        lines.append(f"branches: {summary.get('multiple_equilibria', 0)} samples with more than "
+                     f"one equilibrium, {summary.get('branch_snaps', 0)} snaps (a followed "
+                     "branch ended at a fold)")
+    if 'mean_error_mm_multiple' in summary:
+        lines.append(f"  one equilibrium: average {summary['mean_error_mm_unique']:.2f} mm, tip "
+                     f"{summary['tip_error_mm_unique']:.2f} mm; several: average "
+                     f"{summary['mean_error_mm_multiple']:.2f} mm, tip "
+                     f"{summary['tip_error_mm_multiple']:.2f} mm")
     if 'direction_rmse_deg' in summary:
         lines.append(f"bend direction RMSE {summary['direction_rmse_deg']:.2f} deg; bend-plane "
                      f"fit min R^2 {summary['bend_plane_r2_min']:.4f}, max RMSE "
@@ -54,12 +63,15 @@ def write_csv(path: Path, r: ReplayResult, channels):
         w.writerow(['t_s', *[f'p_{c}_pa' for c in channels], 'load_n', 'mean_error_m',
                     'tip_error_m', 'tip_model_x', 'tip_model_y', 'tip_model_z',
                     'tip_meas_x', 'tip_meas_y', 'tip_meas_z', 'direction_model_rad',
-                    'direction_measured_rad', 'fit_r2', 'fit_rmse_m', 'steady'])
+                    'direction_measured_rad', 'fit_r2', 'fit_rmse_m', 'steady', 'snapped',
+                    'multiple_equilibria'])
         for i in range(len(r.t_s)):
             w.writerow([f'{r.t_s[i]:.4f}', *r.pressures[i], r.load_n[i], r.mean_error[i],
                         r.tip_error[i], *r.model[i, -1], *r.measured[i, -1],
                         r.direction_model[i], r.direction_measured[i], r.fit_r2[i],
-                        r.fit_rmse[i], int(r.steady[i])])
+                        r.fit_rmse[i], int(r.steady[i]),
+                        int(r.snapped[i]) if len(r.snapped) else 0,
+                        int(r.multiple[i]) if len(r.multiple) else 0])
 
 
 def write_plots(folder: Path, r: ReplayResult, spatial: bool, levels_kpa=(0, 40, 80)):

@@ -41,17 +41,24 @@ class ReplayResult:
     wall_s: float = 0.0
     failures: int = 0
     notes: list = field(default_factory=list)
+    snapped: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))   # branch ended
+    multiple: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # warm != cold
 
 
-def replay(log: LogData, arm: sm.Arm, scene: sm.Loads, settings: Settings = Settings(),
-           progress=None) -> ReplayResult:
-    """Solve every aligned sample (warm-started) and compute the paper's metrics."""
+def replay(log: LogData, arm: sm.Arm, scene: sm.Loads,
+           settings: Settings = Settings(check_branch=True), progress=None) -> ReplayResult:
+    """Solve every aligned sample (warm-started) and compute the paper's metrics.
+
+    With ``settings.check_branch`` each sample is also solved cold, so samples where the
+    model has more than one equilibrium are counted and summarized apart.
+    """
     core = EstimatorCore(arm, scene, settings)
     n, n_pl = len(log.samples), arm.n_plates
     out = {k: np.full(n, np.nan) for k in ('mean', 'tip', 'dm', 'dmeas', 'r2', 'rmse', 'load')}
     model = np.full((n, n_pl, 3), np.nan)
     poses = np.full((n, n_pl, 7), np.nan)
     meas = np.full((n, n_pl, 3), np.nan)
+    snapped, multiple = np.zeros(n, bool), np.zeros(n, bool)
     t0, failures, last_w = time.perf_counter(), 0, -1
     for i, s in enumerate(log.samples):
         if s.wrench is not None and s.wrench_ns != last_w:
@@ -67,6 +74,7 @@ def replay(log: LogData, arm: sm.Arm, scene: sm.Loads, settings: Settings = Sett
             failures += 1
         else:
             st = res.state
+            snapped[i], multiple[i] = st.snapped, st.branch == 'multiple'
             model[i], poses[i] = st.plate_positions, st.plate_poses
             out['mean'][i], out['tip'][i], _d = metrics.distance_errors(model[i], meas[i])
             if not arm.planar and np.hypot(*model[i, -1, :2]) > MIN_BEND_M:
@@ -82,7 +90,7 @@ def replay(log: LogData, arm: sm.Arm, scene: sm.Loads, settings: Settings = Sett
     return ReplayResult(t, p, out['load'], model, meas, poses, out['mean'], out['tip'],
                         out['dm'], out['dmeas'], out['r2'], out['rmse'],
                         rate < STEADY_RATE_PA_S, wall_s=time.perf_counter() - t0,
-                        failures=failures)
+                        failures=failures, snapped=snapped, multiple=multiple)
 
 
 def summarize(r: ReplayResult, log: LogData) -> dict:
@@ -107,7 +115,15 @@ def summarize(r: ReplayResult, log: LogData) -> dict:
                truncated=log.truncated, log_duration_s=dur, wall_s=r.wall_s,
                samples_per_s=len(r.t_s) / r.wall_s if r.wall_s else float('nan'),
                realtime_factor=dur / r.wall_s if r.wall_s else float('nan'),
-               mean_error_mm=_mm(r.mean_error), tip_error_mm=_mm(r.tip_error), groups=groups)
+               mean_error_mm=_mm(r.mean_error), tip_error_mm=_mm(r.tip_error), groups=groups,
+               branch_snaps=int(r.snapped.sum()), multiple_equilibria=int(r.multiple.sum()))
+    if r.multiple.any():
+        # Where the model has two equilibria the error depends on the branch: apart.
+        one = ~r.multiple
+        out.update(mean_error_mm_unique=_mm(r.mean_error[one]),
+                   tip_error_mm_unique=_mm(r.tip_error[one]),
+                   mean_error_mm_multiple=_mm(r.mean_error[r.multiple]),
+                   tip_error_mm_multiple=_mm(r.tip_error[r.multiple]))
     d = metrics.angle_error_deg(r.direction_model, r.direction_measured)
     d = d[np.isfinite(d)]
     if d.size:
