@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""Draw the README figure: model shapes of the paper's arms (bench/figures/arm_shapes.png)."""
+"""Draw the README figures: model shapes of the paper's arms (bench/figures/arm_shapes.png)
+and the free against the fixed bend plane on dual-actuator cases (bend_plane.png)."""
 from pathlib import Path
 
 import matplotlib
@@ -55,6 +56,35 @@ def main():
     fig.tight_layout()
     fig.savefig(OUT / 'arm_shapes.png', dpi=100)
     print(OUT / 'arm_shapes.png')
+    bend_plane_figure()
+
+
+def bend_plane_figure():
+    """spatial_40mm: top view and bend direction along s, free against fixed plane."""
+    arm = sm.load_arm('spatial_40mm')
+    cases = ((({'a1': 100e3, 'a2': 20e3}), sm.Loads(gravity=(0, 0, -9.81)),
+              'a1 100, a2 20 kPa, own weight', 'tab:blue'),
+             (({'a1': 60e3, 'a5': 30e3}), sm.Loads(gravity=(0, 0, -9.81),
+                                                  tip_force=(0, 0, -0.29)),
+              'a1 60, a5 30 kPa, weight + 0.29 N', 'tab:red'),
+             (({'a1': 80e3}), sm.Loads(tip_force=(0, 0.01, 0)),
+              'a1 80 kPa, 0.01 N along +y', 'tab:green'))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
+    for p, loads, label, c in cases:
+        for plane, ls in (('free', '-'), ('fixed', '--')):
+            st = sm.solve(arm, p, loads, bend_plane=plane)
+            b = 1e3 * st.backbone
+            ax.plot(b[:, 0], b[:, 1], ls, color=c, label=f'{label} ({plane})')
+            d = st.node_bend_direction
+            d = (d + (st.s_curvature < 0) * 3.141592653589793 + 3.1416) % 6.2832 - 3.1416
+            bx.plot(1e3 * st.s, 57.29578 * d, ls, color=c)
+    ax.set(title='top view of the backbone (solid free, dashed fixed)', xlabel='x [mm]',
+           ylabel='y [mm]', aspect='equal')
+    ax.legend(fontsize=6)
+    bx.set(title='bend direction along the arm', xlabel='s [mm]', ylabel='direction [deg]')
+    fig.tight_layout()
+    fig.savefig(OUT / 'bend_plane.png', dpi=100)
+    print(OUT / 'bend_plane.png')
 
 
 if __name__ == '__main__':

@@ -96,8 +96,9 @@ def random_scene(rng, arm: sm.Arm):
 
 
 def one(args):
-    """Solve one scene; returns a record (never raises)."""
-    seed, = args
+    """Solve one scene ``(seed[, confirm])``; returns a record (never raises).  With
+    ``confirm`` (default) a failure is re-tried along two loading protocols."""
+    seed, confirm = (args[0], args[1] if len(args) > 1 else True)
     rng = np.random.default_rng(seed)
     arm = random_arm(rng)
     kind, p, loads = random_scene(rng, arm)
@@ -120,7 +121,7 @@ def one(args):
                    reason='' if ok else 'non-finite or residual above tol')
     else:
         rec.update(outcome='failed', reason=st.failure.split(' (')[0].split(' at s')[0],
-                   confirmed=confirm_failure(arm, p, loads))
+                   confirmed=confirm_failure(arm, p, loads) if confirm else None)
     return rec
 
 
@@ -226,7 +227,7 @@ def main(argv=None):
     wall = time.perf_counter() - t0
     outcomes = collections.Counter(r['outcome'] for r in recs)
     reasons = collections.Counter(r['reason'] for r in recs if r['outcome'] == 'failed')
-    missed = [r for r in recs if r['outcome'] == 'failed' and not r['confirmed']]
+    missed = [r for r in recs if r['outcome'] == 'failed' and r['confirmed'] is False]
     conv = [r for r in recs if r['outcome'] == 'converged']
     by_kind = {k: dict(collections.Counter(r['outcome'] for r in recs if r['kind'] == k))
                for k in sorted({r['kind'] for r in recs})}

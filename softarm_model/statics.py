@@ -227,6 +227,17 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
         status, it2, nfev2, norm, node, u, jac = _continuation(ca, cl, p, out, n_m, n_u,
                                                                tol, max_iter)
         it, nfev, path = it + it2, nfev + nfev2, 'shooting+continuation'
+        if status != nw.SH_CONVERGED and p.any():
+            # The pressurize-then-load path ends at a fold: try the other protocol (load at
+            # zero pressure, then raise the pressures) before calling the load too high.
+            st2, it2, nfev2, norm2, node2, u2, jac2 = _pressure_continuation(
+                ca, cl, p, out, n_m, n_u, tol, max_iter)
+            it, nfev = it + it2, nfev + nfev2
+            if st2 == nw.SH_CONVERGED:
+                status, norm, node, u, jac = st2, norm2, node2, u2, jac2
+                path = 'shooting+pressure_continuation'
+            else:
+                status = f'{status}; pressure continuation: {st2}'
     note = None
     snapped = bool(have_j and path != 'shooting' and status == nw.SH_CONVERGED)
     if snapped:
@@ -247,6 +258,44 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
 def _has_width(arm: Arm) -> bool:
     """True if every segment has actuators off the x axis (out-of-plane stiffness)."""
     return all(not seg.is_collinear() for seg in arm.segments)
+
+
+def _pressure_continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
+    """Pressure continuation under the full load from zero pressure (bounded, adaptive).
+
+    The zero-pressure state is found as a cold solve finds one: Newton from the loads on
+    the straight arm, then load continuation."""
+    st, _node = _unloaded(ca, 0.0 * p, out, False)
+    u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
+    jac = np.zeros((n_u, n_u))
+    status, iters, nfev, norm, node = _shoot(ca, cl, 0.0 * p, out, u, jac, False, 1.0, n_m,
+                                             tol, min(max_iter, _COLD_ITER))
+    if status != nw.SH_CONVERGED:
+        status, it, fe, norm, node, u, jac = _continuation(ca, cl, 0.0 * p, out, n_m, n_u,
+                                                           tol, max_iter)
+        iters, nfev = iters + it, nfev + fe
+    if status != nw.SH_CONVERGED:
+        return 'no equilibrium at zero pressure', iters, nfev, norm, node, u, jac
+    beta, d = 0.0, 0.25
+    for _ in range(_MAX_CONTINUATION):
+        b_try = min(1.0, beta + d)
+        u_try, j_try = u.copy(), jac.copy()
+        status, it, fe, norm, node = _shoot(ca, cl, b_try * p, out, u_try, j_try, True, 1.0,
+                                            n_m, tol, max_iter)
+        iters, nfev = iters + it, nfev + fe
+        if status == nw.SH_CONVERGED:
+            beta, u, jac = b_try, u_try, j_try
+            if beta >= 1.0:
+                return status, iters, nfev, norm, node, u, jac
+            d = min(0.5, 1.5 * d)
+        else:
+            d *= 0.5
+            if d < 1.0 / 4096:
+                break
+        if nfev > _MAX_EVALUATIONS:
+            break
+    return (f'followed to {100 * beta:.1f} % of the pressures', iters, nfev, norm, node, u,
+            jac)
 
 
 def _continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):

@@ -11,7 +11,7 @@ import stress  # noqa: E402
 
 
 def test_random_scenes_end_converged_or_typed():
-    recs = [stress.one((10_000 + i,)) for i in range(250)]
+    recs = [stress.one((10_000 + i, False)) for i in range(250)]
     bugs = [r for r in recs if r['outcome'] in ('BUG', 'input_error')]
     assert not bugs, bugs[:3]
     conv = [r for r in recs if r['outcome'] == 'converged']
@@ -21,6 +21,21 @@ def test_random_scenes_end_converged_or_typed():
     assert all(r['reason'] in ('load_beyond_capacity', 'no_section_equilibrium',
                                'iteration_limit', 'stalled') for r in failed)
     assert max(r['evaluations'] for r in recs if 'evaluations' in r) < 20000
+    # Families with loads out of any bend plane: all converge (side loads up to 0.5 N,
+    # sideways mounting, tip torques with an axial part).
+    for kind in ('side_load', 'horizontal_mount', 'tip_torque'):
+        mine = [r for r in recs if r['kind'] == kind]
+        assert mine and all(r['outcome'] == 'converged' for r in mine), kind
+
+
+def test_failures_are_a_real_loss_of_equilibrium():
+    """A sample of failing scenes: neither loading protocol at twice the resolution finds
+    an equilibrium either (the full run, bench/stress.py, checks every failure)."""
+    seeds = [10_000 + i for i in range(60)]
+    failed = [r for r in (stress.one((s, False)) for s in seeds) if r['outcome'] == 'failed']
+    assert failed
+    for r in failed[:4]:
+        assert stress.one((r['seed'], True))['confirmed'], r
 
 
 def test_ramps_are_continuous_and_warm_equals_cold():
