@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._layout import out_offsets
+from ._layout import out_fields, out_offsets
 from .design import Arm
 from .errors import InputError
 from .loads import Loads
@@ -43,7 +43,8 @@ class CompiledArm:
     length: float
     I: np.ndarray           # packed integer layout (see _entry.solve_packed)
     G: np.ndarray           # packed float layout
-    out_offsets: np.ndarray  # output layout (_layout.OUT_FIELDS)
+    out_offsets: np.ndarray  # output layout (_layout.OUT_FIELDS), for the kernel
+    out_fields: tuple       # the same as (name, start, stop, shape), for the Python views
 
     @property
     def n_out(self) -> int:
@@ -135,6 +136,7 @@ def _compile_arm(arm: Arm, steps: int, planar: bool) -> CompiledArm:
                         amaxs, h, fx, fy]).astype(float)
     n = n_st + 1
     return CompiledArm(I=I, G=G, out_offsets=out_offsets(n, n_a, n_seg),
+        out_fields=out_fields(n, n_a, n_seg),
         arm=arm, steps=steps, spatial=not planar, law_id=law.law_id,
         seg_a=np.asarray(seg_a, np.int64), actuator_group=np.asarray(agroup, np.int64),
         seg_st=np.asarray(seg_st, np.int64), h=h, s=s,

@@ -121,10 +121,14 @@ def integrate_free(u, A, O, res):
     yt = np.empty(NY)
     g = np.array([1.0, 0.0, 0.0])
     gs = np.empty(3)
+    g1 = np.empty(3)
+    gm = np.empty(3)          # section state at the previous step's midpoint
+    have_mid = False
     f = np.empty(3)
     n_seg = len(seg_a) - 1
     for k in range(n_seg):
         a0, a1, amax = seg_a[k], seg_a[k + 1], amaxs[k]
+        have_mid = False      # the section state jumps at a segment boundary
         for j in range(seg_st[k], seg_st[k + 1]):
             hj = h[j]
             _force_at(fa, j, alpha, fv, f)
@@ -135,7 +139,11 @@ def integrate_free(u, A, O, res):
             _record_free(j, y, g, nax, pos, rot, lam_o, kap_o, curv, mom, nax_o)
             if j == seg_st[k]:
                 thb[k] = math.atan2(g[2], g[1]) if math.hypot(g[1], g[2]) > 1e-12 else 0.0
-            gs[:] = g
+            # Section guesses extrapolated linearly in s (h/2 apart): the Newton solves
+            # start within O(h^2) of their answer.
+            for i in range(3):
+                g1[i] = g[i]
+                gs[i] = 2.0 * g[i] - gm[i] if have_mid else g[i]
             _force_at(fm, j, alpha, fv, f)
             for i in range(NY):
                 yt[i] = y[i] + 0.5 * hj * k1[i]
@@ -149,6 +157,10 @@ def integrate_free(u, A, O, res):
                                f[2], gs, k3)
             if not ok:
                 return ST_LOCAL_FAIL, j
+            for i in range(3):
+                gm[i] = gs[i]
+                gs[i] = 2.0 * gs[i] - g1[i]
+            have_mid = True
             _force_at(fb, j, alpha, fv, f)
             for i in range(NY):
                 yt[i] = y[i] + hj * k3[i]

@@ -3,17 +3,19 @@
 """The kernel interface as named data: one spec per packed block.
 
 * :data:`OUT_FIELDS` lays out the float output buffer: (name, shape) with symbolic sizes
-  ``n`` (nodes), ``a`` (actuators) and ``seg`` (segments).  :func:`out_offsets` turns it into
-  the offsets the kernel slices with (``OUT[off[F_X]:off[F_X + 1]]``), the output size is the
-  last offset, and :func:`out_views` gives the Python views by name.
+  ``n`` (nodes), ``a`` (actuators) and ``seg`` (segments).  :func:`out_fields` resolves it
+  for one arm; :func:`out_offsets` gives the offsets the kernel slices with
+  (``OUT[off[F_X]:off[F_X + 1]]``, the output size is the last offset), and
+  :func:`out_views` the Python views by name.
 * :class:`ShootIn` and :class:`NodeOut` are the named records (numba compiles namedtuples)
   that the integrators take instead of long positional argument lists.
 """
+import math
 from collections import namedtuple
 
 import numpy as np
 
-__all__ = ['OUT_FIELDS', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut']
+__all__ = ['OUT_FIELDS', 'out_fields', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut']
 
 OUT_FIELDS = (
     ('backbone', ('n', 3)),         # base-curve points [m]
@@ -44,23 +46,27 @@ F_FORCE = _INDEX['forces']
 F_STATS = _INDEX['stats']
 
 
-def _shape(spec, dims) -> tuple:
-    return tuple(dims[d] if isinstance(d, str) else d for d in spec)
+def out_fields(n: int, n_a: int, n_seg: int) -> tuple:
+    """(name, start, stop, shape) of every :data:`OUT_FIELDS` entry, in buffer order."""
+    dims = {'n': n, 'a': n_a, 'seg': n_seg}
+    out, o = [], 0
+    for name, spec in OUT_FIELDS:
+        shape = tuple(dims[d] if isinstance(d, str) else d for d in spec)
+        size = math.prod(shape)
+        out.append((name, o, o + size, shape))
+        o += size
+    return tuple(out)
 
 
 def out_offsets(n: int, n_a: int, n_seg: int) -> np.ndarray:
     """Offsets of every :data:`OUT_FIELDS` entry (length fields + 1; the last is the size)."""
-    dims = {'n': n, 'a': n_a, 'seg': n_seg}
-    sizes = [int(np.prod(_shape(spec, dims))) for _name, spec in OUT_FIELDS]
-    return np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    fields = out_fields(n, n_a, n_seg)
+    return np.array([f[1] for f in fields] + [fields[-1][2]], np.int64)
 
 
-def out_views(buf: np.ndarray, n: int, n_a: int, n_seg: int) -> dict:
-    """Named, shaped views into a packed output buffer."""
-    dims = {'n': n, 'a': n_a, 'seg': n_seg}
-    off = out_offsets(n, n_a, n_seg)
-    return {name: buf[off[i]:off[i + 1]].reshape(_shape(spec, dims))
-            for i, (name, spec) in enumerate(OUT_FIELDS)}
+def out_views(buf: np.ndarray, fields: tuple) -> dict:
+    """Named, shaped views into a packed output buffer laid out by :func:`out_fields`."""
+    return {name: buf[a:b].reshape(shape) for name, a, b, shape in fields}
 
 
 #: Inputs of one shooting integration (arm geometry, law, pressures, loads on the grid).

@@ -75,7 +75,7 @@ def _buffers(ca: CompiledArm):
 def _views(ca: CompiledArm, out) -> dict:
     """Named views into the packed output buffers (:data:`._layout.OUT_FIELDS`)."""
     buf, reg = out
-    v = out_views(buf, ca.n_nodes, ca.n_actuators, len(ca.seg_a) - 1)
+    v = out_views(buf, ca.out_fields)
     v['regions'] = reg.reshape(ca.n_nodes, ca.n_actuators)
     return v
 

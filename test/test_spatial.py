@@ -225,11 +225,11 @@ def test_planar_true_opts_out_of_3d_and_warns(arms):
 
 def test_output_layout_round_trip(arms):
     from softarm_model._compile import compile_arm
-    from softarm_model._layout import OUT_FIELDS, out_offsets, out_views
+    from softarm_model._layout import OUT_FIELDS, out_fields, out_offsets, out_views
     ca = compile_arm(arms['planar_two_segment'], 18)
     n, n_a, n_seg = ca.n_nodes, ca.n_actuators, len(ca.seg_a) - 1
     buf = np.arange(float(ca.n_out))
-    v = out_views(buf, n, n_a, n_seg)
+    v = out_views(buf, out_fields(n, n_a, n_seg))
     assert list(v) == [name for name, _ in OUT_FIELDS]
     assert np.array_equal(np.concatenate([x.ravel() for x in v.values()]), buf)
     assert out_offsets(n, n_a, n_seg)[-1] == ca.n_out
