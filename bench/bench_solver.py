@@ -155,33 +155,36 @@ def bench_bend_planes(quick):
     tol 1e-12); ``free_vs_fixed_mm`` is how far the two models' tips are apart.
     """
     out = {}
-    n_cold, n_warm = (10, 50) if quick else (30, 200)
+    n_cold, n_warm = (10, 50) if quick else (40, 300)
+    planes = ('fixed', 'free')
+    kw = dict(steps=sm.DEFAULT_STEPS, tol=sm.DEFAULT_TOL, method='shooting')
     for name, (arm_name, p, loads) in PLANE_SCENES.items():
         arm = sm.load_arm(arm_name)
+        # The two modes alternate sample by sample, so both see the same machine noise.
+        cold = {m: [] for m in planes}
+        warm = {m: [] for m in planes}
+        prev = {m: sm.solve(arm, p, loads, bend_plane=m, **kw) for m in planes}
+        for i in range(max(n_cold, n_warm)):
+            for m in planes:
+                if i < n_cold:
+                    t = time.perf_counter()
+                    sm.solve(arm, _perturbed(p, i), loads, bend_plane=m, **kw)
+                    cold[m].append(time.perf_counter() - t)
+                t = time.perf_counter()
+                nxt = sm.solve(arm, _perturbed(p, i), loads, start=prev[m], bend_plane=m, **kw)
+                warm[m].append(time.perf_counter() - t)
+                prev[m] = nxt if nxt.converged else prev[m]
         row = {}
-        for plane in ('fixed', 'free'):
-            ref = sm.solve(arm, p, loads, steps=960, tol=1e-12, bend_plane=plane)
-            kw = dict(steps=sm.DEFAULT_STEPS, tol=sm.DEFAULT_TOL, method='shooting')
-            st = sm.solve(arm, p, loads, bend_plane=plane, **kw)
-            cold, warm = [], []
-            for i in range(n_cold):
-                t = time.perf_counter()
-                sm.solve(arm, _perturbed(p, i), loads, bend_plane=plane, **kw)
-                cold.append(time.perf_counter() - t)
-            prev = st
-            for i in range(n_warm):
-                t = time.perf_counter()
-                nxt = sm.solve(arm, _perturbed(p, i), loads, start=prev, bend_plane=plane,
-                               **kw)
-                warm.append(time.perf_counter() - t)
-                prev = nxt if nxt.converged else prev
-            row[plane] = dict(converged=bool(st.converged and ref.converged),
-                              cold_median_us=1e6 * float(np.median(cold)),
-                              warm_median_us=1e6 * float(np.median(warm)),
-                              error_mm=1e3 * float(np.linalg.norm(st.tip_position
-                                                                  - ref.tip_position)),
-                              tip=ref.tip_position.tolist(),
-                              theta_b_deg=math.degrees(float(ref.bend_direction[0])))
+        for m in planes:
+            ref = sm.solve(arm, p, loads, steps=960, tol=1e-12, bend_plane=m)
+            st = sm.solve(arm, p, loads, bend_plane=m, **kw)
+            row[m] = dict(converged=bool(st.converged and ref.converged),
+                          cold_median_us=1e6 * float(np.median(cold[m])),
+                          warm_median_us=1e6 * float(np.median(warm[m])),
+                          error_mm=1e3 * float(np.linalg.norm(st.tip_position
+                                                              - ref.tip_position)),
+                          tip=ref.tip_position.tolist(),
+                          theta_b_deg=math.degrees(float(ref.bend_direction[0])))
         f, x = row['free'], row['fixed']
         row['free_vs_fixed_mm'] = 1e3 * float(np.linalg.norm(np.subtract(f['tip'], x['tip'])))
         row['cold_ratio'] = f['cold_median_us'] / x['cold_median_us']

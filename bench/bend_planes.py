@@ -7,7 +7,9 @@ For ``spatial_40mm`` under its own weight, with and without the 0.29 N tip load:
 ramped 0-100 kPa (Fig. 9), and two neighbouring actuators cross-faded (Fig. 10: a1 falls
 from 100 to 0 kPa while a2 rises), each followed warm as the replay does.  Prints the tip
 distance between the two models, the whole-length average distance, and the bend-direction
-difference at the base.  Usage: ``python bench/bend_planes.py``.
+difference at the base; then the largest tip distance with both models solved cold at
+every input, and how far the fixed plane's warm sequence strays from its own cold answers
+(its false branches).  Usage: ``python bench/bend_planes.py``.
 """
 import math
 
@@ -33,6 +35,11 @@ def main():
         for pname, seq in protocols().items():
             free = sm.solve_sequence(arm, seq, loads, bend_plane='free')
             fixed = sm.solve_sequence(arm, seq, loads, bend_plane='fixed')
+            cold = [np.linalg.norm(sm.solve(arm, q, loads, bend_plane='free').tip_position
+                                   - sm.solve(arm, q, loads, bend_plane='fixed').tip_position)
+                    for q in seq]
+            fixed_warm_cold = [np.linalg.norm(b.tip_position - sm.solve(
+                arm, q, loads, bend_plane='fixed').tip_position) for q, b in zip(seq, fixed)]
             tip, avg, dth = [], [], []
             for a, b in zip(free, fixed):
                 if not (a.converged and b.converged):
@@ -44,13 +51,14 @@ def main():
                     dth.append(abs(math.remainder(a.bend_direction[0] - b.bend_direction[0],
                                                   2 * math.pi)))
             rows.append((lname, pname, len(tip), 1e3 * max(tip), 1e3 * np.mean(tip),
-                         1e3 * np.mean(avg), math.degrees(max(dth, default=0.0))))
+                         1e3 * np.mean(avg), math.degrees(max(dth, default=0.0)),
+                         1e3 * np.nanmax(cold), 1e3 * np.nanmax(fixed_warm_cold)))
     print('| load | protocol | states | tip max [mm] | tip mean [mm] | whole-length mean [mm] '
-          '| max theta_b diff [deg] |')
-    print('|---|---|---|---|---|---|---|')
+          '| max theta_b diff [deg] | tip max, both cold [mm] | fixed: warm vs cold [mm] |')
+    print('|---|---|---|---|---|---|---|---|---|')
     for r in rows:
         print(f'| {r[0]} | {r[1]} | {r[2]} | {r[3]:.2f} | {r[4]:.2f} | {r[5]:.2f} | '
-              f'{r[6]:.2f} |')
+              f'{r[6]:.2f} | {r[7]:.2f} | {r[8]:.2f} |')
 
 
 if __name__ == '__main__':

@@ -117,3 +117,20 @@ def test_changing_the_scene_applies_to_the_next_sample():
     core.submit_pressures([0.0, 50e3], 1, 1)
     loads = core.solve_next().sample.loads
     assert loads.friction is not None and loads.tip_force == (-0.2, 0.0, 0.0)
+
+
+def test_snaps_and_multiple_equilibria_are_counted_in_the_diagnostics():
+    """The 20 mm arm under 0.9 N: a pressure ramp has two equilibria, then snaps at a fold."""
+    arm = sm.load_arm('planar_20mm')
+    core = EstimatorCore(arm, sm.Loads(tip_force=(-0.9, 0.0, 0.0)),
+                         Settings(check_branch=True))
+    states = []
+    for k, p in enumerate(np.arange(0.0, 101e3, 5e3)):
+        core.submit_pressures([0.0, p], k, k)
+        states.append(core.solve_next().state)
+    assert all(s is not None for s in states)
+    n_multiple = sum(s.branch == 'multiple' for s in states)
+    n_snaps = sum(s.snapped for s in states)
+    assert n_multiple >= 3 and n_snaps >= 1
+    _level, _msg, values = core.summary()
+    assert values['multiple_equilibria'] == n_multiple and values['branch_snaps'] == n_snaps

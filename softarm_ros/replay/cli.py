@@ -36,6 +36,9 @@ def main(argv=None) -> int:
     ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--no-mcap', action='store_true')
     ap.add_argument('--quiet', action='store_true', help='no progress bar')
+    ap.add_argument('--no-branch-check', action='store_true',
+                    help='skip the cold solve per sample that finds multiple equilibria '
+                         '(about 4x faster; snaps are still counted)')
     args = ap.parse_args(argv)
     try:
         arm = sm.load_arm(args.arm)
@@ -52,7 +55,7 @@ def main(argv=None) -> int:
             bar.close()
             bar = tqdm(total=len(log.samples), desc='solving', unit='sample', leave=False,
                        file=sys.stderr)
-        settings = Settings(steps=args.steps, check_branch=True)
+        settings = Settings(steps=args.steps, check_branch=not args.no_branch_check)
         res = replay(log, arm, _scene(args.scene, log.metadata), settings,
                      progress=bar.update if bar is not None else None)
         if bar is not None:
