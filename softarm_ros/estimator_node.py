@@ -199,6 +199,9 @@ class EstimatorNode(Node):
                                    throttle_duration_sec=2.0)
             return
         st, stamp = out.state, out.sample.stamp_ns
+        if st.snapped and not out.reused:
+            self.get_logger().warn('snap: the followed branch ended at a fold; re-solved '
+                                   f'(method {st.method})', throttle_duration_sec=1.0)
         self.pub_poses.publish(cv.fill_pose_array(PoseArray(), st, self.frame, stamp, Pose))
         self.pub_tip.publish(cv.fill_point(PointStamped(), st.tip_position, self.frame, stamp))
         if not self._p('publish_backbone'):

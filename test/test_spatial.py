@@ -153,6 +153,13 @@ def test_a5_ramp_follows_one_branch_and_matches_the_independent_solver(arms):
         assert np.linalg.norm(st.tip_position - cold.tip_position) < 1e-7
         assert st.validity.bend_plane_residual < 1e-11
         theta[round(st.pressures[4] / 1e3)] = math.degrees(st.bend_direction[0])
+    # And back down from 60 to 0 kPa, warm from the top: the same single branch.
+    down = sm.solve_sequence(arm, [{'a1': 81.8e3, 'a5': p} for p in np.arange(60e3, -1, -4e3)],
+                             loads, start=seq[-1])
+    for st in down:
+        cold = sm.solve(arm, st.pressures, loads)
+        assert st.converged and not st.snapped and st.start == 'warm'
+        assert np.linalg.norm(st.tip_position - cold.tip_position) < 1e-7
     # The issue's independent full-balance solver (values given to 0.1 deg or 1 deg).
     assert theta[12] == pytest.approx(-19.0, abs=0.5)
     assert theta[20] == pytest.approx(-28.0, abs=0.5)
@@ -296,3 +303,20 @@ def test_unique_equilibria_are_reported_unique(arms):
                             loads, check_branch=True)
     assert seq[0].branch == 'unchecked' and seq[0].start == 'cold'
     assert all(st.branch == 'unique' and st.start == 'warm' for st in seq[1:])
+
+
+def test_fixed_plane_is_unchanged_from_release_0_1(arms):
+    """Release 0.1 (the paper's fixed plane, before the 3-D kernel) as a separate
+    implementation: its answers, recorded by test/data/make_fixed_plane_reference.py."""
+    import json
+    from conftest import ROOT
+    ref = json.loads((ROOT / 'test' / 'data' / 'fixed_plane_release_0_1.json').read_text())
+    for case in ref['cases']:
+        st = sm.solve(arms[case['arm']], case['pressures'], sm.Loads(**{
+            k: tuple(v) for k, v in case['loads'].items()}), bend_plane='fixed')
+        assert st.converged == case['converged']
+        # Same arithmetic in the same order: equal to rounding (measured <= 1e-15 m).
+        assert np.allclose(st.plate_positions, case['plates'], rtol=0, atol=1e-12)
+        assert st.bend_angle[0] == pytest.approx(case['theta_b'], abs=1e-12)
+        assert st.validity.bend_plane_residual == pytest.approx(
+            case['bend_plane_residual'], rel=1e-9, abs=1e-15)
