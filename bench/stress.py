@@ -126,11 +126,14 @@ def one(args):
 
 
 def confirm_failure(arm, p, loads) -> bool:
-    """Is a failure a real loss of equilibrium?  Try harder along two other paths: both
-    loading protocols in 50 steps at twice the resolution.  True if neither finds one."""
+    """Is a failure a real loss of equilibrium?  The solve itself has tried adaptive load
+    continuation and pressure continuation; try two more paths: both loading protocols in 50
+    fixed steps at twice the resolution, each step warm from the last equilibrium.  True if
+    neither reaches one."""
     for protocol in ('pressure_under_load', 'load_at_pressure'):
         try:
-            st = sm.ramp(arm, p, loads, protocol=protocol, n=50, steps=2 * sm.DEFAULT_STEPS)
+            st = sm.ramp(arm, p, loads, protocol=protocol, n=50, steps=2 * sm.DEFAULT_STEPS,
+                         continuation=False)
         except sm.InputError:
             continue
         if st.converged and st.residual <= sm.DEFAULT_TOL:

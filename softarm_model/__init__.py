@@ -10,21 +10,23 @@ Pure numpy/scipy (numba optional, extra ``[fast]``); knows nothing of ROS.
 >>> state.converged
 True
 """
-from . import analysis, kinematics, special_cases
+from . import analysis, kinematics, special_cases, yamlio
 from .actuators import (REGION_NAMES, ActuatorLaw, CustomLaw, LawEvaluation,
                         LinearElasticLaw, McKibbenLaw, law_from_mapping)
 from .batch import BatchResult, batch_solve
 from .design import Actuator, Arm, Segment, arm_from_mapping, bundled_arm_path, load_arm
-from .errors import ConfigError, InputError
+from .errors import ConfigError, InputError, SoftarmError
 from .loads import Cable, Friction, Loads, PointForce, loads_from_mapping
 from .result import ArmState, Validity
-from .statics import (DEFAULT_STEPS, DEFAULT_TOL, METHODS, pressure_vector, ramp, solve,
-                      solve_sequence)
+from .statics import (BRANCH_ATOL, DEFAULT_STEPS, DEFAULT_TOL, METHODS, pressure_vector, ramp,
+                      solve, solve_sequence)
+from .yamlio import load_scene
 
 __all__ = [
     'REGION_NAMES', 'ActuatorLaw', 'CustomLaw', 'LawEvaluation', 'LinearElasticLaw',
     'McKibbenLaw', 'law_from_mapping', 'Actuator', 'Arm', 'Segment', 'arm_from_mapping',
-    'bundled_arm_path', 'load_arm', 'ConfigError', 'InputError', 'Cable', 'Friction', 'Loads',
+    'bundled_arm_path', 'load_arm', 'ConfigError', 'InputError', 'SoftarmError', 'Cable',
+    'Friction', 'Loads', 'load_scene', 'yamlio', 'BRANCH_ATOL',
     'PointForce', 'loads_from_mapping', 'ArmState', 'Validity', 'DEFAULT_STEPS', 'DEFAULT_TOL',
     'METHODS',
     'pressure_vector', 'ramp', 'solve', 'solve_sequence', 'BatchResult', 'batch_solve',

@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-import yaml
 
 from .actuators import ActuatorLaw, McKibbenLaw, law_from_mapping
 from .errors import ConfigError
+from .yamlio import load_yaml
 
 __all__ = ['Actuator', 'Segment', 'Arm', 'load_arm', 'arm_from_mapping', 'bundled_arm_path',
            'BEND_PLANES']
@@ -207,14 +207,7 @@ def load_arm(source) -> Arm:
     path = Path(source)
     if not path.suffix and not path.exists():
         path = bundled_arm_path(str(source))
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise ConfigError(f'cannot read arm file: {err.strerror}', source=str(path)) from err
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ConfigError(f'invalid YAML: {err}', source=str(path)) from err
+    data = load_yaml(path, what='arm file')
     if not isinstance(data, Mapping):
         raise ConfigError('top level must be a mapping', source=str(path))
     return arm_from_mapping(data, source=str(path))

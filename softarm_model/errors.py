@@ -1,11 +1,19 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""Exception types of the model layer (one per kind of caller mistake)."""
+"""Exception types: one root, one type per kind of caller mistake, translated per layer.
 
-__all__ = ['InputError', 'ConfigError']
+``SoftarmError`` is the root every layer raises under (the ROS edge adds ``LogError`` for
+logs); CLIs catch it and print one line.  ``InputError`` is also a ``ValueError``.
+"""
+
+__all__ = ['SoftarmError', 'InputError', 'ConfigError']
 
 
-class InputError(ValueError):
+class SoftarmError(Exception):
+    """Root of every error softarm raises on purpose (bad input, bad file, bad log)."""
+
+
+class InputError(SoftarmError, ValueError):
     """An argument is invalid; the message names the parameter, its value and what is allowed."""
 
 

@@ -8,26 +8,19 @@ Loads combine freely; the solver evaluates them on the deformed shape.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Optional
+from typing import Mapping, Optional
 
 import numpy as np
 
+from ._check import integer, real, vec3
 from .errors import InputError
 
 __all__ = ['Loads', 'Cable', 'PointForce', 'Friction', 'loads_from_mapping']
 
 
 def _vec3(value, name: str) -> tuple:
-    try:
-        x, y, z = value
-        v = (float(x), float(y), float(z))
-    except (TypeError, ValueError) as err:
-        raise InputError(f'{name} must be 3 numbers, got {value!r}') from err
-    if not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
-        raise InputError(f'{name} must be finite, got {v}')
-    return v
+    return vec3(value, name)
 
 
 @dataclass(frozen=True)
@@ -38,8 +31,8 @@ class Cable:
     anchor: tuple
 
     def __post_init__(self):
-        if not (math.isfinite(self.tension) and self.tension >= 0.0):
-            raise InputError(f'Cable.tension must be finite and >= 0 N, got {self.tension!r}')
+        object.__setattr__(self, 'tension', real(self.tension, 'Cable.tension', lo=0.0,
+                                                 unit='N'))
         object.__setattr__(self, 'anchor', _vec3(self.anchor, 'Cable.anchor'))
 
 
@@ -51,8 +44,8 @@ class PointForce:
     force: tuple
 
     def __post_init__(self):
-        if isinstance(self.plate, bool) or not isinstance(self.plate, (int, np.integer)):
-            raise InputError(f'PointForce.plate must be an integer index, got {self.plate!r}')
+        object.__setattr__(self, 'plate', integer(self.plate, 'PointForce.plate', lo=-10 ** 6,
+                                                  hi=10 ** 6))
         object.__setattr__(self, 'force', _vec3(self.force, 'PointForce.force'))
 
 
@@ -69,10 +62,8 @@ class Friction:
     g: float = 9.81
 
     def __post_init__(self):
-        if not (math.isfinite(self.mu) and self.mu >= 0.0):
-            raise InputError(f'Friction.mu must be finite and >= 0, got {self.mu!r}')
-        if not (math.isfinite(self.g) and self.g >= 0.0):
-            raise InputError(f'Friction.g must be finite and >= 0 m/s^2, got {self.g!r}')
+        object.__setattr__(self, 'mu', real(self.mu, 'Friction.mu', lo=0.0))
+        object.__setattr__(self, 'g', real(self.g, 'Friction.g', lo=0.0, unit='m/s^2'))
         d = np.asarray(_vec3(self.direction, 'Friction.direction'))
         n = np.linalg.norm(d)
         if n == 0.0:
@@ -103,7 +94,11 @@ class Loads:
         if self.gravity is not None:
             object.__setattr__(self, 'gravity', _vec3(self.gravity, 'Loads.gravity'))
         for name, kind in (('cables', Cable), ('point_forces', PointForce)):
-            items = tuple(getattr(self, name))
+            items = getattr(self, name)
+            if not isinstance(items, (tuple, list)):
+                raise InputError(f'Loads.{name} must be a tuple of {kind.__name__} (e.g. '
+                                 f'({kind.__name__}(...),)), got {items!r}')
+            items = tuple(items)
             bad = [x for x in items if not isinstance(x, kind)]
             if bad:
                 raise InputError(f'Loads.{name} must hold {kind.__name__} items, got {bad[0]!r}')
@@ -154,21 +149,47 @@ def loads_from_mapping(data, *, source: str = '<mapping>') -> Loads:
         friction: {mu: 0.3, direction: [-1, 0, 0]}
     """
     from .errors import ConfigError
-    data = dict(data or {})
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f'a scene must be a mapping of load names, got {data!r}; allowed '
+                          f'keys: {sorted(_SCENE_KEYS)}', source=source)
+    data = dict(data)
     for key in data:
         if key not in _SCENE_KEYS:
             raise ConfigError(f'unknown key {key!r}; allowed: {sorted(_SCENE_KEYS)}',
                               source=source, key=key)
     data.pop('notes', None)
+    for key, kind, fields in (('cables', Cable, ('tension', 'anchor')),
+                              ('point_forces', PointForce, ('plate', 'force'))):
+        items = data.get(key)
+        if items is None:
+            data.pop(key, None)
+            continue
+        if not isinstance(items, (list, tuple)):
+            raise ConfigError(f'must be a list of {{{", ".join(fields)}}}, got {items!r}',
+                              source=source, key=key)
+        built = []
+        for i, item in enumerate(items):
+            if not isinstance(item, Mapping) or set(item) != set(fields):
+                raise ConfigError(f'must be a mapping with exactly the keys {list(fields)}, got '
+                                  f'{item!r}', source=source, key=f'{key}[{i}]')
+            try:
+                built.append(kind(**item))
+            except InputError as err:
+                raise ConfigError(str(err), source=source, key=f'{key}[{i}]') from err
+        data[key] = tuple(built)
+    if data.get('friction') is not None:
+        fr = data['friction']
+        if not isinstance(fr, Mapping) or not {'mu', 'direction'} <= set(fr) <= {
+                'mu', 'direction', 'g'}:
+            raise ConfigError(f'must be {{mu, direction[, g]}}, got {fr!r}', source=source,
+                              key='friction')
+        try:
+            data['friction'] = Friction(**fr)
+        except InputError as err:
+            raise ConfigError(str(err), source=source, key='friction') from err
     try:
-        if data.get('cables') is not None:
-            data['cables'] = tuple(Cable(float(c['tension']), c['anchor'])
-                                   for c in data['cables'])
-        if data.get('point_forces') is not None:
-            data['point_forces'] = tuple(PointForce(int(p['plate']), p['force'])
-                                         for p in data['point_forces'])
-        if data.get('friction') is not None:
-            data['friction'] = Friction(**data['friction'])
         return Loads(**data)
-    except (InputError, KeyError, TypeError, ValueError) as err:
+    except InputError as err:
         raise ConfigError(str(err), source=source, key='loads') from err

@@ -4,12 +4,13 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+import tempfile
 from pathlib import Path
 
-import yaml
-
 import softarm_model as sm
+from softarm_model.yamlio import load_scene, load_yaml
 
 from ..estimator_core import Settings
 from . import report
@@ -20,7 +21,38 @@ from .run import replay, summarize
 def _scene(path: Path | None, meta: dict) -> sm.Loads:
     if path is None:
         return sm.Loads()
-    return sm.loads_from_mapping(yaml.safe_load(Path(path).read_text()), source=str(path))
+    return load_scene(path)
+
+
+def _positive_time(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f'must be a finite time > 0 s, got {text!r}')
+    return v
+
+
+def _steps(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if not 1 <= v <= 100000:
+        raise argparse.ArgumentTypeError(f'must be an integer in [1, 100000], got {text!r}')
+    return v
+
+
+def _writable(folder: Path):
+    """Fail before the replay, not after it, when the report folder cannot be written."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        raise LogError(f'cannot write the report folder {folder}: '
+                       f'{err.strerror or err}') from err
 
 
 def main(argv=None) -> int:
@@ -30,44 +62,58 @@ def main(argv=None) -> int:
     ap.add_argument('--scene', type=Path, help='scene loads YAML (gravity, cables, friction)')
     ap.add_argument('--topics', type=Path, help='YAML mapping of topic names (bags/README.md)')
     ap.add_argument('--out', type=Path, help='report folder (default: <bag>_replay)')
-    ap.add_argument('--tolerance', type=float, default=0.05,
+    ap.add_argument('--tolerance', type=_positive_time, default=0.05,
                     help='s: a measurement pairs with pressures at most this old')
-    ap.add_argument('--steps', type=int, default=sm.DEFAULT_STEPS)
+    ap.add_argument('--steps', type=_steps, default=sm.DEFAULT_STEPS,
+                    help='RK4 steps per segment')
     ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--no-mcap', action='store_true')
     ap.add_argument('--quiet', action='store_true', help='no progress bar')
     ap.add_argument('--no-branch-check', action='store_true',
                     help='skip the cold solve per sample that finds multiple equilibria '
                          '(about 4x faster; snaps are still counted)')
+    ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     args = ap.parse_args(argv)
     try:
-        arm = sm.load_arm(args.arm)
-        topics = TopicMap.from_mapping(yaml.safe_load(args.topics.read_text()) or {},
-                                       str(args.topics)) if args.topics else TopicMap()
-        bar = None
-        if not args.quiet:
-            from tqdm import tqdm
-            bar = tqdm(desc='reading', unit='msg', leave=False, file=sys.stderr)
-        log = read_log(args.bag, arm, topics, tolerance_s=args.tolerance,
-                       keep_raw=not args.no_mcap, progress=(lambda _t: bar.update(1))
-                       if bar is not None else None)
-        if bar is not None:
-            bar.close()
-            bar = tqdm(total=len(log.samples), desc='solving', unit='sample', leave=False,
-                       file=sys.stderr)
-        settings = Settings(steps=args.steps, check_branch=not args.no_branch_check)
-        res = replay(log, arm, _scene(args.scene, log.metadata), settings,
-                     progress=bar.update if bar is not None else None)
-        if bar is not None:
-            bar.close()
-    except (LogError, sm.ConfigError) as err:
+        return _run(args)
+    except sm.SoftarmError as err:
+        if args.debug:
+            raise
         print(f'softarm-replay: error: {err}', file=sys.stderr)
         return 2
+
+
+def _run(args) -> int:
+    arm = sm.load_arm(args.arm)
+    topics = TopicMap.from_mapping(load_yaml(args.topics, what='topics file') or {},
+                                   str(args.topics)) if args.topics else TopicMap()
+    scene = _scene(args.scene, {})
+    out = args.out or args.bag.with_name(args.bag.name.replace('.mcap', '') + '_replay')
+    _writable(out)
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+        bar = tqdm(desc='reading', unit='msg', leave=False, file=sys.stderr)
+    log = read_log(args.bag, arm, topics, tolerance_s=args.tolerance,
+                   keep_raw=not args.no_mcap, progress=(lambda _t: bar.update(1))
+                   if bar is not None else None)
+    if not log.samples:
+        raise LogError(f'no aligned samples in {args.bag}: {log.unaligned} measurements '
+                       f'without pressures in time, {log.bad_pressures} non-finite pressure '
+                       f'messages, {log.bad_frames} unusable mocap frames, '
+                       f'{log.incomplete_frames} incomplete frames'
+                       + (f'; {log.truncated}' if log.truncated else ''))
+    if bar is not None:
+        bar.close()
+        bar = tqdm(total=len(log.samples), desc='solving', unit='sample', leave=False,
+                   file=sys.stderr)
+    settings = Settings(steps=args.steps, check_branch=not args.no_branch_check)
+    res = replay(log, arm, scene, settings, progress=bar.update if bar is not None else None)
+    if bar is not None:
+        bar.close()
     summary = summarize(res, log)
     summary.update(bag=str(args.bag), arm=arm.name, synthetic=bool(log.metadata.get(
         'synthetic')))
-    out = args.out or args.bag.with_name(args.bag.name.replace('.mcap', '') + '_replay')
-    out.mkdir(parents=True, exist_ok=True)
     print(report.table(summary))
     report.write_json(out / 'summary.json', summary)
     report.write_csv(out / 'samples.csv', res, arm.channels)
@@ -77,8 +123,8 @@ def main(argv=None) -> int:
         report.write_mcap(out / 'replay_mcap', log, res, log.samples)
     print(f'wrote {out}/summary.json, samples.csv' + ('' if args.no_plots else ', *.png')
           + ('' if args.no_mcap else ', replay_mcap/'))
-    return 0
+    return 0 if summary['samples'] > summary['failures'] else 1
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    raise SystemExit(main())

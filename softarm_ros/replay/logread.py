@@ -9,6 +9,7 @@ keeps everything read before the damage and reports where it stopped.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Optional
@@ -28,7 +29,7 @@ POSE = 'geometry_msgs/msg/PoseStamped'
 POSES = 'geometry_msgs/msg/PoseArray'
 
 
-class LogError(ValueError):
+class LogError(sm.SoftarmError, ValueError):
     """The log cannot be replayed; the message says what is missing or wrong."""
 
 
@@ -52,8 +53,19 @@ class TopicMap:
                 raise sm.ConfigError(f'unknown key {k!r}; allowed: {sorted(allowed)}',
                                      source=source, key=k)
         data = dict(data)
+        for k, v in data.items():
+            if k != 'bodies' and not isinstance(v, str):
+                raise sm.ConfigError(f'must be a topic or frame name (a string), got {v!r}',
+                                     source=source, key=k)
         if 'bodies' in data:
-            data['bodies'] = tuple(sorted((int(k), str(v)) for k, v in data['bodies'].items()))
+            bodies = data['bodies']
+            if not isinstance(bodies, Mapping) or not all(
+                    isinstance(k, int) and not isinstance(k, bool) and isinstance(v, str)
+                    for k, v in bodies.items()):
+                raise sm.ConfigError(f'must map plate index (an integer) -> PoseStamped topic, '
+                                     f'e.g. {{0: /mocap/plate_0/pose}}; got {bodies!r}',
+                                     source=source, key='bodies')
+            data['bodies'] = tuple(sorted(bodies.items()))
         return cls(**data)
 
 
@@ -79,6 +91,9 @@ class LogData:
     unaligned: int = 0
     incomplete_frames: int = 0
     clock_jumps: int = 0
+    bad_pressures: int = 0        # non-finite pressure messages, skipped
+    bad_frames: int = 0           # measurements with non-finite values or a zero quaternion
+    bad_wrenches: int = 0         # non-finite wrench messages, skipped
     truncated: Optional[str] = None
     metadata: dict = field(default_factory=dict)
     pressure_mode: str = 'per_channel'
@@ -136,15 +151,38 @@ def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
     path = Path(path)
     if not path.exists():
         raise LogError(f'no such log: {path}')
-    reader = bagio.open_reader(path)
+    if path.is_dir() and not any(path.iterdir()):
+        raise LogError(f'empty log directory: {path}')
+    if path.is_file() and path.stat().st_size == 0:
+        raise LogError(f'empty log file: {path}')
+    if not (isinstance(tolerance_s, (int, float)) and math.isfinite(tolerance_s)
+            and tolerance_s > 0):
+        raise LogError(f'tolerance must be a finite time > 0 s, got {tolerance_s!r}')
+    damaged = None
     try:
+        reader = None
+        reader = bagio.open_reader(path)
         reader.open()
     except Exception as err:  # noqa: B902 - rosbags raises several types for bad files
-        raise LogError(f'cannot open {path}: {err}') from err
+        mc = bagio.mcap_file(path)
+        if mc is None:
+            raise LogError(f'cannot open {path} as a rosbag2 directory (with metadata.yaml) '
+                           f'or an .mcap file: {type(err).__name__}: {err}') from err
+        # The rosbags reader needs the MCAP summary: stream-read what is readable instead.
+        reader = bagio.McapPrefixReader(mc)
+        reader.open()
+        damaged = f'{mc.name}: {err}; {reader.lost or "read to the end"}'
+        if not reader.message_count:
+            raise LogError(f'cannot read {path}: no readable message ({damaged})') from err
     try:
-        return _read(reader, path, arm, topics, tolerance_s, keep_raw, progress)
+        data = _read(reader, path, arm, topics, tolerance_s, keep_raw, progress)
     finally:
         reader.close()
+    if damaged and not data.truncated:
+        data.truncated = (f'log damaged: {damaged}; kept the readable prefix, '
+                          f'{(data.end_ns - data.start_ns) / 1e9:.2f} s and '
+                          f'{len(data.samples)} samples')
+    return data
 
 
 def _read(reader, path, arm, tm, tolerance_s, keep_raw, progress) -> LogData:
@@ -187,14 +225,24 @@ def _read(reader, path, arm, tm, tolerance_s, keep_raw, progress) -> LogData:
         topic = conn.topic
         if topic in per:
             k = arm.channels.index(per[topic])
+            if not math.isfinite(msg.fluid_pressure):
+                data.bad_pressures += 1
+                continue
             last_p[k], p_time[k] = msg.fluid_pressure, t
         elif topic == tm.pressures:
             vals = np.asarray(msg.data, float)
             if vals.size == n_ch:
+                if not np.isfinite(vals).all():
+                    data.bad_pressures += 1
+                    continue
                 last_p[:], p_time[:] = vals, t
         elif topic == tm.wrench:
             f, q = msg.wrench.force, msg.wrench.torque
-            wrench = ((f.x, f.y, f.z), (q.x, q.y, q.z), msg.header.frame_id == tm.tip_frame)
+            w = ((f.x, f.y, f.z), (q.x, q.y, q.z))
+            if not np.isfinite(w).all():
+                data.bad_wrenches += 1
+                continue
+            wrench = (*w, msg.header.frame_id == tm.tip_frame)
             wrench_ns = t
         else:
             if topic == tm.plates:
@@ -213,6 +261,10 @@ def _read(reader, path, arm, tm, tolerance_s, keep_raw, progress) -> LogData:
                     continue
                 ready = np.array([frame[key][i] for i in range(n_pl)])
                 frame.clear()
+            if not np.isfinite(ready).all() or (np.linalg.norm(ready[:, 3:], axis=1)
+                                                 < 1e-9).any():
+                data.bad_frames += 1                 # NaN or a zero quaternion: unusable
+                continue
             if np.any(np.isnan(last_p)) or t - p_time.min() > tol:
                 data.unaligned += 1
                 continue

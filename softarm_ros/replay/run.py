@@ -112,6 +112,8 @@ def summarize(r: ReplayResult, log: LogData) -> dict:
     dur = (log.end_ns - log.start_ns) / 1e9
     out = dict(samples=len(r.t_s), failures=r.failures, unaligned=log.unaligned,
                incomplete_frames=log.incomplete_frames, clock_jumps=log.clock_jumps,
+               bad_pressures=log.bad_pressures, bad_frames=log.bad_frames,
+               bad_wrenches=log.bad_wrenches,
                truncated=log.truncated, log_duration_s=dur, wall_s=r.wall_s,
                samples_per_s=len(r.t_s) / r.wall_s if r.wall_s else float('nan'),
                realtime_factor=dur / r.wall_s if r.wall_s else float('nan'),
