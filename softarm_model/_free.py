@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from ._jit import njit
-from ._kernels import ST_LOCAL_FAIL, ST_NONFINITE, ST_OK, section_solve
+from ._kernels import ST_LOCAL_FAIL, ST_NONFINITE, ST_OK, section_solve, unit
 
 NY = 15                 # state: p (3), e_x (3), e_y (3), e_z (3), M (3), all in the base frame
 
@@ -196,13 +196,13 @@ def _residual_free(n_f, y, fv, alpha, qm, qm_loc, f_loc, cab_t, cab_a, res):
                                       + y[9 + i] * qm_loc[2])
     if n_f == 0:
         return
+    ft = np.empty(3)
     for i in range(3):
-        ft = alpha * (y[3 + i] * f_loc[0] + y[6 + i] * f_loc[1] + y[9 + i] * f_loc[2])
-        for c in range(len(cab_t)):
-            dx = cab_a[c, 0] - y[0]
-            dy = cab_a[c, 1] - y[1]
-            dz = cab_a[c, 2] - y[2]
-            n = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if n > 0.0:
-                ft += alpha * cab_t[c] * (cab_a[c, i] - y[i]) / n
-        res[3 + i] = fv[i] - ft
+        ft[i] = alpha * (y[3 + i] * f_loc[0] + y[6 + i] * f_loc[1] + y[9 + i] * f_loc[2])
+    for c in range(len(cab_t)):
+        ux, uy, uz = unit(cab_a[c, 0] - y[0], cab_a[c, 1] - y[1], cab_a[c, 2] - y[2])
+        ft[0] += alpha * cab_t[c] * ux
+        ft[1] += alpha * cab_t[c] * uy
+        ft[2] += alpha * cab_t[c] * uz
+    for i in range(3):
+        res[3 + i] = fv[i] - ft[i]

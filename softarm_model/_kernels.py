@@ -216,8 +216,12 @@ def actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, 
     ``|sum F_i a_i - (-M . e_y, M . e_x)|`` along s (Eqs. 14-15): in the fixed plane this is
     the Eq. 15 residual the single-bend-plane assumption neglects; in the free plane it is
     the section solves' own residual.  Fixed mode first writes the curvature vector
-    ``kappa (cos theta_b, sin theta_b)``.  Run once on the final shape."""
+    ``kappa (cos theta_b, sin theta_b)``.  Off a node's segment an actuator has strain and
+    force 0 and region -1 (it does not cross that section).  Run once on the final shape."""
     n_seg = len(seg_st) - 1
+    strain[:, :] = 0.0
+    force[:, :] = 0.0
+    region[:, :] = -1
     for k in range(n_seg):
         cb, sb = math.cos(thb[k]), math.sin(thb[k])
         last = seg_st[k + 1] + 1 if k == n_seg - 1 else seg_st[k + 1]
@@ -361,6 +365,18 @@ def integrate(u, A, O, res):
 
 
 @njit
+def unit(dx, dy, dz):
+    """(dx, dy, dz) / |(dx, dy, dz)|, scaled first so that no square overflows (a cable
+    anchored 1e300 m away still pulls); (0, 0, 0) for the zero vector."""
+    m = max(abs(dx), abs(dy), abs(dz))
+    if m == 0.0 or not math.isfinite(m):
+        return 0.0, 0.0, 0.0
+    dx, dy, dz = dx / m, dy / m, dz / m
+    n = math.sqrt(dx * dx + dy * dy + dz * dz)
+    return dx / n, dy / n, dz / n
+
+
+@njit
 def _residual(n_m, n_f, rt, pt, m0, m1, m2, fv0, fv1, fv2, alpha, qm, qm_loc, f_loc,
               cab_t, cab_a, res):
     """Shooting residual: tip moment mismatch, then shape-dependent tip force mismatch."""
@@ -379,14 +395,10 @@ def _residual(n_m, n_f, rt, pt, m0, m1, m2, fv0, fv1, fv2, alpha, qm, qm_loc, f_
     for i in range(3):
         ft[i] = alpha * (rt[i, 0] * f_loc[0] + rt[i, 1] * f_loc[1] + rt[i, 2] * f_loc[2])
     for c in range(len(cab_t)):
-        dx = cab_a[c, 0] - pt[0]
-        dy = cab_a[c, 1] - pt[1]
-        dz = cab_a[c, 2] - pt[2]
-        n = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if n > 0.0:
-            ft[0] += alpha * cab_t[c] * dx / n
-            ft[1] += alpha * cab_t[c] * dy / n
-            ft[2] += alpha * cab_t[c] * dz / n
+        ux, uy, uz = unit(cab_a[c, 0] - pt[0], cab_a[c, 1] - pt[1], cab_a[c, 2] - pt[2])
+        ft[0] += alpha * cab_t[c] * ux
+        ft[1] += alpha * cab_t[c] * uy
+        ft[2] += alpha * cab_t[c] * uz
     if n_f == 2:
         res[n_m] = fv0 - ft[0]
         res[n_m + 1] = fv2 - ft[2]

@@ -12,10 +12,11 @@ from typing import Optional
 
 import numpy as np
 from scipy.integrate import trapezoid
-from scipy.spatial import ConvexHull, Delaunay
+from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from .batch import batch_solve
 from .design import Arm
+from ._check import integer
 from .errors import InputError
 from .loads import Loads
 from .statics import solve, solve_sequence
@@ -90,19 +91,40 @@ class Workspace:
 def workspace(arm: Arm, n: int = 10000, seed: int = 0, loads: Optional[Loads] = None,
               processes: Optional[int] = 1, alpha: Optional[float] = None, **kw) -> Workspace:
     """Unloaded (or loaded) workspace by random pressures (Fig. 12: 10,000 sets)."""
+    n = integer(n, 'n (pressure sets)', lo=1, hi=10 ** 8)
+    seed = integer(seed, 'seed', lo=0, hi=2 ** 63 - 1)
     res = batch_solve(arm, random_pressures(arm, n, seed), loads, processes=processes,
                       warm=False, **kw)
     tips = res.tip_positions[res.converged]
     plane = tips[:, [0, 2]] if arm.planar else tips[:, :2]
-    hull = ConvexHull(plane).volume if len(plane) > 2 else 0.0
-    area, edges = region_area(plane, alpha or 0.05 * arm.length) if len(plane) > 3 else (0.0,
-                                                                                    None)
+    hull, area, edges = 0.0, 0.0, np.zeros((0, 2, 2))
+    try:                     # fewer than 3 distinct tips, or all on a line: no area
+        hull = ConvexHull(plane).volume if len(plane) > 2 else 0.0
+        if len(plane) > 3:
+            area, edges = region_area(plane, alpha or 0.05 * arm.length)
+    except QhullError:
+        pass
     return Workspace(res.tip_positions, res.converged, float(hull), area, edges)
+
+
+def _planar_only(arm: Arm, what: str):
+    if not arm.planar:
+        raise InputError(f'{what} is a planar analysis (Section 5: loads in the x-z bend '
+                         f'plane); arm {arm.name!r} is spatial')
+
+
+def _channel_of(arm: Arm, channel) -> str:
+    if channel not in arm.channels:
+        raise InputError(f'channel={channel!r}; arm {arm.name!r} has channels '
+                         f'{list(arm.channels)}')
+    return channel
 
 
 def pressure_tip_path(arm: Arm, channel: str, n: int = 41, loads: Optional[Loads] = None,
                       p_max: Optional[float] = None) -> list:
     """States along a pressure sweep 0..p_max of one channel (warm-started, Fig. 11a/b)."""
+    _channel_of(arm, channel)
+    n = integer(n, 'n (sweep points)', lo=2, hi=100000)
     p_max = arm.law.p_max if p_max is None else p_max
     return solve_sequence(arm, [{channel: p} for p in np.linspace(0.0, p_max, n)], loads)
 
@@ -175,7 +197,12 @@ class ReachCapacity:
 
 def reach_capacity(arm: Arm, channel: str, p_max: Optional[float] = None, n: int = 60,
                    f_max: float = 10.0) -> ReachCapacity:
-    """Opposing follower load ramped at ``p_max`` until equilibrium ends (bracketed)."""
+    """Opposing follower load ramped at ``p_max`` until equilibrium ends (bracketed).
+
+    A planar analysis (Section 5, Fig. 11d: loads in the x-z bend plane).
+    """
+    _planar_only(arm, 'reach_capacity')
+    _channel_of(arm, channel)
     p_max = arm.law.p_max if p_max is None else p_max
     free = solve(arm, {channel: p_max})
     sign = float(np.sign(free.tip_position[0]) or 1.0)

@@ -18,8 +18,30 @@ import numpy as np
 
 from . import analysis as an
 from .design import load_arm
-from .errors import ConfigError
+from .errors import InputError, SoftarmError
 from .statics import solve
+
+
+def _int_in(lo, hi):
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            v = None
+        if v is None or not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f'must be an integer in [{lo}, {hi}], got {text!r}')
+        return v
+    return parse
+
+
+def _newtons(text):
+    try:
+        v = float(text)
+    except ValueError:
+        v = float('nan')
+    if not (np.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f'must be a finite load >= 0 N, got {text!r}')
+    return v
 
 
 def _plt():
@@ -64,7 +86,12 @@ def cmd_workspace(args, out: Path) -> dict:
 
 def cmd_tip_paths(args, out: Path) -> dict:
     arm = load_arm(args.arm)
+    an._planar_only(arm, 'tip-paths')
     ch = args.channel or arm.channels[-1]
+    if ch not in arm.channels:
+        raise InputError(f'--channel {ch!r}; arm {arm.name!r} has channels {list(arm.channels)}')
+    if not args.loads:
+        raise InputError('--loads needs at least one load in N')
     plt = _plt()
     fig, axs = plt.subplots(1, 3, figsize=(13, 4.5))
     free = an.pressure_tip_path(arm, ch)
@@ -128,6 +155,7 @@ def cmd_compare(args, out: Path) -> dict:
     res = {}
     for ax, name in zip(np.atleast_1d(axs), args.arms):
         arm = load_arm(name)
+        an._planar_only(arm, 'compare')
         ws = an.workspace(arm, n=args.n, processes=args.processes)
         plane = ws.tips[ws.converged][:, [0, 2]]
         ax.plot(plane[:, 0], plane[:, 1], '.', ms=1, color='0.75')
@@ -161,31 +189,42 @@ def _csv(path, rows):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='softarm-design', description=__doc__.split('\n')[0])
     ap.add_argument('--out', type=Path, default=Path('design_out'))
+    ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     sub = ap.add_subparsers(dest='cmd', required=True)
     w = sub.add_parser('workspace', help='unloaded workspace by random pressures (Fig. 12)')
     w.add_argument('--arm', default='four_segment_tapered')
-    w.add_argument('--n', type=int, default=10000)
-    w.add_argument('--seed', type=int, default=0)
-    w.add_argument('--processes', type=int, default=None, help='default: all cores')
+    w.add_argument('--n', type=_int_in(10, 10 ** 7), default=10000,
+                   help='random pressure sets (>= 10: the region needs points)')
+    w.add_argument('--seed', type=_int_in(0, 2 ** 63 - 1), default=0)
+    w.add_argument('--processes', type=_int_in(1, 1024), default=None,
+                   help='default: all cores')
     t = sub.add_parser('tip-paths', help='pressure sweeps, assisting/opposing loads (Fig. 11a-c)')
     t.add_argument('--arm', default='planar_30mm')
     t.add_argument('--channel')
-    t.add_argument('--loads', nargs='*', type=float, default=[0.2, 0.4])
+    t.add_argument('--loads', nargs='*', type=_newtons, default=[0.2, 0.4])
     c = sub.add_parser('capacity', help='load capacity along the reach (Fig. 11d)')
     c.add_argument('--arms', nargs='*', default=[f'planar_{w}mm' for w in (20, 30, 40, 50, 60)])
-    c.add_argument('--at', nargs='*', type=float, default=[0.5])
+    c.add_argument('--at', nargs='*', type=_newtons, default=[0.5])
     m = sub.add_parser('compare', help='constant vs tapered arms (Fig. 12a/b)')
     m.add_argument('--arms', nargs='*', default=['four_segment_40mm', 'four_segment_tapered'])
-    m.add_argument('--n', type=int, default=10000)
-    m.add_argument('--loads', nargs='*', type=float, default=[0.1, 0.3, 0.5])
-    m.add_argument('--processes', type=int, default=None)
+    m.add_argument('--n', type=_int_in(10, 10 ** 7), default=10000)
+    m.add_argument('--loads', nargs='*', type=_newtons, default=[0.1, 0.3, 0.5])
+    m.add_argument('--processes', type=_int_in(1, 1024), default=None)
     args = ap.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
     cmds = {'workspace': cmd_workspace, 'tip-paths': cmd_tip_paths, 'capacity': cmd_capacity,
             'compare': cmd_compare}
     try:
+        try:
+            args.out.mkdir(parents=True, exist_ok=True)
+            (args.out / '.write-test').write_text('')
+            (args.out / '.write-test').unlink()
+        except OSError as err:
+            raise InputError(f'cannot write the output folder {args.out}: '
+                             f'{err.strerror or err}') from err
         res = cmds[args.cmd](args, args.out)
-    except ConfigError as err:
+    except SoftarmError as err:
+        if args.debug:
+            raise
         print(f'softarm-design: error: {err}', file=sys.stderr)
         return 2
     (args.out / f'{args.cmd}.json').write_text(json.dumps(res, indent=1, default=float))

@@ -12,7 +12,7 @@ import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -71,6 +71,8 @@ class Segment:
             raise ConfigError(f'actuators {i + 1} and {j + 1} coincide at {pts[i].tolist()} m; '
                               'actuators must be distinct', key='actuators')
         plates = tuple(float(s) for s in self.plates)
+        if not all(math.isfinite(v) for v in plates):
+            raise ConfigError(f'plate positions must be finite, got {list(plates)}', key='plates')
         if (len(plates) < 2 or abs(plates[0]) > 1e-12 or abs(plates[-1] - self.length) > 1e-9
                 or any(b <= a for a, b in zip(plates, plates[1:]))):
             raise ConfigError(f'plate positions must increase from 0 to length={self.length} m, '
@@ -135,6 +137,14 @@ class Arm:
             if missing:
                 raise ConfigError(f'actuators use channels {missing} not in channels '
                                   f'{list(self.channels)}', key='channels')
+            dup = sorted({c for c in self.channels if self.channels.count(c) > 1})
+            if dup:
+                raise ConfigError(f'channel names must be distinct, {dup} repeated in '
+                                  f'{list(self.channels)}', key='channels')
+            unused = [c for c in self.channels if c not in seen]
+            if unused:
+                raise ConfigError(f'declared channels {unused} feed no actuator (actuators use '
+                                  f'{seen})', key='channels')
         else:
             object.__setattr__(self, 'channels', tuple(seen))
         for k, seg in enumerate(self.segments):
@@ -196,7 +206,7 @@ def bundled_arm_path(name: str) -> Path:
         path = folder / f'{name}.yaml'
         if path.is_file():
             return path
-    names = sorted(p.stem for f in candidates if f.is_dir() for p in f.glob('*.yaml'))
+    names = sorted({p.stem for f in candidates if f.is_dir() for p in f.glob('*.yaml')})
     raise ConfigError(f'no bundled arm {name!r}; bundled: {names}', key='arm')
 
 
@@ -213,6 +223,10 @@ def load_arm(source) -> Arm:
     return arm_from_mapping(data, source=str(path))
 
 
+MAX_PLATES = 1000            # per segment
+MAX_ACTUATORS = 256         # per segment
+
+
 def _number(value, source, key, *, positive=False, nonneg=False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f'must be a number, got {value!r}', source=source, key=key)
@@ -221,6 +235,40 @@ def _number(value, source, key, *, positive=False, nonneg=False) -> float:
         what = '> 0' if positive else '>= 0' if nonneg else 'finite'
         raise ConfigError(f'must be {what}, got {value!r}', source=source, key=key)
     return v
+
+
+def _count(value, source, key, lo, hi) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise ConfigError(f'must be an integer in [{lo}, {hi}], got {value!r}', source=source,
+                          key=key)
+    return value
+
+
+def _list(value, source, key, what, *, n=None) -> list:
+    """A YAML list (not a string, a mapping or a scalar), of length ``n`` if given."""
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(f'must be a list of {what}, got {value!r}', source=source, key=key)
+    if n is not None and len(value) != n:
+        raise ConfigError(f'needs {n} {what}, got {len(value)}: {value!r}', source=source,
+                          key=key)
+    return list(value)
+
+
+def _channel(value, source, key) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise ConfigError(f'must be a channel name (a non-empty string), got {value!r}',
+                          source=source, key=key)
+    return value
+
+
+def _channels(value, source, key, n=None) -> list:
+    out = [_channel(c, source, f'{key}[{i}]')
+           for i, c in enumerate(_list(value, source, key, 'channel names', n=n))]
+    dup = sorted({c for c in out if out.count(c) > 1})
+    if dup:
+        raise ConfigError(f'channel names must be distinct, {dup} repeated in {out}',
+                          source=source, key=key)
+    return out
 
 
 def _check_keys(data: Mapping, allowed, source, key):
@@ -241,32 +289,30 @@ def _layout(seg: Mapping, source: str, key: str) -> list:
         ring = seg['ring']
         _check_keys(ring, {'radius', 'count', 'channels', 'start_deg'}, source, key + '.ring')
         r = _number(ring.get('radius'), source, key + '.ring.radius', positive=True)
-        n = ring.get('count', 6)
-        if not isinstance(n, int) or n < 3:
-            raise ConfigError(f'must be an integer >= 3, got {n!r}', source=source,
-                              key=key + '.ring.count')
-        chans = ring.get('channels', [f'a{i + 1}' for i in range(n)])
-        if len(chans) != n:
-            raise ConfigError(f'needs {n} channel names, got {chans!r}', source=source,
-                              key=key + '.ring.channels')
+        n = _count(ring.get('count', 6), source, key + '.ring.count', 3, MAX_ACTUATORS)
+        chans = _channels(ring.get('channels', [f'a{i + 1}' for i in range(n)]), source,
+                          key + '.ring.channels', n)
         t0 = math.radians(_number(ring.get('start_deg', 0.0), source, key + '.ring.start_deg'))
         return [Actuator(r * math.cos(t0 + 2 * math.pi * i / n),
-                         r * math.sin(t0 + 2 * math.pi * i / n), str(chans[i]))
+                         r * math.sin(t0 + 2 * math.pi * i / n), chans[i])
                 for i in range(n)]
     if 'pair' in seg:
         pair = seg['pair']
         _check_keys(pair, {'width', 'y', 'channels'}, source, key + '.pair')
         w = _number(pair.get('width'), source, key + '.pair.width', positive=True)
-        ys = pair.get('y', [0.0])
-        chans = pair.get('channels', ['left', 'right'])
-        if not isinstance(chans, Sequence) or len(chans) != 2:
-            raise ConfigError(f'needs [left_name, right_name], got {chans!r}', source=source,
-                              key=key + '.pair.channels')
-        return [Actuator(sx * w / 2, _number(y, source, key + '.pair.y'), str(ch))
+        ys = [_number(y, source, f'{key}.pair.y[{i}]') for i, y in enumerate(_list(
+            pair.get('y', [0.0]), source, key + '.pair.y', 'y offsets in m, e.g. [0.0035, '
+            '-0.0035]'))]
+        if not ys or len(ys) > MAX_ACTUATORS // 2:
+            raise ConfigError(f'needs 1 to {MAX_ACTUATORS // 2} y offsets, got {ys}',
+                              source=source, key=key + '.pair.y')
+        chans = _channels(pair.get('channels', ['left', 'right']), source,
+                          key + '.pair.channels', 2)
+        return [Actuator(sx * w / 2, y, ch)
                 for sx, ch in ((1.0, chans[1]), (-1.0, chans[0])) for y in ys]
-    acts = seg['actuators']
-    if not isinstance(acts, Sequence) or isinstance(acts, str):
-        raise ConfigError(f'must be a list of {{x, y, channel}}, got {acts!r}', source=source,
+    acts = _list(seg['actuators'], source, key + '.actuators', '{x, y, channel}')
+    if len(acts) > MAX_ACTUATORS:
+        raise ConfigError(f'at most {MAX_ACTUATORS} actuators, got {len(acts)}', source=source,
                           key=key + '.actuators')
     out = []
     for i, a in enumerate(acts):
@@ -275,7 +321,8 @@ def _layout(seg: Mapping, source: str, key: str) -> list:
         if 'channel' not in a:
             raise ConfigError('missing channel name', source=source, key=k + '.channel')
         out.append(Actuator(_number(a.get('x'), source, k + '.x'),
-                            _number(a.get('y'), source, k + '.y'), str(a['channel'])))
+                            _number(a.get('y'), source, k + '.y'),
+                            _channel(a['channel'], source, k + '.channel')))
     return out
 
 
@@ -284,22 +331,33 @@ def _segment(seg: Mapping, source: str, key: str) -> Segment:
     length = _number(seg.get('length'), source, key + '.length', positive=True)
     plates = seg.get('plates', 2)
     if isinstance(plates, int) and not isinstance(plates, bool):
-        if plates < 2:
-            raise ConfigError(f'needs >= 2 plates (base and tip), got {plates}', source=source,
-                              key=key + '.plates')
-        plates = np.linspace(0.0, length, plates).tolist()
-    elif not isinstance(plates, Sequence):
-        raise ConfigError(f'must be a count or a list of positions in m, got {plates!r}',
-                          source=source, key=key + '.plates')
+        plates = np.linspace(0.0, length, _count(plates, source, key + '.plates', 2,
+                                                 MAX_PLATES)).tolist()
+    elif isinstance(plates, (list, tuple)):
+        if not 2 <= len(plates) <= MAX_PLATES:
+            raise ConfigError(f'needs 2 to {MAX_PLATES} plate positions, got {len(plates)}',
+                              source=source, key=key + '.plates')
+        plates = [_number(v, source, f'{key}.plates[{i}]', nonneg=True)
+                  for i, v in enumerate(plates)]
+    else:
+        raise ConfigError(f'must be a count (an integer >= 2) or a list of positions in m, '
+                          f'got {plates!r}', source=source, key=key + '.plates')
     pm = seg.get('plate_mass', 0.0)
-    pm = [pm] * len(plates) if isinstance(pm, (int, float)) else pm
+    if isinstance(pm, (list, tuple)):
+        pm = [_number(v, source, f'{key}.plate_mass[{i}]', nonneg=True)
+              for i, v in enumerate(pm)]
+    else:
+        pm = [_number(pm, source, key + '.plate_mass', nonneg=True)] * len(plates)
+    if 'notes' in seg and not isinstance(seg['notes'], str):
+        raise ConfigError(f'must be text, got {seg["notes"]!r}', source=source,
+                          key=key + '.notes')
     try:
         return Segment(length=length, actuators=tuple(_layout(seg, source, key)),
                        plates=tuple(plates),
                        mass=_number(seg.get('mass', 0.0), source, key + '.mass', nonneg=True),
                        plate_masses=tuple(pm))
     except ConfigError as err:
-        if err.source != '<mapping>':
+        if err.key.startswith(key):             # raised here, already placed
             raise
         raise ConfigError(err.detail, source=source, key=f'{key}.{err.key}') from err
 
@@ -308,8 +366,19 @@ def arm_from_mapping(data: Mapping[str, Any], *, source: str = '<mapping>') -> A
     """Build and validate an :class:`Arm` from the YAML schema (see README)."""
     _check_keys(data, _ARM_KEYS, source, '')
     segs = data.get('segments')
-    if not isinstance(segs, Sequence) or not segs:
-        raise ConfigError('must be a non-empty list of segments', source=source, key='segments')
+    if not isinstance(segs, (list, tuple)) or not segs:
+        raise ConfigError(f'must be a non-empty list of segments, got {segs!r}', source=source,
+                          key='segments')
+    name = data.get('name', Path(source).stem)
+    if not isinstance(name, str) or not name:
+        raise ConfigError(f'must be a non-empty string, got {name!r}', source=source, key='name')
+    if 'notes' in data and not isinstance(data['notes'], str):
+        raise ConfigError(f'must be text, got {data["notes"]!r}', source=source, key='notes')
+    law_spec = data.get('actuator_law')
+    if law_spec is not None and not isinstance(law_spec, Mapping):
+        raise ConfigError(f'must be a mapping such as {{type: mckibben}} or {{type: '
+                          f'linear_elastic, stiffness: 30.0}}, got {law_spec!r}', source=source,
+                          key='actuator_law')
     segments = tuple(_segment(s, source, f'segments[{k}]') for k, s in enumerate(segs))
     law = law_from_mapping(data.get('actuator_law'), source=source)
     planar = data.get('planar', 'auto')
@@ -323,9 +392,10 @@ def arm_from_mapping(data: Mapping[str, Any], *, source: str = '<mapping>') -> A
     elif not isinstance(planar, bool):
         raise ConfigError(f'must be true, false or auto, got {planar!r}', source=source,
                           key='planar')
-    channels = tuple(str(c) for c in data.get('channels', ()))
+    channels = tuple(_channels(data['channels'], source, 'channels')) if 'channels' in data \
+        else ()
     try:
-        return Arm(name=str(data.get('name', Path(source).stem)), segments=segments, law=law,
+        return Arm(name=name, segments=segments, law=law,
                    planar=planar, channels=channels, bend_plane=bend_plane,
                    planar_only=planar_only)
     except ConfigError as err:

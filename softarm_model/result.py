@@ -41,7 +41,9 @@ class ArmState:
     points, ``rotations`` (n, 3, 3) cross-section frames, ``stretch`` lambda_c,
     ``s_curvature`` kappa_s = d theta / ds [1/m] (Eq. 1), ``internal_moment`` (n, 3) [N m] of
     the distal loads, ``axial_force`` [N]; per node and actuator ``strains``, ``forces`` [N]
-    and ``regions`` (codes, see :data:`REGION_NAMES`; NaN / -1 off the node's segment).
+    and ``regions`` (codes, see :data:`REGION_NAMES`); an actuator that does not cross a
+    node's section (another segment's) has strain and force 0 and region -1, see
+    :attr:`actuator_mask`.  A converged state holds no NaN.
     ``curvature`` (n, 2) [1/m] is the curvature vector (kappa_x, kappa_y) in the
     cross-section frame; in the free bend plane ``s_curvature`` is its magnitude.
     Per segment ``bend_angle`` theta_b [rad] (at the segment base) and ``segment_nodes``
@@ -132,6 +134,11 @@ class ArmState:
         tips = np.append(self.segment_nodes[1:], len(self.s) - 1)
         d = self.node_bend_direction
         return np.column_stack([d[self.segment_nodes], d[tips]])
+
+    @property
+    def actuator_mask(self) -> np.ndarray:
+        """(n, n_actuators) bool: the actuator crosses the node's section (its segment)."""
+        return self.regions >= 0
 
     @property
     def region_names(self) -> np.ndarray:

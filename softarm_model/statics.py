@@ -15,7 +15,7 @@ state to follow a branch continuously (what the node and the replay do), or use
 from __future__ import annotations
 
 import dataclasses
-import math
+import numbers
 from typing import Mapping, Optional, Sequence
 
 import numpy as np
@@ -23,6 +23,7 @@ import numpy as np
 from . import _entry as en
 from . import _newton as nw
 from ._compile import CompiledArm, CompiledLoads, compile_arm, compile_loads
+from ._check import integer
 from ._layout import out_views
 from .design import BEND_PLANES, Arm
 from .errors import InputError
@@ -30,7 +31,7 @@ from .loads import Loads
 from .result import ArmState, Validity
 
 __all__ = ['solve', 'solve_sequence', 'ramp', 'pressure_vector', 'DEFAULT_STEPS',
-           'DEFAULT_TOL', 'METHODS', 'BRANCH_ATOL']
+           'DEFAULT_TOL', 'METHODS', 'BRANCH_ATOL', 'TOL_RANGE']
 
 DEFAULT_STEPS = 18          # RK4 steps per segment (rounded up to fill every plate interval)
 DEFAULT_TOL = 1e-8          # scaled shooting residual [N] (tip moment / length, tip force)
@@ -43,27 +44,41 @@ _COLD_ITER = 10             # Newton iterations a cold start gets before continu
 #: Warm and cold tips farther apart than this [m] are two equilibria.  Both answers are
 #: tolerance-limited: at DEFAULT_TOL they agree to ~1e-8 m where the equilibrium is unique.
 BRANCH_ATOL = 1e-6
+#: Allowed shooting tolerances [N].  Above 1e-4 N a solve can stop centimetres from the
+#: equilibrium and still say converged; below 1e-14 N rounding cannot reach it.
+TOL_RANGE = (1e-14, 1e-4)
 
 
 def pressure_vector(arm: Arm, pressures) -> np.ndarray:
-    """Pressures [Pa] in ``arm.channels`` order from a mapping or a sequence; validated."""
+    """Pressures [Pa] in ``arm.channels`` order from a mapping or a sequence; validated.
+
+    Every value must be a real number (not a string, not a bool), finite and >= 0 (gauge).
+    """
     if isinstance(pressures, Mapping):
         unknown = [k for k in pressures if k not in arm.channels]
         if unknown:
             raise InputError(f'unknown channel(s) {unknown}; arm {arm.name!r} has channels '
                              f'{list(arm.channels)}')
-        p = np.array([pressures.get(c, 0.0) for c in arm.channels], dtype=float)
+        values = [pressures.get(c, 0.0) for c in arm.channels]
+        where = list(arm.channels)
+    elif isinstance(pressures, np.ndarray) and pressures.dtype.kind in 'fiu':
+        values, where = pressures.reshape(-1).tolist(), None
+    elif isinstance(pressures, (list, tuple, np.ndarray)):
+        values, where = list(np.asarray(pressures, dtype=object).reshape(-1)), None
     else:
-        try:
-            p = np.array(pressures, dtype=float).reshape(-1)
-        except (TypeError, ValueError) as err:
-            raise InputError(f'pressures must be numbers in Pa, got {pressures!r}') from err
-        if p.size != len(arm.channels):
-            raise InputError(f'expected {len(arm.channels)} pressures (channels '
-                             f'{list(arm.channels)}), got {p.size}')
-    if not (np.isfinite(p).all() and (p >= 0.0).all()):
-        if not np.isfinite(p).all():
-            raise InputError(f'pressures must be finite, got {p.tolist()} Pa')
+        raise InputError(f'pressures must be a mapping channel -> Pa or a sequence of '
+                         f'{len(arm.channels)} numbers in Pa, got {pressures!r}')
+    for i, v in enumerate(values):
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
+            name = f'pressure of channel {where[i]!r}' if where else f'pressures[{i}]'
+            raise InputError(f'{name} must be a number in Pa, got {v!r}')
+    p = np.array(values, dtype=float)
+    if where is None and p.size != len(arm.channels):
+        raise InputError(f'expected {len(arm.channels)} pressures (channels '
+                         f'{list(arm.channels)}), got {p.size}')
+    if not np.isfinite(p).all():
+        raise InputError(f'pressures must be finite, got {p.tolist()} Pa')
+    if not (p >= 0.0).all():
         raise InputError(f'pressures must be >= 0 Pa (gauge), got {p.tolist()} Pa')
     return p
 
@@ -116,8 +131,8 @@ def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray
     ft = rot[-1] @ cl.f_loc
     for t, a in zip(cl.cab_t, cl.cab_a):
         d = a - pos[-1]
-        n = np.linalg.norm(d)
-        ft = ft + (t * d / n if n > 0 else 0.0)
+        m = np.abs(d).max()
+        ft = ft + (t * (d / m) / np.linalg.norm(d / m) if m > 0 else 0.0)
     m += np.cross(pos[-1], tip_fixed + ft)
     mid = 0.5 * (pos[1:] + pos[:-1])
     w = (ca.mass_beyond_a - ca.mass_beyond_b)[:, None] * cl.gravity[None, :]
@@ -146,7 +161,8 @@ def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter):
                       ca.I, ca.G, cl.LI, cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2)
 
 
-def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane):
+def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane,
+             continuation=True, check_branch=False):
     """Validate the arguments of :func:`solve`; returns (pressures [Pa], loads)."""
     if not isinstance(arm, Arm):
         raise InputError(f'arm must be an Arm (see load_arm), got {type(arm).__name__}')
@@ -163,8 +179,14 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_pl
         if (isinstance(value, bool) or not isinstance(value, (int, np.integer))
                 or not 1 <= value <= hi):
             raise InputError(f'{name} must be an integer in [1, {hi}], got {value!r}')
-    if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
-        raise InputError(f'tol must be a finite number > 0 N, got {tol!r}')
+    if (isinstance(tol, (bool, np.bool_)) or not isinstance(tol, numbers.Real)
+            or not TOL_RANGE[0] <= tol <= TOL_RANGE[1]):
+        raise InputError(f'tol must be a number in [{TOL_RANGE[0]:g}, {TOL_RANGE[1]:g}] N '
+                         f'(looser tolerances stop before the equilibrium), got {tol!r}')
+    if not isinstance(continuation, (bool, np.bool_)):
+        raise InputError(f'continuation must be True or False, got {continuation!r}')
+    if not isinstance(check_branch, (bool, np.bool_)):
+        raise InputError(f'check_branch must be True or False, got {check_branch!r}')
     if start is not None and not isinstance(start, ArmState):
         raise InputError(f'start must be an ArmState, got {type(start).__name__}')
     return p, loads
@@ -184,7 +206,9 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
     ``branch`` is then ``'unique'`` or ``'multiple'`` (the cold path reaches another
     equilibrium, ``alternate_tip``, or none: a fold lies on it); else ``'unchecked'``.
     """
-    p, loads = _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane)
+    p, loads = _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane,
+                        continuation, check_branch)
+    tol = float(tol)
     ca = compile_arm(arm, int(steps))
     plane = 'planar' if arm.planar else (bend_plane or arm.bend_plane)
     out = _buffers(ca)
@@ -375,8 +399,17 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
 def solve_sequence(arm: Arm, pressures: Sequence, loads: Sequence | Loads | None = None,
                    **kwargs) -> list:
     """Solve a sequence of inputs, each warm-started from the previous converged state."""
+    if isinstance(pressures, (str, bytes, Mapping)) or not isinstance(pressures, Sequence) \
+            and not isinstance(pressures, np.ndarray):
+        raise InputError(f'pressures must be a sequence of pressure sets (one per solve), got '
+                         f'{pressures!r}')
     n = len(pressures)
-    loads_seq = [loads] * n if loads is None or isinstance(loads, Loads) else list(loads)
+    if loads is None or isinstance(loads, Loads):
+        loads_seq = [loads] * n
+    elif isinstance(loads, (list, tuple)):
+        loads_seq = list(loads)
+    else:
+        raise InputError(f'loads must be a Loads, None or a sequence of Loads, got {loads!r}')
     if len(loads_seq) != n:
         raise InputError(f'got {n} pressure sets but {len(loads_seq)} load cases')
     out, prev = [], kwargs.pop('start', None)
@@ -393,10 +426,16 @@ def ramp(arm: Arm, pressures, loads: Loads, *, protocol: str = 'pressure_under_l
 
     ``protocol='pressure_under_load'`` applies the load at zero pressure, then raises the
     pressures (the validation experiments); ``'load_at_pressure'`` pressurizes unloaded,
-    then raises the load (Fig. 11c).  Where equilibria are multiple the two can differ.
+    then raises the load (Fig. 11c).  ``n`` (>= 1) steps.  Where equilibria are multiple
+    the two can differ.
     """
+    if not isinstance(arm, Arm):
+        raise InputError(f'arm must be an Arm (see load_arm), got {type(arm).__name__}')
     p = pressure_vector(arm, pressures)
-    fr = np.linspace(0.0, 1.0, int(n) + 1)
+    if not isinstance(loads, Loads):
+        raise InputError(f'loads must be a Loads (sm.Loads() for none), got {loads!r}')
+    n = integer(n, 'n (ramp steps)', lo=1, hi=100000)
+    fr = np.linspace(0.0, 1.0, n + 1)
     if protocol == 'pressure_under_load':
         seq_p, seq_l = [p * f for f in fr], [loads] * len(fr)
     elif protocol == 'load_at_pressure':

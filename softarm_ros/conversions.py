@@ -123,7 +123,7 @@ def fill_markers(msg, state: sm.ArmState, arm: sm.Arm, frame_id: str, stamp_ns: 
     for i, (ax, ay) in enumerate(offsets):
         m = new(4, i, 'actuators')
         m.scale.x = 0.004
-        on = np.isfinite(state.strains[:, i])
+        on = state.actuator_mask[:, i]
         pts = state.backbone + state.rotations @ np.array([ax, ay, 0.0])
         m.points = [point_cls(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in pts[on]]
         m.colors = [color_cls(**dict(zip('rgba', REGION_COLORS[str(r)])))

@@ -52,7 +52,8 @@ def test_planar_closed_form_eqs_19_21(arms, width, p):
         assert st.base_curvature[0] == pytest.approx(cf['kappa_c'], rel=CLOSED_FORM_RTOL)  # 21
         h, k_na = sm.kinematics.neutral_axis_from_base_curve(st.stretch[0], st.s_curvature[0])
         assert h == pytest.approx(cf['h'], rel=CLOSED_FORM_RTOL)                      # Eq. 19
-        assert np.allclose(st.forces[np.isfinite(st.forces)], 0.0, atol=1e-8)          # Eq. 18
+        assert st.actuator_mask.all() and np.isfinite(st.forces).all()
+        assert np.allclose(st.forces, 0.0, atol=1e-8)                                  # Eq. 18
 
 
 def _three_actuator_arm(radius=0.02):
@@ -170,8 +171,10 @@ def test_result_contents(arms):
     assert np.array_equal(st.plate_positions[-1], st.tip_position)
     assert st.strains.shape == (len(st.s), 8)
     base_nodes = st.s < arm.segments[0].length - 1e-9
-    assert np.all(np.isfinite(st.strains[base_nodes, :4]))
-    assert np.all(np.isnan(st.strains[base_nodes, 4:]))
+    assert np.isfinite(st.strains).all() and np.isfinite(st.forces).all()    # never NaN
+    assert st.actuator_mask[base_nodes, :4].all() and not st.actuator_mask[base_nodes, 4:].any()
+    assert np.all(st.forces[base_nodes, 4:] == 0.0)
+    assert np.all(st.strains[base_nodes, :4] != 0.0)
     assert set(np.unique(st.region_names[base_nodes, :4])) <= set(sm.REGION_NAMES)
     assert st.validity.in_domain and st.warnings == ()
 
