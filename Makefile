@@ -20,7 +20,7 @@ run: $(STAMP)
 	.ci/isolated $(PY) -m softarm_ros.demo
 
 test: $(STAMP)
-	.ci/isolated $(PY) -m pytest -q
+	SOFTARM_NO_SKIP=1 .ci/isolated $(PY) -m pytest -q
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check --line-length 99 --select E,F,W --ignore E741 softarm_model softarm_ros bench test

@@ -36,3 +36,27 @@ def ros_env(domain_id: int) -> dict:
     env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+# ----------------------------------------------------------------- no silent skips in CI
+#: ``make test`` sets SOFTARM_NO_SKIP=1: a skipped test (a missing dependency) fails the run.
+#: A user's bare ``pytest`` without the extras still skips, and ``-ra`` lists the skips.
+NO_SKIP = os.environ.get('SOFTARM_NO_SKIP', '') == '1'
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    rep = outcome.get_result()
+    if NO_SKIP and rep.skipped:
+        rep.outcome = 'failed'
+        rep.longrepr = f'skipped under make test (SOFTARM_NO_SKIP=1): {rep.longrepr}'
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    outcome = yield
+    rep = outcome.get_result()
+    if NO_SKIP and rep.skipped:
+        rep.outcome = 'failed'
+        rep.longrepr = f'module skipped under make test (SOFTARM_NO_SKIP=1): {rep.longrepr}'

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import softarm_model as sm
+from softarm_model._law_kernels import MK_PE_B, mckibben_eval
 from softarm_model import _law_kernels as lk
 
 LAW = sm.McKibbenLaw()
@@ -30,9 +31,13 @@ def test_blocked_force_is_continuous_between_ar_and_pe():
         blocked = 1.04 * 0.51 ** 2 * p / 1e3
         assert LAW.force(-1e-12, p) == pytest.approx(blocked, rel=1e-9)
         assert LAW.force(1e-12, p) == pytest.approx(blocked, rel=1e-9)
-    printed = math.sqrt(1.04 * 0.51 ** 2) / 1.96   # Eq. A.6 as printed
-    f_printed = 1.96 * printed ** 2 * 100
-    assert abs(f_printed - 1.04 * 0.51 ** 2 * 100) > 10.0   # the misprint is not continuous
+    # Eq. A.6 as printed, k_PE,B = sqrt(k_AR1 k_AR2^2) / k_PE1, put into the law: the blocked
+    # force then jumps at zero strain by more than 10 N at 100 kPa.
+    coeffs = LAW.coefficients.copy()
+    coeffs[MK_PE_B] = math.sqrt(1.04 * 0.51 ** 2) / 1.96
+    f_pe, _d, _dp, _r = mckibben_eval(coeffs, 1e-12, 100e3)
+    f_ar, _d, _dp, _r = mckibben_eval(coeffs, -1e-12, 100e3)
+    assert abs(f_pe - f_ar) > 10.0
 
 
 def _boundaries():

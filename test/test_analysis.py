@@ -31,8 +31,10 @@ def test_batch_equals_single_solves_in_and_out_of_process():
     two = batch_solve(arm, p, loads, processes=2, chunks=3)
     ref = np.array([sm.solve(arm, r, loads).tip_position for r in p])
     assert one.converged.all() and two.converged.all()
-    assert np.allclose(one.tip_positions, ref, atol=1e-5)
-    assert np.allclose(two.tip_positions, one.tip_positions, atol=1e-5)
+    # Warm-started chunks against cold single solves: both tolerance-limited (1e-8 N),
+    # measured 4e-9 m; the two process layouts differ by 1e-9 m.
+    assert np.allclose(one.tip_positions, ref, atol=1e-7)
+    assert np.allclose(two.tip_positions, one.tip_positions, atol=1e-7)
     assert one.plate_poses.shape == (12, 7, 7)
 
 
@@ -63,11 +65,25 @@ def test_reach_for_a_given_load_narrows_with_width(reach):
     assert r[30] > r[40] > r[50] > r[60]
 
 
-def test_workspace_extremes_carry_the_least_load(reach):
+def test_reach_capacity_curve_is_what_the_arm_carries(reach):
+    """Independent solves: the far end of the reach is the unloaded shape, each point of the
+    curve is an equilibrium at its load, and 5 % beyond the capacity none is found."""
     for w, rc in reach.items():
+        arm = sm.load_arm(f'planar_{w}mm')
+        p = {'right': arm.law.p_max}
+        free = sm.solve(arm, p)
         far = np.argmax(rc.s)
-        assert rc.load[far] == pytest.approx(0.0)       # the unloaded edge holds nothing
-        assert np.all(np.diff(rc.load[np.argsort(rc.s)]) <= 1e-12), w
+        assert np.linalg.norm(rc.tips[far] - free.tip_position) < 1e-7, w
+        sign = float(np.sign(free.tip_position[0]) or 1.0)
+        for i in np.linspace(0, len(rc.load) - 1, 4).astype(int):
+            st = sm.ramp(arm, p, an.follower_load(rc.load[i], True, sign),
+                         protocol='load_at_pressure', n=40)
+            assert st.converged, (w, rc.load[i])
+            assert np.linalg.norm(st.tip_position - rc.tips[i]) < 1e-6, (w, i)
+        beyond = sm.ramp(arm, p, an.follower_load(1.05 * rc.capacity, True, sign),
+                         protocol='load_at_pressure', n=40)
+        assert not beyond.converged or np.linalg.norm(beyond.tip_position
+                                                      - rc.tips[0]) > 0.01, w
 
 
 def test_tapered_arm_reaches_more_and_holds_more_than_the_constant_arm():
@@ -123,3 +139,22 @@ def test_design_cli(tmp_path, cmd):
     data = json.loads((tmp_path / f'{cmd[0]}.json').read_text())
     assert data
     assert list(tmp_path.glob('*.png'))
+
+
+def test_batch_on_a_dask_cluster_of_worker_processes():
+    """A real LocalCluster: two worker processes on loopback, so the arm, the chunks and the
+    results cross process boundaries (serialization is exercised)."""
+    import distributed
+    arm = sm.load_arm('spatial_40mm')
+    p = np.zeros((6, 6))
+    p[:, 0] = np.linspace(0, 80e3, 6)
+    loads = sm.Loads(gravity=(0, 0, -9.81))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host='127.0.0.1', dashboard_address=None,
+                                  worker_dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        assert all(a.startswith('tcp://127.0.0.1') for a in client.scheduler_info()['workers'])
+        res = batch_solve(arm, p, loads, backend='dask', client=client, chunks=3)
+    ref = batch_solve(arm, p, loads, processes=1, chunks=3)
+    # The same chunks, warm-started the same way, in other processes: equal to rounding.
+    assert res.converged.all() and np.allclose(res.tip_positions, ref.tip_positions, atol=1e-12)

@@ -108,14 +108,18 @@ def test_spatial_rotational_symmetry(p, fz, k):
     # Rotating the pressures by k actuators rotates the shape by k * 60 deg about z.  Kept
     # to moderate pressures: near 100 kPa with a tip load the curled arm is close to a fold
     # with several equilibria, where branch choice (not symmetry) decides the answer.
+    # The load is followed from the unloaded shape (a cold solve's Newton may land on either
+    # of two equilibria where there are two, e.g. three actuators at 17/49/49 kPa under
+    # 0.25 N: that choice is not rotation-covariant; the followed path is).
     loads = sm.Loads(tip_force=(0, 0, fz), gravity=(0, 0, -9.81))
-    a = sm.solve(SPATIAL, p, loads)
-    b = sm.solve(SPATIAL, p[-k:] + p[:-k] if k else p, loads)
+    a = sm.ramp(SPATIAL, p, loads, protocol='load_at_pressure', n=8)
+    b = sm.ramp(SPATIAL, p[-k:] + p[:-k] if k else p, loads, protocol='load_at_pressure', n=8)
     assert a.converged == b.converged
     if a.converged:
         c, s = math.cos(k * math.pi / 3), math.sin(k * math.pi / 3)
         rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-        assert np.allclose(a.tip_position @ rot.T, b.tip_position, atol=2e-5)  # tol-limited
+        # The six-fold ring and its grid are exactly rotation-covariant: measured 3e-13 m.
+        assert np.allclose(a.tip_position @ rot.T, b.tip_position, atol=1e-10)
 
 
 @FAST

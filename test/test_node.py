@@ -112,7 +112,7 @@ def test_bad_inputs_are_skipped_and_reported(array_node):
     tip, _ = _send(client, pub, [0.0, 45e3])                   # still serving
     assert all(math.isfinite(v) for v in (tip.point.x, tip.point.y, tip.point.z))
     levels = {m.status[0].level for m in client.got['/diagnostics']}
-    assert bytes([2]) in levels or b'\x02' in levels           # ERROR was reported
+    assert b'\x02' in levels                                    # ERROR was reported
     assert all(np.all(np.isfinite(_plates(m))) for m in client.got['plate_poses'])
 
 

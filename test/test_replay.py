@@ -11,12 +11,11 @@ import pytest
 
 import softarm_model as sm
 
-pytest.importorskip('rosbags')
-from softarm_ros import bagio  # noqa: E402
-from softarm_ros.replay import LogError, TopicMap, read_log, replay, summarize  # noqa: E402
-from softarm_ros.synthetic import Perturbations, Protocol, generate  # noqa: E402
+from softarm_ros import bagio
+from softarm_ros.replay import LogError, TopicMap, read_log, replay, summarize
+from softarm_ros.synthetic import Perturbations, Protocol, generate
 
-from conftest import ROOT, ros_env  # noqa: E402
+from conftest import ROOT, ros_env
 
 ARM = sm.load_arm('planar_30mm')
 SCENE = sm.Loads(cables=(sm.Cable(0.67, (-0.3, 0.0, 0.235)),))

@@ -148,7 +148,8 @@ def test_warm_and_cold_agree_along_a_ramp(arms):
     for st in seq:
         cold = sm.solve(arm, st.pressures, TIP_LEFT)
         assert st.converged and cold.converged
-        assert np.linalg.norm(st.tip_position - cold.tip_position) < 1e-5   # tol-limited
+        # Both tolerance-limited (1e-8 N): measured <= 5e-9 m along this ramp.
+        assert np.linalg.norm(st.tip_position - cold.tip_position) < 1e-7
 
 
 def test_far_warm_start_still_converges(arms):
@@ -156,7 +157,8 @@ def test_far_warm_start_still_converges(arms):
     far = sm.solve(arm, {'left': 100e3}, sm.Loads(tip_force=(0.5, 0, 0)))
     st = sm.solve(arm, {'right': 100e3}, TIP_LEFT, start=far)
     cold = sm.solve(arm, {'right': 100e3}, TIP_LEFT)
-    assert st.converged and np.linalg.norm(st.tip_position - cold.tip_position) < 1e-5
+    # Measured 5e-12 m: the far start converges to the same equilibrium to rounding.
+    assert st.converged and np.linalg.norm(st.tip_position - cold.tip_position) < 1e-9
 
 
 def test_result_contents(arms):
