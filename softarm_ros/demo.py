@@ -53,6 +53,9 @@ def main(argv=None) -> int:
     ap.add_argument('--bag', type=Path, help='another log (with --arm and --scene)')
     ap.add_argument('--arm', help='arm file or bundled name for --bag')
     ap.add_argument('--scene', type=Path, help='scene loads YAML for --bag')
+    ap.add_argument('--pressure-resolution', type=float, default=None,
+                    help='Pa: the node reuses a result while inputs change less (node '
+                         'default 200 Pa; 0 solves every input)')
     args = ap.parse_args(argv)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('ROS_DOMAIN_ID', '77')
@@ -72,17 +75,23 @@ def main(argv=None) -> int:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped
+    extra = [] if args.pressure_resolution is None else [
+        '-p', f'pressure_resolution:={float(args.pressure_resolution)}']
     node_proc = subprocess.Popen(_exe('softarm_estimator', 'softarm_ros.estimator_node') + [
-        '--ros-args', '-p', f'arm_config:={arm_name}', *scene_parameters(scene)])
+        '--ros-args', '-p', f'arm_config:={arm_name}', *scene_parameters(scene), *extra])
     rclpy.init()
     mon = rclpy.create_node('softarm_demo_monitor')
     rows, diag = [], {}
 
     def on_tip(msg):
+        # Pair each estimate with the measurement of the same instant: the estimate carries
+        # its input's stamp, and the log's mocap frames share the pressure stamps.
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         k = int(np.clip(np.searchsorted(t_meas, ns), 0, len(t_meas) - 1))
+        if k and abs(t_meas[k - 1] - ns) < abs(t_meas[k] - ns):
+            k -= 1
         p = np.array([msg.point.x, msg.point.y, msg.point.z])
-        rows.append((ns, p, tip_meas[k], abs(t_meas[k] - ns) < 2e7))
+        rows.append((ns, p, tip_meas[k], abs(t_meas[k] - ns) < 1_000_000))
     mon.create_subscription(PointStamped, 'tip', on_tip, 50)
     mon.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diag.update(
         {kv.key: kv.value for kv in m.status[0].values}), 10)

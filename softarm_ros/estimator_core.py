@@ -83,6 +83,7 @@ class EstimatorCore:
         self._channel = np.full(self.n, np.nan)       # per-channel mode: latest values
         self._fresh = np.zeros(self.n, bool)          # updated since the last sample
         self._seen = np.full(self.n, -(2 ** 62))      # receive time per channel [ns]
+        self._stamps = np.zeros(self.n, np.int64)     # input stamp per channel [ns]
         self._pending: Optional[Sample] = None
         self._wrench: Optional[tuple] = None          # (force, torque, follower, recv time)
         self._loads = scene
@@ -126,6 +127,8 @@ class EstimatorCore:
         """Update one channel [Pa].  A sample is queued once every channel has a fresh
         reading since the last sample (one per sensor cycle, however many channels), or
         when a channel has been silent for ``channel_timeout_s`` (its last value is used).
+        The sample carries the oldest of its channels' stamps: channel messages of one cycle
+        can arrive out of order, and the estimate is no newer than its oldest input.
         """
         if not np.isfinite(pressure):
             return self.report_bad(f'non-finite pressure on channel {self.arm.channels[index]!r}')
@@ -133,14 +136,16 @@ class EstimatorCore:
             self._channel[index] = pressure
             self._fresh[index] = True
             self._seen[index] = now_ns
+            self._stamps[index] = stamp_ns
             vec = self._channel.copy()
+            oldest = int(self._stamps[np.isfinite(self._channel)].min())
             stale = now_ns - self._seen.min() > self.settings.channel_timeout_s * 1e9
             ready = bool(self._fresh.all()) or (stale and not np.any(np.isnan(vec)))
             if ready:
                 self._fresh[:] = False
         if not ready:
             return None                     # waiting for the other channels of this cycle
-        return self.submit_pressures(vec, stamp_ns, now_ns)
+        return self.submit_pressures(vec, oldest, now_ns)
 
     def submit_wrench(self, force, torque, follower: bool, now_ns: int) -> Optional[str]:
         """Set the measured tip wrench (base frame, or tip frame when ``follower``)."""

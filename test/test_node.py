@@ -154,7 +154,8 @@ def test_per_channel_input_with_follower_wrench_and_stamps():
             client.spin(0.2)
         assert client.wait_for(lambda: client.got['tip'], 10)
         tip = client.got['tip'][-1]
-        assert (tip.header.stamp.sec, tip.header.stamp.nanosec) == (7, 123)
+        # The estimate carries the oldest input stamp of its cycle (left at 5 s, right at 7 s).
+        assert (tip.header.stamp.sec, tip.header.stamp.nanosec) == (5, 123)
         ref = sm.solve(ARM, [0.0, 70e3], sm.Loads(tip_force_local=(-0.3, 0, 0)))
         got = np.array([tip.point.x, tip.point.y, tip.point.z])
         assert np.linalg.norm(got - ref.tip_position) < EXACT

@@ -182,10 +182,14 @@ def test_player_node_monitor_chain(tmp_path):
     scene = tmp_path / 'scene.yaml'
     scene.write_text('cables: [{tension: 0.67, anchor: [-0.3, 0.0, 0.235]}]\n')
     res = subprocess.run([sys.executable, '-m', 'softarm_ros.demo', '--bag', str(path),
-                          '--arm', 'planar_30mm', '--scene', str(scene), '--rate', '2'],
+                          '--arm', 'planar_30mm', '--scene', str(scene), '--rate', '2',
+                          '--pressure-resolution', '0'],
                          cwd=ROOT, env=ros_env(71), capture_output=True, text=True,
                          timeout=180)
     assert res.returncode == 0, res.stdout + res.stderr
     assert 'summary' in res.stdout and 'tip error [mm]' in res.stdout
     mean = float(res.stdout.split('tip error [mm]')[1].split('mean')[1].split()[0])
-    assert mean < 3.0      # pressure ramp between a pressure stamp and the nearest mocap frame
+    # Each estimate paired with the mocap frame of its own stamp, every input solved: the
+    # live chain reproduces the unperturbed log's truth as the offline replay does (< 0.01
+    # mm there); the margin covers inputs a slow cycle merges (newest per channel wins).
+    assert mean < 0.05
