@@ -203,3 +203,32 @@ def test_runtime_parameters_are_checked_by_the_callback(array_node):
     assert not ro.successful and ('read-only' in ro.reason or 'read only' in ro.reason)
     assert set_('tolerance', 1e-7).successful
     assert set_('tolerance', 1e-8).successful
+
+
+def test_float32_kpa_input_and_a_qos_override():
+    """array_type float32 and pressure_scale 1000 (a kPa sensor), with the pressures
+    subscription overridden to RELIABLE by parameter: a best-effort publisher then cannot
+    connect, a reliable one can, and the answer is the model's on the same inputs in Pa."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float32MultiArray
+    domain = 64
+    node = NodeProcess(domain, {
+        'input_mode': 'array', 'array_type': 'float32', 'pressure_scale': 1000.0,
+        'qos_overrides./pressures.subscription.reliability': 'reliable'})
+    client = Client(domain)
+    try:
+        client.listen(PointStamped, 'tip')
+        best = client.publisher(Float32MultiArray, 'pressures', QoSProfile(
+            depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
+        reliable = client.publisher(Float32MultiArray, 'pressures', QoSProfile(
+            depth=5, reliability=ReliabilityPolicy.RELIABLE))
+        assert client.wait_matched(reliable, 30), node.stop()[2]
+        assert best.get_subscription_count() == 0          # the override took effect
+        reliable.publish(Float32MultiArray(data=[0.0, 70.0]))      # kPa
+        assert client.wait_for(lambda: client.got['tip'], 10)
+        tip = client.got['tip'][-1].point
+        ref = sm.solve(ARM, [0.0, 70e3]).tip_position
+        assert np.linalg.norm([tip.x - ref[0], tip.y - ref[1], tip.z - ref[2]]) < EXACT
+    finally:
+        client.close()
+        node.stop()

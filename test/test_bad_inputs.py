@@ -1,0 +1,125 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The hostile-user findings of issue 10, each as a test: a typed error naming the value,
+or the right answer; never a traceback, a hang or converged=True on a wrong answer."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import softarm_model as sm
+
+from conftest import ROOT
+
+ARM = sm.load_arm('planar_30mm')
+BASE = {'name': 't', 'channels': ['left', 'right'],
+        'segments': [{'length': 0.2, 'plates': 3, 'pair': {'width': 0.03}}]}
+
+
+def _arm(**top):
+    seg = dict(BASE['segments'][0], **top.pop('seg', {}))
+    return {**BASE, **top, 'segments': [seg]}
+
+
+@pytest.mark.parametrize('tol', [1, 1e10, True, 0.0, -1e-9, float('nan'), '1e-8'])
+def test_tolerances_that_would_stop_early_are_refused(tol):
+    with pytest.raises(sm.InputError, match='tol'):
+        sm.solve(ARM, {'right': 80e3}, sm.Loads(tip_force=(-0.67, 0, 0)), tol=tol)
+
+
+def test_a_numpy_tolerance_in_range_is_taken_as_a_float():
+    st = sm.solve(ARM, {'right': 80e3}, sm.Loads(tip_force=(-0.67, 0, 0)), tol=np.float32(1e-6))
+    assert st.converged and st.residual <= 1e-6
+
+
+@pytest.mark.parametrize('kw', [dict(n=0), dict(n=-1), dict(n=2.5), dict(loads=None),
+                                dict(protocol='fast')])
+def test_ramp_arguments(kw):
+    args = dict(loads=sm.Loads(), n=5) | kw
+    with pytest.raises(sm.InputError):
+        sm.ramp(ARM, {'right': 80e3}, args.pop('loads'), **args)
+
+
+@pytest.mark.parametrize('pressures', [{'right': 'abc'}, {'right': [1, 2]}, ['0', '5e4'],
+                                       [True, False], {'right': True}, 5, 'right',
+                                       [0.0, np.nan], {'middle': 1.0}, [0.0, -1.0],
+                                       [1.0, 2.0, 3.0]])
+def test_pressures_must_be_numbers_in_pa(pressures):
+    with pytest.raises(sm.InputError, match='pressure|channel'):
+        sm.solve(ARM, pressures)
+
+
+def test_solve_sequence_needs_a_sequence():
+    with pytest.raises(sm.InputError, match='sequence'):
+        sm.solve_sequence(ARM, 5)
+    with pytest.raises(sm.InputError, match='loads'):
+        sm.solve_sequence(ARM, [{'right': 1e3}], loads=5)
+
+
+def test_a_cable_anchored_far_away_still_pulls():
+    far = sm.solve(ARM, {'right': 60e3}, sm.Loads(cables=(sm.Cable(0.3, (1e300, 0, 0)),)))
+    fixed = sm.solve(ARM, {'right': 60e3}, sm.Loads(tip_force=(0.3, 0, 0)))
+    # 1e300 m away the line is parallel to +x: the same as a fixed 0.3 N force along +x.
+    assert far.converged and np.linalg.norm(far.tip_position - fixed.tip_position) < 1e-9
+
+
+@pytest.mark.parametrize('make', [
+    lambda: sm.Cable('a', (0, 0, 0)), lambda: sm.Cable(1.0, 'abc'),
+    lambda: sm.Friction('a', (1, 0, 0)), lambda: sm.Loads(cables=None),
+    lambda: sm.Loads(cables=sm.Cable(1, (0, 0, 1))), lambda: sm.Loads(gravity='123'),
+    lambda: sm.Loads(tip_force=(1, 2)), lambda: sm.Loads(tip_force=(True, 0, 0)),
+    lambda: sm.PointForce(1.7, (0, 0, 1)), lambda: sm.loads_from_mapping([1, 2]),
+    lambda: sm.loads_from_mapping('gravity'),
+    lambda: sm.loads_from_mapping({'point_forces': [{'plate': 1.7, 'force': [0, 0, 1]}]}),
+    lambda: sm.loads_from_mapping({'cables': {'tension': 1}}),
+])
+def test_bad_loads_are_typed_errors(make):
+    with pytest.raises(sm.InputError):
+        make()
+
+
+@pytest.mark.parametrize('mapping, key', [
+    (_arm(channels=['left', 'left', 'right']), 'channels'),
+    (_arm(channels=['left', 'right', 'extra']), 'channels'),
+    (_arm(channels=5), 'channels'),
+    (_arm(seg={'plates': 'three'}), 'plates'),
+    (_arm(seg={'plates': [0, float('nan'), 0.2]}), 'plates'),
+    (_arm(seg={'plates': 10 ** 9}), 'plates'),
+    (_arm(seg={'plate_mass': 'heavy'}), 'plate_mass'),
+    (_arm(seg={'pair': {'width': 0.03, 'y': 0.0035}}), 'pair.y'),
+    (_arm(actuator_law='mckibben'), 'actuator_law'),
+    ({'name': 'x', 'segments': [{'length': 0.2, 'actuators': [
+        {'x': 0.01, 'y': 0, 'channel': None}, {'x': -0.01, 'y': 0, 'channel': 'b'}]}]},
+     'channel'),
+])
+def test_bad_arm_files_are_config_errors_naming_the_key(mapping, key):
+    with pytest.raises(sm.ConfigError, match=key.replace('.', r'\.')):
+        sm.arm_from_mapping(mapping)
+
+
+def test_a_converged_multi_segment_state_holds_no_nan(arms):
+    st = sm.solve(arms['planar_two_segment'], {'base_right': 60e3, 'tip_right': 30e3},
+                  sm.Loads(tip_force=(-0.3, 0, 0)))
+    assert st.converged
+    for name in ('backbone', 'rotations', 'stretch', 's_curvature', 'internal_moment',
+                 'axial_force', 'strains', 'forces', 'curvature', 'bend_angle'):
+        assert np.isfinite(getattr(st, name)).all(), name
+
+
+def _design(*args):
+    return subprocess.run([sys.executable, '-m', 'softarm_model.cli_design', *args],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.parametrize('args', [['workspace', '--n', '0'], ['workspace', '--n', '3'],
+                                  ['workspace', '--n', '-5'], ['workspace', '--processes', '0'],
+                                  ['workspace', '--seed', '-1'],
+                                  ['tip-paths', '--channel', 'middle'],
+                                  ['tip-paths', '--loads', 'nan'],
+                                  ['capacity', '--arms', 'spatial_40mm'],
+                                  ['capacity', '--arms', 'no_such_arm']])
+def test_softarm_design_refuses_bad_options_in_one_line(tmp_path, args):
+    res = _design('--out', str(tmp_path), *args)
+    assert res.returncode == 2 and 'Traceback' not in res.stderr
+    assert len([x for x in res.stderr.splitlines() if 'error' in x]) == 1, res.stderr
