@@ -61,6 +61,16 @@ def _free_rhs(law_id, lc, lo, hi, a0, a1, ax, ay, p, w, amax, y, f0, f1, f2, g, 
 
 
 @njit
+def _rk_stage(law_id, lc, lo, hi, a0, a1, ax, ay, p, w, amax, y, k_in, c, yt, f, g, k_out):
+    """One RK4 stage: ``k_out`` at ``yt = y + c k_in`` (section guess ``g``, in place)."""
+    for i in range(NY):
+        yt[i] = y[i] + c * k_in[i]
+    ok, _n = _free_rhs(law_id, lc, lo, hi, a0, a1, ax, ay, p, w, amax, yt, f[0], f[1], f[2],
+                       g, k_out)
+    return ok
+
+
+@njit
 def _orthonormalize(y):
     """Project the frame back onto SO(3) (RK4 leaves an O(h^5) drift): e_z first."""
     n = math.sqrt(y[9] * y[9] + y[10] * y[10] + y[11] * y[11])
@@ -145,28 +155,18 @@ def integrate_free(u, A, O, res):
                 g1[i] = g[i]
                 gs[i] = 2.0 * g[i] - gm[i] if have_mid else g[i]
             _force_at(fm, j, alpha, fv, f)
-            for i in range(NY):
-                yt[i] = y[i] + 0.5 * hj * k1[i]
-            ok, _n = _free_rhs(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, yt, f[0], f[1],
-                               f[2], gs, k2)
-            if not ok:
-                return ST_LOCAL_FAIL, j
-            for i in range(NY):
-                yt[i] = y[i] + 0.5 * hj * k2[i]
-            ok, _n = _free_rhs(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, yt, f[0], f[1],
-                               f[2], gs, k3)
-            if not ok:
+            if not (_rk_stage(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, y, k1,
+                              0.5 * hj, yt, f, gs, k2)
+                    and _rk_stage(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, y, k2,
+                                  0.5 * hj, yt, f, gs, k3)):
                 return ST_LOCAL_FAIL, j
             for i in range(3):
                 gm[i] = gs[i]
                 gs[i] = 2.0 * gs[i] - g1[i]
             have_mid = True
             _force_at(fb, j, alpha, fv, f)
-            for i in range(NY):
-                yt[i] = y[i] + hj * k3[i]
-            ok, _n = _free_rhs(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, yt, f[0], f[1],
-                               f[2], gs, k4)
-            if not ok:
+            if not _rk_stage(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, y, k3, hj, yt,
+                             f, gs, k4):
                 return ST_LOCAL_FAIL, j
             s6 = hj / 6.0
             for i in range(NY):

@@ -284,6 +284,34 @@ def _has_width(arm: Arm) -> bool:
     return all(not seg.is_collinear() for seg in arm.segments)
 
 
+def _follow(shoot_at, u, jac, have_j):
+    """Adaptive natural-parameter continuation of a fraction 0 -> 1 (bounded).
+
+    ``shoot_at(frac, u, jac, have_j)`` solves at ``frac`` from ``u``/``jac`` in place and
+    returns (status, iterations, evaluations, norm, node).  Returns (status, fraction
+    reached, iterations, evaluations, norm, node, u, jac, budget_spent).
+    """
+    frac, d, iters, nfev = 0.0, 0.25, 0, 0
+    status, norm, node = nw.SH_CONVERGED, 0.0, -1
+    for _ in range(_MAX_CONTINUATION):
+        f_try = min(1.0, frac + d)
+        u_try, j_try = u.copy(), jac.copy()
+        status, it, fe, norm, node = shoot_at(f_try, u_try, j_try, have_j)
+        iters, nfev = iters + it, nfev + fe
+        if status == nw.SH_CONVERGED:
+            frac, u, jac, have_j = f_try, u_try, j_try, True
+            if frac >= 1.0:
+                return status, frac, iters, nfev, norm, node, u, jac, False
+            d = min(0.5, 1.5 * d)
+        else:
+            d *= 0.5
+            if d < 1.0 / 4096:
+                break
+        if nfev > _MAX_EVALUATIONS:
+            return status, frac, iters, nfev, norm, node, u, jac, True
+    return status, frac, iters, nfev, norm, node, u, jac, False
+
+
 def _pressure_continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
     """Pressure continuation under the full load from zero pressure (bounded, adaptive).
 
@@ -300,51 +328,26 @@ def _pressure_continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
         iters, nfev = iters + it, nfev + fe
     if status != nw.SH_CONVERGED:
         return 'no equilibrium at zero pressure', iters, nfev, norm, node, u, jac
-    beta, d = 0.0, 0.25
-    for _ in range(_MAX_CONTINUATION):
-        b_try = min(1.0, beta + d)
-        u_try, j_try = u.copy(), jac.copy()
-        status, it, fe, norm, node = _shoot(ca, cl, b_try * p, out, u_try, j_try, True, 1.0,
-                                            n_m, tol, max_iter)
-        iters, nfev = iters + it, nfev + fe
-        if status == nw.SH_CONVERGED:
-            beta, u, jac = b_try, u_try, j_try
-            if beta >= 1.0:
-                return status, iters, nfev, norm, node, u, jac
-            d = min(0.5, 1.5 * d)
-        else:
-            d *= 0.5
-            if d < 1.0 / 4096:
-                break
-        if nfev > _MAX_EVALUATIONS:
-            break
+    status, beta, it, fe, norm, node, u, jac, _spent = _follow(
+        lambda b, u_, j_, hj: _shoot(ca, cl, b * p, out, u_, j_, hj, 1.0, n_m, tol, max_iter),
+        u, jac, True)
+    iters, nfev = iters + it, nfev + fe
+    if status == nw.SH_CONVERGED and beta >= 1.0:
+        return status, iters, nfev, norm, node, u, jac
     return (f'followed to {100 * beta:.1f} % of the pressures', iters, nfev, norm, node, u,
             jac)
 
 
 def _continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
     """Load continuation from zero load with adaptive steps (bounded)."""
-    u, jac, have_j = np.zeros(n_u), np.zeros((n_u, n_u)), False
-    alpha, d, iters, nfev = 0.0, 0.25, 0, 0
-    status, norm, node = nw.SH_CONVERGED, 0.0, -1
-    for _ in range(_MAX_CONTINUATION):
-        a_try = min(1.0, alpha + d)
-        u_try, j_try = u.copy(), jac.copy()
-        status, it, fe, norm, node = _shoot(ca, cl, p, out, u_try, j_try, have_j, a_try,
-                                            n_m, tol, max_iter)
-        iters, nfev = iters + it, nfev + fe
-        if status == nw.SH_CONVERGED:
-            alpha, u, jac, have_j = a_try, u_try, j_try, True
-            if alpha >= 1.0:
-                return status, iters, nfev, norm, node, u, jac
-            d = min(0.5, 1.5 * d)
-        else:
-            d *= 0.5
-            if d < 1.0 / 4096:
-                break
-        if nfev > _MAX_EVALUATIONS:
-            return (f'iteration_limit (evaluation budget {_MAX_EVALUATIONS} spent at '
-                    f'{100 * alpha:.1f} % of the load)', iters, nfev, norm, node, u, jac)
+    status, alpha, iters, nfev, norm, node, u, jac, spent = _follow(
+        lambda a, u_, j_, hj: _shoot(ca, cl, p, out, u_, j_, hj, a, n_m, tol, max_iter),
+        np.zeros(n_u), np.zeros((n_u, n_u)), False)
+    if status == nw.SH_CONVERGED and alpha >= 1.0:
+        return status, iters, nfev, norm, node, u, jac
+    if spent:
+        return (f'iteration_limit (evaluation budget {_MAX_EVALUATIONS} spent at '
+                f'{100 * alpha:.1f} % of the load)', iters, nfev, norm, node, u, jac)
     fail = 'load_beyond_capacity' if alpha > 0.0 else nw.SH_REASONS[status]
     return (f'{fail} (equilibrium followed to {100 * alpha:.1f} % of the load)', iters, nfev,
             norm, node, u, jac)
