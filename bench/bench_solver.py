@@ -179,12 +179,18 @@ def bench_bend_planes(quick):
             ref = sm.solve(arm, p, loads, steps=960, tol=1e-12, bend_plane=m)
             st = sm.solve(arm, p, loads, bend_plane=m, **kw)
             row[m] = dict(converged=bool(st.converged and ref.converged),
+                          failure=st.failure,
                           cold_median_us=1e6 * float(np.median(cold[m])),
                           warm_median_us=1e6 * float(np.median(warm[m])),
                           error_mm=1e3 * float(np.linalg.norm(st.tip_position
                                                               - ref.tip_position)),
                           tip=ref.tip_position.tolist(),
                           theta_b_deg=math.degrees(float(ref.bend_direction[0])))
+        if not row['fixed']['converged']:
+            out[name] = row
+            print(f"{name:24s} free {row['free']['warm_median_us']:.0f} us warm; fixed: "
+                  f"{row['fixed']['failure']}", flush=True)
+            continue
         f, x = row['free'], row['fixed']
         row['free_vs_fixed_mm'] = 1e3 * float(np.linalg.norm(np.subtract(f['tip'], x['tip'])))
         row['cold_ratio'] = f['cold_median_us'] / x['cold_median_us']
@@ -324,6 +330,11 @@ def main(argv=None):
               '|' + '---|' * 8]
     for name, r in planes.items():
         f, x = r['free'], r['fixed']
+        if not x['converged']:
+            lines.append(f"| {name} | {f['cold_median_us']:.0f}/- | - | "
+                         f"{f['warm_median_us']:.0f}/- | - | {f['error_mm']:.1e}/- | fixed "
+                         f"fails: {x['failure'].split(' (')[0]} | {f['theta_b_deg']:.1f}/- |")
+            continue
         lines.append(f"| {name} | {f['cold_median_us']:.0f}/{x['cold_median_us']:.0f} | "
                      f"{r['cold_ratio']:.2f} | {f['warm_median_us']:.0f}/"
                      f"{x['warm_median_us']:.0f} | {r['warm_ratio']:.2f} | "

@@ -67,8 +67,9 @@ def bend_plane_figure():
              (({'a1': 60e3, 'a5': 30e3}), sm.Loads(gravity=(0, 0, -9.81),
                                                   tip_force=(0, 0, -0.29)),
               'a1 60, a5 30 kPa, weight + 0.29 N', 'tab:red'),
-             (({'a1': 80e3}), sm.Loads(tip_force=(0, 0.01, 0)),
-              'a1 80 kPa, 0.01 N along +y', 'tab:green'))
+             (({'a2': 100e3, 'a3': 40e3}), sm.Loads(gravity=(0, 0, -9.81),
+                                                    tip_force=(0, 0, -0.29)),
+              'a2 100, a3 40 kPa, weight + 0.29 N', 'tab:green'))
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4))
     for p, loads, label, c in cases:
         for plane, ls in (('free', '-'), ('fixed', '--')):

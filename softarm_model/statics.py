@@ -262,6 +262,8 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
                 path = 'shooting+pressure_continuation'
             else:
                 status = f'{status}; pressure continuation: {st2}'
+    if status == nw.SH_CONVERGED and plane == 'fixed':
+        status = _fixed_plane_twist(ca, cl, out, tol) or status
     note = None
     snapped = bool(have_j and path != 'shooting' and status == nw.SH_CONVERGED)
     if snapped:
@@ -277,6 +279,22 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
         state = dataclasses.replace(state, branch='multiple' if multiple else 'unique',
                                     alternate_tip=alt if multiple else None)
     return state
+
+
+def _fixed_plane_twist(ca, cl, out, tol) -> Optional[str]:
+    """The fixed plane shoots on two base-moment components and matches the tip moment
+    across the tip section only: a tip torque about the arm axis is left unbalanced.  Say
+    so (not converged) instead of returning that answer."""
+    v = _views(ca, out)
+    rt = v['rotations'][-1]
+    d = v['internal_moment'][-1] - (cl.qm + rt @ cl.qm_loc)
+    twist = abs(float(d @ rt[:, 2]))
+    # In-plane loads leave ~1e-8 N m here (the base moment is met to tol); loads out of the
+    # plane leave 1e-3 N m and more.  100 x tol separates the two by four decades.
+    if twist / ca.length <= 100.0 * tol:
+        return None
+    return (f"fixed_plane_twist ({twist:.3g} N m of tip torque about the arm axis left "
+            "unbalanced: the single bend plane cannot carry it; use bend_plane='free')")
 
 
 def _has_width(arm: Arm) -> bool:

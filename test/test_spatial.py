@@ -69,9 +69,11 @@ def test_tip_torque_on_a_bent_arm_matches_the_applied_moment_everywhere(arms):
     assert st.converged
     assert np.allclose(st.internal_moment, q, atol=1e-10)    # tol 1e-8 N x L
     fixed = sm.solve(arm, {'a1': 80e3}, sm.Loads(tip_moment=tuple(q)), bend_plane='fixed')
-    # The fixed plane keeps the paper's zero base twist: it cannot carry the torque (it
-    # fails here rather than answer with the torque dropped).
-    assert not fixed.converged or abs(fixed.internal_moment[0, 2] - q[2]) > 1e-3
+    # The fixed plane keeps the paper's zero base twist: it cannot carry the torque, and
+    # says so rather than answer with the torque dropped.
+    assert not fixed.converged
+    straight = sm.solve(arm, {}, sm.Loads(tip_moment=(0.0, 0.0, 0.01)), bend_plane='fixed')
+    assert not straight.converged and straight.failure.startswith('fixed_plane_twist')
 
 
 # --------------------------------------------- an independent free-plane implementation
@@ -311,12 +313,23 @@ def test_fixed_plane_is_unchanged_from_release_0_1(arms):
     import json
     from conftest import ROOT
     ref = json.loads((ROOT / 'test' / 'data' / 'fixed_plane_release_0_1.json').read_text())
+    flipped = 0
     for case in ref['cases']:
-        st = sm.solve(arms[case['arm']], case['pressures'], sm.Loads(**{
-            k: tuple(v) for k, v in case['loads'].items()}), bend_plane='fixed')
-        assert st.converged == case['converged']
+        loads = sm.Loads(**{k: tuple(v) for k, v in case['loads'].items()})
+        st = sm.solve(arms[case['arm']], case['pressures'], loads, bend_plane='fixed')
+        if not st.converged:
+            # Release 0.1 "converged" here with a tip torque about the arm axis unbalanced
+            # (loads out of the bend plane); the fixed plane now says so instead.
+            assert case['converged'] and st.failure.startswith('fixed_plane_twist')
+            free = sm.solve(arms[case['arm']], case['pressures'], loads)
+            assert free.converged
+            assert np.linalg.norm(free.tip_position - case['tip']) > 1e-3
+            flipped += 1
+            continue
+        assert case['converged']
         # Same arithmetic in the same order: equal to rounding (measured <= 1e-15 m).
         assert np.allclose(st.plate_positions, case['plates'], rtol=0, atol=1e-12)
         assert st.bend_angle[0] == pytest.approx(case['theta_b'], abs=1e-12)
         assert st.validity.bend_plane_residual == pytest.approx(
             case['bend_plane_residual'], rel=1e-9, abs=1e-15)
+    assert flipped == 3        # the side load, the sideways mounting, the 3-D tip force
