@@ -14,6 +14,7 @@ $(STAMP): setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check --upgrade pip
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[$(EXTRAS)]'
+	$(PY) -c 'import softarm_model as sm; print(f"solver kernels compiled in {sm.warm_up():.0f} s")'
 	touch $(STAMP)
 
 run: $(STAMP)

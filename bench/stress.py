@@ -258,7 +258,8 @@ def main(argv=None):
           f"{dict(reasons)}")
     print(f"by family: {by_kind}")
     print(f"failures confirmed as a real loss of equilibrium (no protocol at 2x resolution "
-          f"finds one): {summary['failures_confirmed']}; equilibria the default solve missed: "
+          f"finds one): {summary['failures_confirmed']}; folds on the load path with an "
+          f"equilibrium on another branch (a fixed-step ramp snaps to it): "
           f"{summary['failures_missed']}")
     print(f"converged in domain {summary['converged_in_domain']}, out of domain "
           f"{summary['converged_out_of_domain']}; max residual "

@@ -20,13 +20,14 @@ from .loads import Cable, Friction, Loads, PointForce, loads_from_mapping
 from .result import ArmState, Validity
 from .statics import (BRANCH_ATOL, DEFAULT_STEPS, DEFAULT_TOL, METHODS, pressure_vector, ramp,
                       solve, solve_sequence)
+from .warmup import warm_up
 from .yamlio import load_scene
 
 __all__ = [
     'REGION_NAMES', 'ActuatorLaw', 'CustomLaw', 'LawEvaluation', 'LinearElasticLaw',
     'McKibbenLaw', 'law_from_mapping', 'Actuator', 'Arm', 'Segment', 'arm_from_mapping',
     'bundled_arm_path', 'load_arm', 'ConfigError', 'InputError', 'SoftarmError', 'Cable',
-    'Friction', 'Loads', 'load_scene', 'yamlio', 'BRANCH_ATOL',
+    'Friction', 'Loads', 'load_scene', 'yamlio', 'BRANCH_ATOL', 'warm_up',
     'PointForce', 'loads_from_mapping', 'ArmState', 'Validity', 'DEFAULT_STEPS', 'DEFAULT_TOL',
     'METHODS',
     'pressure_vector', 'ramp', 'solve', 'solve_sequence', 'BatchResult', 'batch_solve',

@@ -58,6 +58,9 @@ class EstimatorNode(Node):
         self.pub_path = self.create_publisher(Path, 'backbone', RELIABLE)
         self.pub_markers = self.create_publisher(MarkerArray, 'markers', RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
+        self.get_logger().info('preparing the solver kernels before subscribing (compiled on '
+                               'a first start, then loaded from the disk cache)')
+        self.get_logger().info(f'solver ready in {sm.warm_up(self.arm):.1f} s')
         self._subscribe(over)
         self.add_on_set_parameters_callback(self._on_parameters)
         self._wake = threading.Event()

@@ -193,3 +193,21 @@ def test_player_node_monitor_chain(tmp_path):
     # live chain reproduces the unperturbed log's truth as the offline replay does (< 0.01
     # mm there); the margin covers inputs a slow cycle merges (newest per channel wins).
     assert mean < 0.05
+
+
+def test_replay_counts_multiple_equilibria_and_reports_them_apart(tmp_path):
+    """20 mm arm pulled left by 0.67 N while the pressure rises: above ~45 kPa the followed
+    branch and the cold answer differ (two equilibria), and the summary keeps them apart."""
+    arm = sm.load_arm('planar_20mm')
+    scene = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
+    proto = Protocol(('right',), (90e3,), trials=1, ramp_s=2.0, hold_s=0.3, rest_s=0.2)
+    out = tmp_path / 'bistable'
+    generate(arm, scene, proto, out, perturbations=NONE)
+    log = read_log(out, arm)
+    res = replay(log, arm, scene)                   # check_branch on by default
+    s = summarize(res, log)
+    assert s['multiple_equilibria'] > 10 and s['failures'] == 0
+    assert s['multiple_equilibria'] == int(res.multiple.sum())
+    assert 'mean_error_mm_multiple' in s and 'mean_error_mm_unique' in s
+    # The log's truth follows the same branch as the replay: no error on either set.
+    assert s['tip_error_mm_multiple'] < 0.01 and s['tip_error_mm_unique'] < 0.01

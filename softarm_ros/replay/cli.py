@@ -107,6 +107,7 @@ def _run(args) -> int:
         bar.close()
         bar = tqdm(total=len(log.samples), desc='solving', unit='sample', leave=False,
                    file=sys.stderr)
+    sm.warm_up(arm)                          # compile (or load) the kernels before timing
     settings = Settings(steps=args.steps, check_branch=not args.no_branch_check)
     res = replay(log, arm, scene, settings, progress=bar.update if bar is not None else None)
     if bar is not None:
