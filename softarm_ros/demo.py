@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 import softarm_model as sm
 
@@ -64,8 +63,7 @@ def main(argv=None) -> int:
     else:
         bag, arm_name, scene_file = (ROOT / p if '/' in p else p for p in LOGS[args.log])
     arm = sm.load_arm(arm_name)
-    scene = sm.loads_from_mapping(yaml.safe_load(Path(scene_file).read_text())) \
-        if scene_file else sm.Loads()
+    scene = sm.load_scene(scene_file) if scene_file else sm.Loads()
     from .replay.logread import read_log
     from .replay.metrics import to_base_frame
     log = read_log(bag, arm)

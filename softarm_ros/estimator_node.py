@@ -245,7 +245,7 @@ def main(args=None):
     try:
         node = EstimatorNode()
         rclpy.spin(node)
-    except sm.ConfigError as err:
+    except sm.SoftarmError as err:
         print(f'softarm_estimator: configuration error: {err}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):

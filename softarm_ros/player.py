@@ -92,12 +92,20 @@ def main(argv=None) -> int:
                     help='topics to publish (default: every pressure and wrench topic)')
     ap.add_argument('--rate', type=float, default=1.0, help='playback speed factor')
     args, ros_args = ap.parse_known_args(argv)
-    rclpy.init(args=ros_args)
+    if not (args.rate > 0 and args.rate < float('inf')):
+        print(f'softarm-play: error: --rate must be a finite factor > 0, got {args.rate}',
+              file=sys.stderr)
+        return 2
     try:
         reader = bagio.open_reader(args.bag)
         reader.open()
         names = args.topics or [c.topic for c in reader.connections if c.msgtype in _TYPES]
         reader.close()
+    except Exception as err:  # noqa: B902 - rosbags raises several types for bad files
+        print(f'softarm-play: error: cannot open {args.bag}: {err}', file=sys.stderr)
+        return 2
+    rclpy.init(args=ros_args)
+    try:
         play(args.bag, set(names), args.rate)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

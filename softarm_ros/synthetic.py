@@ -16,11 +16,11 @@ import argparse
 import dataclasses
 import json
 import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 import softarm_model as sm
 
@@ -188,10 +188,29 @@ def main(argv=None) -> int:
                     help='N, base frame: a tip load acting and recorded on /tip_wrench')
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--no-perturbations', action='store_true')
+    ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     args = ap.parse_args(argv)
+    try:
+        return _main(args)
+    except sm.SoftarmError as err:
+        if args.debug:
+            raise
+        print(f'softarm-synth-log: error: {err}', file=sys.stderr)
+        return 2
+
+
+def _main(args) -> int:
     arm = sm.load_arm(args.arm)
-    scene = sm.loads_from_mapping(yaml.safe_load(args.scene.read_text()), source=str(
-        args.scene)) if args.scene else sm.Loads()
+    scene = sm.load_scene(args.scene) if args.scene else sm.Loads()
+    bad = [c for c in args.channels if c not in arm.channels]
+    if bad:
+        raise sm.InputError(f'--channels {bad} not in arm {arm.name!r}: {list(arm.channels)}')
+    if len(args.peaks_kpa) not in (1, len(args.channels)) or not all(
+            0.0 <= p <= 1e3 for p in args.peaks_kpa):
+        raise sm.InputError(f'--peaks-kpa needs one or {len(args.channels)} values in '
+                            f'[0, 1000] kPa, got {args.peaks_kpa}')
+    if args.trials < 1:
+        raise sm.InputError(f'--trials must be >= 1, got {args.trials}')
     peaks = args.peaks_kpa * (len(args.channels) if len(args.peaks_kpa) == 1 else 1)
     proto = Protocol(tuple(args.channels), tuple(1e3 * p for p in peaks), trials=args.trials)
     pert = Perturbations(seed=args.seed) if not args.no_perturbations else Perturbations(

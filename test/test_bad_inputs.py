@@ -123,3 +123,18 @@ def test_softarm_design_refuses_bad_options_in_one_line(tmp_path, args):
     res = _design('--out', str(tmp_path), *args)
     assert res.returncode == 2 and 'Traceback' not in res.stderr
     assert len([x for x in res.stderr.splitlines() if 'error' in x]) == 1, res.stderr
+
+
+@pytest.mark.parametrize('cmd', [
+    ['softarm_ros.synthetic', '/tmp/softarm_unused_log', '--arm', 'planar_30mm',
+     '--channels', 'middle'],
+    ['softarm_ros.synthetic', '/tmp/softarm_unused_log', '--arm', 'no_such_arm',
+     '--channels', 'right'],
+    ['softarm_ros.player', '/tmp/softarm_no_such_log'],
+    ['softarm_ros.player', '/tmp/softarm_no_such_log', '--rate', '0'],
+])
+def test_the_other_clis_fail_in_one_line(cmd):
+    res = subprocess.run([sys.executable, '-m', *cmd], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 2 and 'Traceback' not in res.stderr, res.stderr
+    assert res.stderr.strip().count('\n') == 0 and 'error' in res.stderr
