@@ -15,6 +15,8 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/config/arms', glob('config/arms/*.yaml')),
+        ('share/' + PACKAGE + '/launch', glob('launch/*.launch.py')),
+        ('share/' + PACKAGE + '/rviz', glob('rviz/*.rviz')),
     ],
     package_data={'softarm_model': ['arms/*.yaml']},   # arms/ links to config/arms
     python_requires='>=3.10',

@@ -1,6 +1,7 @@
 # Parameters of softarm_estimator (see softarm_ros/parameters.py for units and ranges).
 # ros2 run softarm_ros softarm_estimator --ros-args --params-file config/softarm_estimator.yaml
-softarm_estimator:
+# Keyed /** so that the file applies to the node in any namespace (one file, many arms).
+/**:
   ros__parameters:
     arm_config: planar_30mm
     base_frame: softarm_base
@@ -13,6 +14,7 @@ softarm_estimator:
     pressure_resolution: 200.0
     max_rate_hz: 500.0
     load_timeout: 1.0
+    channel_timeout: 0.1
     steps: 18
     tolerance: 1.0e-08
     publish_backbone: true
@@ -30,4 +32,5 @@ softarm_estimator:
     - -1.0
     - 0.0
     - 0.0
+    tf_prefix: ''
     diagnostics_period: 1.0

@@ -132,3 +132,28 @@ def fill_markers(msg, state: sm.ArmState, arm: sm.Arm, frame_id: str, stamp_ns: 
         markers.append(m)
     msg.markers = markers
     return msg
+
+
+def plate_frames(state: sm.ArmState, prefix: str) -> list:
+    """(child frame, pose row x y z qx qy qz qw) of every plate and the tip, in the base
+    frame: ``<prefix>/plate_<k>`` (base plate 0) and ``<prefix>/tip`` (the tip plate)."""
+    pre = prefix.strip('/')
+    name = (lambda f: f'{pre}/{f}') if pre else (lambda f: f)
+    rows = [(name(f'plate_{k}'), row) for k, row in enumerate(state.plate_poses)]
+    return rows + [(name('tip'), state.plate_poses[-1])]
+
+
+def fill_transforms(state: sm.ArmState, parent: str, prefix: str, stamp_ns: int,
+                    transform_cls) -> list:
+    """geometry_msgs/TransformStamped of :func:`plate_frames`, children of ``parent``."""
+    out = []
+    for child, row in plate_frames(state, prefix):
+        t = transform_cls()
+        fill_stamp(t.header.stamp, stamp_ns)
+        t.header.frame_id, t.child_frame_id = parent, child
+        tr, q = t.transform.translation, t.transform.rotation
+        tr.x, tr.y, tr.z = (float(v) for v in row[:3])
+        q.x, q.y, q.z, q.w = (float(v) for v in row[3:])
+        out.append(t)
+    return out
+

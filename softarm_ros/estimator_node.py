@@ -16,7 +16,8 @@ import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, PointStamped, Pose, PoseArray, PoseStamped, WrenchStamped
+from geometry_msgs.msg import (Point, PointStamped, Pose, PoseArray, PoseStamped,
+                               TransformStamped, WrenchStamped)
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -58,6 +59,7 @@ class EstimatorNode(Node):
         self.pub_path = self.create_publisher(Path, 'backbone', RELIABLE)
         self.pub_markers = self.create_publisher(MarkerArray, 'markers', RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
+        self._tf = self._tf_broadcaster()
         self.get_logger().info('preparing the solver kernels before subscribing (compiled on '
                                'a first start, then loaded from the disk cache)')
         self.get_logger().info(f'solver ready in {sm.warm_up(self.arm):.1f} s')
@@ -73,6 +75,17 @@ class EstimatorNode(Node):
             f'{list(self.arm.channels)}), input {self._p("input_mode")}, frame {self.frame}')
 
     # ----------------------------------------------------------------- set-up helpers
+
+    def _tf_broadcaster(self):
+        """tf2_ros's broadcaster where it is importable (a lab machine), else None."""
+        try:
+            from tf2_ros import TransformBroadcaster
+        except ImportError:
+            self.get_logger().info('tf2_ros not importable: plate and tip frames are not '
+                                   'broadcast on /tf')
+            return None
+        self._tf_prefix = self._p('tf_prefix') or self.get_namespace().strip('/') or 'softarm'
+        return TransformBroadcaster(self)
 
     def _p(self, name):
         return self.get_parameter(name).value
@@ -96,7 +109,8 @@ class EstimatorNode(Node):
         return Settings(steps=int(v['steps']), tolerance=float(v['tolerance']),
                         pressure_resolution_pa=float(v['pressure_resolution']),
                         pressure_tolerance_pa=float(v['pressure_tolerance']),
-                        load_timeout_s=float(v['load_timeout']))
+                        load_timeout_s=float(v['load_timeout']),
+                        channel_timeout_s=float(v['channel_timeout']))
 
     def _scene(self, **over) -> sm.Loads:
         v = {s.name: self._p(s.name) for s in SPECS}
@@ -207,6 +221,9 @@ class EstimatorNode(Node):
                                    f'(method {st.method})', throttle_duration_sec=1.0)
         self.pub_poses.publish(cv.fill_pose_array(PoseArray(), st, self.frame, stamp, Pose))
         self.pub_tip.publish(cv.fill_point(PointStamped(), st.tip_position, self.frame, stamp))
+        if self._tf is not None:
+            self._tf.sendTransform(cv.fill_transforms(st, self.frame, self._tf_prefix, stamp,
+                                                      TransformStamped))
         if not self._p('publish_backbone'):
             return
         if self.pub_path.get_subscription_count() > 0:

@@ -48,6 +48,8 @@ SPECS = (
     ParamSpec('max_rate_hz', 500.0, 'cap on solves per second', 0.1, 10000.0),
     ParamSpec('load_timeout', 1.0, 's after which a tip wrench is dropped for the configured '
               'loads (0: never)', 0.0, 3600.0),
+    ParamSpec('channel_timeout', 0.1, 's a per-channel cycle waits for a silent channel '
+              'before its last value is used', 0.001, 60.0),
     ParamSpec('steps', sm.DEFAULT_STEPS, 'RK4 steps per segment (solver resolution)', 1, 2000),
     ParamSpec('tolerance', sm.DEFAULT_TOL, 'shooting residual tolerance in N', 1e-14, 1e-2),
     ParamSpec('publish_backbone', True, 'publish backbone (nav_msgs/Path) and markers while '
@@ -60,6 +62,8 @@ SPECS = (
               0.0, 10.0),
     ParamSpec('friction_direction', [-1.0, 0.0, 0.0], 'direction of the friction tip load, '
               'base frame'),
+    ParamSpec('tf_prefix', '', 'prefix of the broadcast plate and tip frames '
+              '(<prefix>/plate_<k>, <prefix>/tip); empty: the node namespace', read_only=True),
     ParamSpec('diagnostics_period', 1.0, 's between /diagnostics messages', 0.05, 60.0),
 )
 BY_NAME = {s.name: s for s in SPECS}

@@ -28,8 +28,9 @@ def executable(name: str) -> list:
 class NodeProcess:
     """``softarm_estimator`` in a subprocess on ``domain``; stop() sends SIGINT."""
 
-    def __init__(self, domain: int, params: dict, name: str = 'softarm_estimator'):
-        args = executable(name) + ['--ros-args']
+    def __init__(self, domain: int, params: dict, name: str = 'softarm_estimator',
+                 ros_args: tuple = ()):
+        args = executable(name) + ['--ros-args', *ros_args]
         for k, v in params.items():
             args += ['-p', f'{k}:={v}']
         self.proc = subprocess.Popen(args, cwd=ROOT, env=ros_env(domain), text=True,

@@ -1,6 +1,7 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
 """The lab-machine path: colcon builds the package (ament_python) into an install space."""
+import ast
 import os
 import shutil
 import subprocess
@@ -31,6 +32,23 @@ def test_colcon_build_installs_marker_model_and_executables(tmp_path):
     assert (inst / 'share' / 'softarm_ros' / 'config' / 'arms' / 'planar_30mm.yaml').is_file()
     exe = inst / 'lib' / 'softarm_ros' / 'softarm_estimator'
     assert exe.is_file() and os.access(exe, os.X_OK)      # where `ros2 run` looks
+    # The launch file is installed and parses (launch itself is not installable here), and
+    # every file it names exists in the install space.
+    launch = inst / 'share' / 'softarm_ros' / 'launch' / 'softarm_estimator.launch.py'
+    tree = ast.parse(launch.read_text())
+    fns = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
+    assert 'generate_launch_description' in fns
+    named = [[e.value for e in n.elts if isinstance(e, ast.Constant)]
+             for n in ast.walk(tree) if isinstance(n, ast.List)
+             and any(isinstance(e, ast.Name) and e.id == 'share' for e in n.elts)]
+    assert sorted(named) == [['config', 'softarm_estimator.yaml'], ['rviz', 'softarm.rviz']]
+    for parts in named:
+        assert (inst / 'share' / 'softarm_ros').joinpath(*parts).is_file(), parts
+    import yaml
+    rviz = yaml.safe_load((inst / 'share' / 'softarm_ros' / 'rviz' / 'softarm.rviz').read_text())
+    topics = {d['Topic']['Value'] for d in rviz['Visualization Manager']['Displays']
+              if 'Topic' in d}
+    assert topics == {'markers', 'backbone', 'plate_poses', 'tip'}   # the node's outputs
     site = next(inst.glob('lib/python3*/site-packages'))
     code = ('import softarm_model as sm, softarm_ros; print(sm.__file__); '
             'print(sm.bundled_arm_path("spatial_40mm"))')

@@ -80,7 +80,7 @@ def test_follower_wrench_goes_to_the_tip_frame():
 
 def test_parameter_file_uses_the_declared_names():
     data = yaml.safe_load((ROOT / 'config' / 'softarm_estimator.yaml').read_text())
-    keys = set(data['softarm_estimator']['ros__parameters'])
+    keys = set(data['/**']['ros__parameters'])      # any node name, any namespace
     assert keys == {s.name for s in SPECS}
     for s in SPECS:
         assert check(s.name, s.default) is None, s.name

@@ -18,6 +18,7 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from rosgraph import Client, NodeProcess  # noqa: E402
+from conftest import ROOT as ROOT_DIR  # noqa: E402
 
 pytestmark = pytest.mark.ros
 ARM = sm.load_arm('planar_30mm')
@@ -232,3 +233,32 @@ def test_float32_kpa_input_and_a_qos_override():
     finally:
         client.close()
         node.stop()
+
+
+def test_the_parameter_file_applies_to_a_namespaced_node(tmp_path):
+    """The shipped file is keyed /**: a node in /arm1 takes its values (here the spatial arm
+    with array input), and every topic moves into the namespace."""
+    text = (ROOT_DIR / 'config' / 'softarm_estimator.yaml').read_text()
+    text = text.replace('arm_config: planar_30mm', 'arm_config: spatial_40mm').replace(
+        'input_mode: per_channel', 'input_mode: array')
+    params = tmp_path / 'params.yaml'
+    params.write_text(text)
+    domain = 65
+    node = NodeProcess(domain, {}, ros_args=('--params-file', str(params), '-r',
+                                              '__ns:=/arm1'))
+    client = Client(domain)
+    try:
+        client.listen(PointStamped, '/arm1/tip')
+        pub = client.publisher(Float64MultiArray, '/arm1/pressures')
+        assert client.wait_matched(pub, 30), node.stop()[2]
+        msg = Float64MultiArray(data=[60e3, 0.0, 0.0, 0.0, 0.0, 0.0])
+        # Best-effort input: repeat until the node's reader has matched this writer too.
+        assert client.wait_for(lambda: client.got['/arm1/tip'], 10,
+                               poke=lambda: pub.publish(msg)), node.stop()[2]
+        tip = client.got['/arm1/tip'][-1].point
+        ref = sm.solve(sm.load_arm('spatial_40mm'), [60e3, 0, 0, 0, 0, 0]).tip_position
+        assert np.linalg.norm([tip.x - ref[0], tip.y - ref[1], tip.z - ref[2]]) < EXACT
+    finally:
+        client.close()
+        node.stop()
+

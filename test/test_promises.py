@@ -173,3 +173,25 @@ def test_conversions_scale_offset_and_float32():
     assert np.array_equal(cv.pressures_of_array(a32, 1000.0), [0.0, 80e3])
     assert np.array_equal(cv.pressures_of_array(a64, 1000.0), [0.0, 80e3])
     assert cv.stamp_to_ns(cv.fill_stamp(m.header.stamp, 7_000_000_123)) == 7_000_000_123
+
+
+def test_plate_and_tip_frames_for_tf(arms):
+    from geometry_msgs.msg import TransformStamped
+
+    from softarm_ros import conversions as cv
+    st = sm.solve(arms['planar_two_segment'], {'base_right': 50e3, 'tip_left': 30e3},
+                  sm.Loads(tip_force=(-0.2, 0, 0)))
+    frames = cv.plate_frames(st, '/arm1')
+    assert [f for f, _ in frames] == [f'arm1/plate_{k}' for k in range(13)] + ['arm1/tip']
+    msgs = cv.fill_transforms(st, 'softarm_base', 'arm1', 5_000_000_007, TransformStamped)
+    for m, row in zip(msgs, list(st.plate_poses) + [st.plate_poses[-1]]):
+        assert m.header.frame_id == 'softarm_base' and m.header.stamp.nanosec == 7
+        t, q = m.transform.translation, m.transform.rotation
+        # A frame's rotation maps plate axes into the base frame: its z axis is the plate's
+        # cross-section normal, the backbone tangent there.
+        got = np.array([t.x, t.y, t.z, q.x, q.y, q.z, q.w])
+        assert np.allclose(got, row, atol=1e-15)
+    qx, qy, qz, qw = st.plate_poses[-1, 3:]
+    ez = np.array([2 * (qx * qz + qw * qy), 2 * (qy * qz - qw * qx), 1 - 2 * (qx * qx + qy * qy)])
+    assert np.allclose(ez, st.tip_rotation[:, 2], atol=1e-12)
+    assert [f for f, _ in cv.plate_frames(st, '')][-1] == 'tip'
