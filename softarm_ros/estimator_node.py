@@ -33,7 +33,7 @@ import softarm_model as sm
 
 from . import conversions as cv
 from .estimator_core import EstimatorCore, Settings
-from .parameters import SPECS, check
+from .parameters import BY_NAME, SPECS, check
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -69,7 +69,8 @@ class EstimatorNode(Node):
         self._stop = threading.Event()
         self._worker = threading.Thread(target=self._work, name='softarm_solver', daemon=True)
         self._worker.start()
-        self.create_timer(self._p('diagnostics_period'), self._publish_diagnostics)
+        self._diag_timer = self.create_timer(self._p('diagnostics_period'),
+                                             self._publish_diagnostics)
         self.get_logger().info(
             f'arm {self.arm.name!r} ({len(self.arm.segments)} segments, channels '
             f'{list(self.arm.channels)}), input {self._p("input_mode")}, frame {self.frame}')
@@ -88,11 +89,16 @@ class EstimatorNode(Node):
         return TransformBroadcaster(self)
 
     def _p(self, name):
-        return self.get_parameter(name).value
+        value = self.get_parameter(name).value
+        if isinstance(value, int) and not isinstance(value, bool) and isinstance(
+                BY_NAME[name].default, float):
+            value = float(value)                      # -p max_rate_hz:=100 means 100.0
+        return value
 
     @staticmethod
     def _descriptor(spec) -> ParameterDescriptor:
-        d = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+        d = ParameterDescriptor(description=spec.description, read_only=spec.read_only,
+                                dynamic_typing=isinstance(spec.default, float))
         if spec.choices:
             d.additional_constraints = f'one of {list(spec.choices)}'
         if spec.low is not None and isinstance(spec.default, float):
@@ -170,7 +176,9 @@ class EstimatorNode(Node):
             self.get_logger().warn(why, throttle_duration_sec=2.0)
 
     def _on_parameters(self, params) -> SetParametersResult:
-        changes = {p.name: p.value for p in params}
+        changes = {p.name: (float(p.value) if isinstance(p.value, int) and not isinstance(
+            p.value, bool) and isinstance(getattr(BY_NAME.get(p.name), 'default', None), float)
+            else p.value) for p in params}
         for name, value in changes.items():
             why = check(name, value)
             if why is None and name in ('arm_config', 'input_mode', 'array_type'):
@@ -184,6 +192,10 @@ class EstimatorNode(Node):
             return SetParametersResult(successful=False, reason=str(err))
         if 'base_frame' in changes:
             self.frame = changes['base_frame']
+        if 'diagnostics_period' in changes:          # takes effect: a new timer
+            self.destroy_timer(self._diag_timer)
+            self._diag_timer = self.create_timer(float(changes['diagnostics_period']),
+                                                 self._publish_diagnostics)
         return SetParametersResult(successful=True)
 
     # ----------------------------------------------------------------- the solver thread
@@ -238,8 +250,11 @@ class EstimatorNode(Node):
         level, message, values = self.core.summary()
         msg = DiagnosticArray()
         cv.fill_stamp(msg.header.stamp, self._now())
-        status = DiagnosticStatus(level=bytes([level]), name=f'{self.get_name()}: solver',
-                                  message=message, hardware_id=self.arm.name)
+        status = DiagnosticStatus(level=bytes([level]),
+                                  name=f'{self.get_fully_qualified_name()}: solver',
+                                  message=message,
+                                  hardware_id=f'{self.get_fully_qualified_name()} '
+                                              f'({self.arm.name})')
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg.status = [status]
         self.pub_diag.publish(msg)

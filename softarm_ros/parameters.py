@@ -74,6 +74,9 @@ def check(name: str, value) -> Optional[str]:
     spec = BY_NAME.get(name)
     if spec is None:
         return None
+    if isinstance(spec.default, float) and (isinstance(value, bool) or not isinstance(
+            value, (int, float))):
+        return f'{name}={value!r}: expects a number ({spec.description})'
     if spec.choices and value not in spec.choices:
         return f'{name}={value!r}; allowed: {list(spec.choices)}'
     if spec.low is not None and not (spec.low <= value <= spec.high):

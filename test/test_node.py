@@ -262,3 +262,25 @@ def test_the_parameter_file_applies_to_a_namespaced_node(tmp_path):
         client.close()
         node.stop()
 
+
+
+def test_integer_values_for_float_parameters_and_qualified_diagnostics():
+    """-p max_rate_hz:=100 (an int) is taken as 100.0; a string is a one-line configuration
+    error; diagnostics name the node by its fully qualified name."""
+    domain = 67
+    node = NodeProcess(domain, {'input_mode': 'array', 'max_rate_hz': 100,
+                                'diagnostics_period': 0.2}, ros_args=('-r', '__ns:=/arm2'))
+    client = Client(domain)
+    try:
+        client.listen(DiagnosticArray, '/diagnostics')
+        assert client.wait_for(lambda: client.got['/diagnostics'], 30), node.stop()[2]
+        st = client.got['/diagnostics'][-1].status[0]
+        assert st.name == '/arm2/softarm_estimator: solver'
+        assert st.hardware_id == '/arm2/softarm_estimator (planar_30mm)'
+    finally:
+        client.close()
+        node.stop()
+    bad = NodeProcess(domain, {'max_rate_hz': 'fast'})
+    code = bad.proc.wait(timeout=60)
+    out = bad.proc.stdout.read()
+    assert code == 2 and 'Traceback' not in out and 'max_rate_hz' in out, out
