@@ -15,6 +15,8 @@
     max_rate_hz: 500.0
     load_timeout: 1.0
     channel_timeout: 0.1
+    stale_timeout: 1.0
+    fault_hold: 2.0
     steps: 18
     tolerance: 1.0e-08
     publish_backbone: true

@@ -31,7 +31,9 @@ class Settings:
     pressure_resolution_pa: float = 200.0     # TruStability resolution (Section 4.1)
     pressure_tolerance_pa: float = 1000.0     # beyond [0, p_max] by more than this: rejected
     load_timeout_s: float = 1.0               # 0: a wrench never goes stale
-    channel_timeout_s: float = 0.1            # a silent channel no longer holds samples back
+    channel_timeout_s: float = 0.1            # a channel silent this long is a sensor fault
+    stale_timeout_s: float = 1.0              # no input this long: diagnostics go STALE
+    fault_hold_s: float = 2.0                 # a fault's level stays visible this long
     check_branch: bool = False                # also solve cold: flag multiple equilibria
 
 
@@ -64,6 +66,7 @@ class _Stats:
     bad_inputs: int = 0
     out_of_domain: int = 0
     stale_loads: int = 0
+    channel_faults: int = 0         # dead or non-finite channel readings
     snaps: int = 0                  # a followed branch ended at a fold and was re-solved
     multiple_equilibria: int = 0    # warm and cold answers differ (check_branch)
     backbones: int = 0
@@ -84,6 +87,11 @@ class EstimatorCore:
         self._fresh = np.zeros(self.n, bool)          # updated since the last sample
         self._seen = np.full(self.n, -(2 ** 62))      # receive time per channel [ns]
         self._stamps = np.zeros(self.n, np.int64)     # input stamp per channel [ns]
+        self._faults = {}                             # channel index -> current fault
+        self._count = np.zeros(self.n, np.int64)      # messages per channel
+        self._rate_mark = None                        # (time, counts) of the last summary
+        self._last_input_ns = None
+        self._held = None                             # (level, message, time) of a fault
         self._pending: Optional[Sample] = None
         self._wrench: Optional[tuple] = None          # (force, torque, follower, recv time)
         self._loads = scene
@@ -116,6 +124,7 @@ class EstimatorCore:
 
     def submit_pressures(self, pressures, stamp_ns: int, now_ns: int) -> Optional[str]:
         """Queue a full pressure vector [Pa]; returns a reason if it was rejected."""
+        self._last_input_ns = now_ns
         p, why = self._check(np.asarray(pressures, float).reshape(-1))
         if why:
             return self.report_bad(why)
@@ -125,26 +134,54 @@ class EstimatorCore:
     def submit_channel(self, index: int, pressure: float, stamp_ns: int,
                        now_ns: int) -> Optional[str]:
         """Update one channel [Pa].  A sample is queued once every channel has a fresh
-        reading since the last sample (one per sensor cycle, however many channels), or
-        when a channel has been silent for ``channel_timeout_s`` (its last value is used).
-        The sample carries the oldest of its channels' stamps: channel messages of one cycle
-        can arrive out of order, and the estimate is no newer than its oldest input.
+        reading since the last sample (one per sensor cycle, however many channels).
+
+        Sensor faults stop the estimate instead of being masked: a non-finite reading
+        invalidates its channel until a finite one arrives, and a channel silent for longer
+        than ``channel_timeout_s`` holds every sample back.  Both are named in the returned
+        reason and in :meth:`summary`.  The sample carries the oldest of its channels'
+        stamps: channel messages of one cycle can arrive out of order, and the estimate is
+        no newer than its oldest input.
         """
-        if not np.isfinite(pressure):
-            return self.report_bad(f'non-finite pressure on channel {self.arm.channels[index]!r}')
+        name = self.arm.channels[index]
         with self._lock:
+            if (self._count.sum() == 0 or now_ns - self._seen[index]
+                    > self.settings.channel_timeout_s * 1e9):
+                # First input, or inputs resume after a pause of every channel: each channel
+                # is timed from now (one never heard of is silent from now on).
+                self._seen[:] = now_ns
+            self._count[index] += 1
+            self._seen[index] = now_ns
+            self._last_input_ns = now_ns
+            if not np.isfinite(pressure):
+                self._channel[index] = np.nan
+                self._faults[index] = 'non-finite reading'
+                self.stats.channel_faults += 1
+                why = f'channel {name!r}: non-finite pressure; no estimate until it recovers'
+                self.stats.last_problem = why
+                return why
+            self._faults.pop(index, None)
             self._channel[index] = pressure
             self._fresh[index] = True
-            self._seen[index] = now_ns
             self._stamps[index] = stamp_ns
+            silent = [i for i in range(self.n) if now_ns - self._seen[i]
+                      > self.settings.channel_timeout_s * 1e9]
+            for i in silent:
+                if i not in self._faults:
+                    self.stats.channel_faults += 1
+                self._faults[i] = (f'silent for {(now_ns - self._seen[i]) / 1e9:.2f} s '
+                                   f'(channel_timeout {self.settings.channel_timeout_s:g} s)')
+            if silent:
+                names = [self.arm.channels[i] for i in silent]
+                why = f'channel(s) {names} silent: no estimate until they report'
+                self.stats.last_problem = why
+                return why
+            ready = bool(self._fresh.all()) and bool(np.isfinite(self._channel).all())
+            if not ready:
+                return None                 # waiting for the other channels of this cycle
+            self._fresh[:] = False
             vec = self._channel.copy()
-            oldest = int(self._stamps[np.isfinite(self._channel)].min())
-            stale = now_ns - self._seen.min() > self.settings.channel_timeout_s * 1e9
-            ready = bool(self._fresh.all()) or (stale and not np.any(np.isnan(vec)))
-            if ready:
-                self._fresh[:] = False
-        if not ready:
-            return None                     # waiting for the other channels of this cycle
+            oldest = int(self._stamps.min())
         return self.submit_pressures(vec, oldest, now_ns)
 
     def submit_wrench(self, force, torque, follower: bool, now_ns: int) -> Optional[str]:
@@ -242,8 +279,10 @@ class EstimatorCore:
 
     # ----------------------------------------------------------------- reporting
 
-    def summary(self) -> tuple[int, str, dict]:
-        """(level 0/1/2, message, key -> value) for a diagnostic status."""
+    def summary(self, now_ns: Optional[int] = None) -> tuple[int, str, dict]:
+        """(level 0 OK / 1 WARN / 2 ERROR / 3 STALE, message, key -> value) for a diagnostic
+        status at time ``now_ns`` (the input clock).  A fault's level is held for
+        ``fault_hold_s`` after it was last seen, so it stays visible."""
         st = self.stats
         times = np.asarray(st.times) * 1e3
         last = st.last_state
@@ -251,6 +290,7 @@ class EstimatorCore:
             'solves': st.solves, 'reused_results': st.reused, 'dropped_inputs': st.dropped,
             'bad_inputs': st.bad_inputs, 'convergence_failures': st.failures,
             'out_of_domain_inputs': st.out_of_domain, 'stale_loads': st.stale_loads,
+            'channel_faults': st.channel_faults,
             'branch_snaps': st.snaps, 'multiple_equilibria': st.multiple_equilibria,
             'backbones_computed': st.backbones, 'markers_computed': st.markers,
             'solve_time_median_ms': f'{np.median(times):.3f}' if times.size else 'n/a',
@@ -260,12 +300,22 @@ class EstimatorCore:
             'path': last.method if last else 'n/a',
             'last_problem': st.last_problem or 'none',
         }
+        if now_ns is not None:
+            values.update(self._rates(now_ns))
         # Levels reflect what happened since the previous summary; counts are cumulative.
         now = (st.failures, st.bad_inputs, st.out_of_domain, st.stale_loads)
         prev = self.__dict__.get('_snap', (0, 0, 0, 0))
         self._snap = now
         d_fail, d_bad, d_dom, d_stale = (a - b for a, b in zip(now, prev))
-        if d_fail:
+        with self._lock:
+            faults = {self.arm.channels[i]: why for i, why in sorted(self._faults.items())}
+            last_in = self._last_input_ns
+        stale_after = self.settings.stale_timeout_s * 1e9
+        if now_ns is not None and last_in is not None and now_ns - last_in > stale_after:
+            level, msg = 3, f'no input for {(now_ns - last_in) / 1e9:.1f} s'
+        elif faults:
+            level, msg = 2, 'sensor fault: ' + '; '.join(f'{k}: {v}' for k, v in faults.items())
+        elif d_fail:
             level, msg = 2, f'{d_fail} solves failed: {st.last_problem}'
         elif d_bad:
             level, msg = 1, f'{d_bad} bad inputs: {st.last_problem}'
@@ -277,4 +327,22 @@ class EstimatorCore:
             level, msg = 0, 'waiting for pressures'
         else:
             level, msg = 0, 'ok'
-        return level, msg, values
+        return self._hold(level, msg, now_ns) + (values,)
+
+    def _rates(self, now_ns: int) -> dict:
+        """Input rate per channel [Hz] since the previous summary."""
+        mark, self._rate_mark = self._rate_mark, (now_ns, self._count.copy())
+        if mark is None or now_ns <= mark[0]:
+            return {f'input_rate_hz_{c}': 'n/a' for c in self.arm.channels}
+        rate = (self._count - mark[1]) / ((now_ns - mark[0]) / 1e9)
+        return {f'input_rate_hz_{c}': f'{r:.1f}' for c, r in zip(self.arm.channels, rate)}
+
+    def _hold(self, level: int, msg: str, now_ns: Optional[int]) -> tuple:
+        if level in (1, 2):
+            self._held = (level, msg, now_ns)
+            return level, msg
+        held = self._held
+        if (level == 0 and held is not None and now_ns is not None and held[2] is not None
+                and now_ns - held[2] < self.settings.fault_hold_s * 1e9):
+            return held[0], f'{held[1]} ({(now_ns - held[2]) / 1e9:.1f} s ago)'
+        return level, msg

@@ -59,6 +59,7 @@ class EstimatorNode(Node):
         self.pub_path = self.create_publisher(Path, 'backbone', RELIABLE)
         self.pub_markers = self.create_publisher(MarkerArray, 'markers', RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
+        self.pub_status = self.create_publisher(DiagnosticStatus, '~/status', RELIABLE)
         self._tf = self._tf_broadcaster()
         self.get_logger().info('preparing the solver kernels before subscribing (compiled on '
                                'a first start, then loaded from the disk cache)')
@@ -116,7 +117,9 @@ class EstimatorNode(Node):
                         pressure_resolution_pa=float(v['pressure_resolution']),
                         pressure_tolerance_pa=float(v['pressure_tolerance']),
                         load_timeout_s=float(v['load_timeout']),
-                        channel_timeout_s=float(v['channel_timeout']))
+                        channel_timeout_s=float(v['channel_timeout']),
+                        stale_timeout_s=float(v['stale_timeout']),
+                        fault_hold_s=float(v['fault_hold']))
 
     def _scene(self, **over) -> sm.Loads:
         v = {s.name: self._p(s.name) for s in SPECS}
@@ -150,8 +153,16 @@ class EstimatorNode(Node):
     def _warn(self, why):
         if why:
             self.get_logger().warn(f'input skipped: {why}', throttle_duration_sec=2.0)
+            self._status(2, f'input skipped: {why}')
         else:
             self._wake.set()
+
+    def _status(self, level: int, message: str):
+        """One DiagnosticStatus per cycle on ~/status: solved, or why nothing was published
+        (so "no solution" reads differently from "no input")."""
+        self.pub_status.publish(DiagnosticStatus(
+            level=bytes([level]), name=f'{self.get_fully_qualified_name()}: estimate',
+            message=message, hardware_id=self.arm.name))
 
     def _on_array(self, msg):
         stamp = self._now()   # MultiArray has no header: the receive time stamps the output
@@ -226,8 +237,12 @@ class EstimatorNode(Node):
         if out.state is None:
             self.get_logger().warn(f'no pose published: {out.problem}',
                                    throttle_duration_sec=2.0)
+            self._status(2, f'no pose published: {out.problem}')
             return
         st, stamp = out.state, out.sample.stamp_ns
+        self._status(0 if st.validity.in_domain else 1,
+                     f'solved ({st.method}, residual {st.residual:.2g} N'
+                     + (', reused' if out.reused else '') + ')')
         if st.snapped and not out.reused:
             self.get_logger().warn('snap: the followed branch ended at a fold; re-solved '
                                    f'(method {st.method})', throttle_duration_sec=1.0)
@@ -247,7 +262,7 @@ class EstimatorNode(Node):
                                                      stamp, Marker, Point, ColorRGBA))
 
     def _publish_diagnostics(self):
-        level, message, values = self.core.summary()
+        level, message, values = self.core.summary(self._now())
         msg = DiagnosticArray()
         cv.fill_stamp(msg.header.stamp, self._now())
         status = DiagnosticStatus(level=bytes([level]),

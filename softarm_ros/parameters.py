@@ -48,8 +48,12 @@ SPECS = (
     ParamSpec('max_rate_hz', 500.0, 'cap on solves per second', 0.1, 10000.0),
     ParamSpec('load_timeout', 1.0, 's after which a tip wrench is dropped for the configured '
               'loads (0: never)', 0.0, 3600.0),
-    ParamSpec('channel_timeout', 0.1, 's a per-channel cycle waits for a silent channel '
-              'before its last value is used', 0.001, 60.0),
+    ParamSpec('channel_timeout', 0.1, 's after which a silent channel is a sensor fault '
+              '(no estimate, ERROR naming it)', 0.001, 60.0),
+    ParamSpec('stale_timeout', 1.0, 's without any input after which diagnostics go STALE',
+              0.01, 3600.0),
+    ParamSpec('fault_hold', 2.0, 's a fault keeps its diagnostic level after it was last '
+              'seen', 0.0, 3600.0),
     ParamSpec('steps', sm.DEFAULT_STEPS, 'RK4 steps per segment (solver resolution)', 1, 2000),
     ParamSpec('tolerance', sm.DEFAULT_TOL, 'shooting residual tolerance in N', 1e-14, 1e-2),
     ParamSpec('publish_backbone', True, 'publish backbone (nav_msgs/Path) and markers while '

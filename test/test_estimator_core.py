@@ -3,6 +3,7 @@
 """The estimator logic without a ROS graph: queueing, reuse, stale loads, statistics."""
 
 import numpy as np
+import pytest
 import yaml
 
 import softarm_model as sm
@@ -99,15 +100,64 @@ def test_per_channel_inputs_make_one_sample_per_sensor_cycle():
     assert core.stats.dropped == 0
 
 
-def test_a_silent_channel_stops_holding_samples_back():
-    core = EstimatorCore(ARM, sm.Loads(), Settings(channel_timeout_s=0.1))
+@pytest.mark.parametrize('dead', [0, 1])
+def test_a_dead_channel_is_a_sensor_fault_not_its_last_value(dead):
+    """Per channel: a channel silent beyond channel_timeout holds every sample back, is
+    named at ERROR, and the level stays visible for fault_hold after it recovers."""
+    core = EstimatorCore(ARM, sm.Loads(), Settings(channel_timeout_s=0.1, fault_hold_s=2.0))
+    live, name = 1 - dead, ARM.channels[dead]
+    core.submit_channel(0, 0.0, 0, 0)
+    core.submit_channel(1, 20e3, 0, 0)
+    assert core.solve_next().state is not None
+    assert core.summary(int(0.05 * S))[0] == 0
+    for k in range(1, 4):                                       # the live one at 25 Hz
+        assert core.submit_channel(live, 30e3, k, int(0.04 * k * S)) is None or k == 3
+    why = core.submit_channel(live, 40e3, 4, int(0.16 * S))     # the other silent 0.16 s
+    assert why and repr(name) in why and not core.has_pending()
+    level, msg, values = core.summary(int(0.25 * S))
+    assert level == 2 and name in msg and 'silent' in msg and values['channel_faults'] >= 1
+    core.submit_channel(dead, 10e3, 3, int(0.3 * S))            # it recovers
+    core.submit_channel(live, 40e3, 3, int(0.3 * S))
+    assert core.solve_next().state is not None
+    level, msg, _v = core.summary(int(1.0 * S))
+    assert level == 2 and 'ago' in msg                          # held, visibly
+    core.submit_channel(dead, 10e3, 4, int(2.4 * S))
+    core.submit_channel(live, 40e3, 4, int(2.4 * S))
+    assert core.summary(int(2.5 * S))[0] == 0                   # then OK again
+
+
+@pytest.mark.parametrize('bad', [0, 1])
+def test_a_non_finite_channel_never_becomes_its_last_value(bad):
+    core = EstimatorCore(ARM, sm.Loads())
     core.submit_channel(0, 0.0, 0, 0)
     core.submit_channel(1, 20e3, 0, 0)
     core.solve_next()
-    core.submit_channel(1, 30e3, 1, int(0.05 * S))
-    assert not core.has_pending()
-    core.submit_channel(1, 40e3, 2, int(0.2 * S))        # channel 'left' silent for 0.2 s
-    assert core.solve_next().sample.pressures.tolist() == [0.0, 40e3]
+    why = core.submit_channel(bad, float('nan'), 1, 1)
+    assert why and repr(ARM.channels[bad]) in why
+    core.submit_channel(1 - bad, 25e3, 1, 1)
+    assert not core.has_pending()                 # no sample with the stale value
+    level, msg, _v = core.summary(2)
+    assert level == 2 and ARM.channels[bad] in msg and 'non-finite' in msg
+    core.submit_channel(bad, 5e3, 2, 2)
+    core.submit_channel(1 - bad, 25e3, 2, 2)
+    assert core.solve_next().sample.pressures[bad] == 5e3
+
+
+def test_no_input_goes_stale_and_rates_are_reported_per_channel():
+    core = EstimatorCore(ARM, sm.Loads(), Settings(stale_timeout_s=1.0))
+    for k in range(11):                                   # 100 Hz for 0.1 s
+        t = int(k * 0.01 * S)
+        core.submit_channel(0, 0.0, t, t)
+        core.submit_channel(1, 10e3, t, t)
+    core.summary(int(0.1 * S))
+    for k in range(11, 21):
+        t = int(k * 0.01 * S)
+        core.submit_channel(0, 0.0, t, t)
+    _l, _m, values = core.summary(int(0.2 * S))
+    assert values['input_rate_hz_left'] == '100.0'       # 10 messages in 0.1 s
+    assert values['input_rate_hz_right'] == '0.0'
+    level, msg, _v = core.summary(int(1.5 * S))
+    assert level == 3 and 'no input' in msg
 
 
 def test_changing_the_scene_applies_to_the_next_sample():

@@ -284,3 +284,40 @@ def test_integer_values_for_float_parameters_and_qualified_diagnostics():
     code = bad.proc.wait(timeout=60)
     out = bad.proc.stdout.read()
     assert code == 2 and 'Traceback' not in out and 'max_rate_hz' in out, out
+
+
+def test_status_per_cycle_and_a_dead_channel_on_a_real_graph():
+    """~/status says solved or why not; a channel that stops is an ERROR naming it, and
+    nothing is published meanwhile (per-channel input)."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    domain = 68
+    node = NodeProcess(domain, {'diagnostics_period': 0.1, 'channel_timeout': 0.1})
+    client = Client(domain)
+    try:
+        client.listen(DiagnosticStatus, '/softarm_estimator/status')
+        client.listen(PointStamped, 'tip')
+        client.listen(DiagnosticArray, '/diagnostics')
+        pubs = {c: client.publisher(FluidPressure, f'pressure/{c}') for c in ARM.channels}
+        assert all(client.wait_matched(p, 30) for p in pubs.values()), node.stop()[2]
+
+        def cycle(channels, value):
+            for ch in channels:
+                m = FluidPressure(fluid_pressure=value if ch == 'right' else 0.0)
+                pubs[ch].publish(m)
+            client.spin(0.02)
+        assert client.wait_for(lambda: client.got['tip'], 10,
+                               poke=lambda: cycle(ARM.channels, 40e3))
+        assert client.wait_for(lambda: any(m.message.startswith('solved')
+                                           for m in client.got['/softarm_estimator/status']), 5)
+        n_tip = len(client.got['tip'])
+        for _ in range(20):                       # 'left' dies, 'right' goes on
+            cycle(['right'], 50e3)
+        client.spin(0.3)
+        status = client.got['/softarm_estimator/status'][-1]
+        assert status.level == b'\x02' and "'left'" in status.message
+        diag = client.got['/diagnostics'][-1].status[0]
+        assert diag.level == b'\x02' and 'left' in diag.message
+        assert len(client.got['tip']) <= n_tip + 2   # at most what was in flight
+    finally:
+        client.close()
+        node.stop()
