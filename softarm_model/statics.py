@@ -20,11 +20,11 @@ from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
-from . import _entry as en
 from . import _newton as nw
-from ._compile import CompiledArm, CompiledLoads, compile_arm, compile_loads
 from ._check import integer
-from ._layout import out_views
+from ._compile import CompiledArm, compile_arm, compile_loads
+from ._paths import (_COLD_ITER, _buffers, _cold_guess, _continuation, _fixed_plane_twist,
+                     _has_width, _pressure_continuation, _shoot, _unloaded, _views)
 from .design import BEND_PLANES, Arm
 from .errors import InputError
 from .loads import Loads
@@ -37,10 +37,7 @@ DEFAULT_STEPS = 18          # RK4 steps per segment (rounded up to fill every pl
 DEFAULT_TOL = 1e-8          # scaled shooting residual [N] (tip moment / length, tip force)
 DEFAULT_MAX_ITER = 40
 METHODS = ('auto', 'closed_form', 'constant_curvature', 'shooting')
-_MAX_CONTINUATION = 200       # continuation steps
-_MAX_EVALUATIONS = 3000        # arm integrations one continuation may spend
 _NO_LOAD = Loads()
-_COLD_ITER = 10             # Newton iterations a cold start gets before continuation
 #: Warm and cold tips farther apart than this [m] are two equilibria.  Both answers are
 #: tolerance-limited: at DEFAULT_TOL they agree to ~1e-8 m where the equilibrium is unique.
 BRANCH_ATOL = 1e-6
@@ -81,84 +78,6 @@ def pressure_vector(arm: Arm, pressures) -> np.ndarray:
     if not (p >= 0.0).all():
         raise InputError(f'pressures must be >= 0 Pa (gauge), got {p.tolist()} Pa')
     return p
-
-
-def _buffers(ca: CompiledArm):
-    return np.full(ca.n_out, np.nan), np.full(ca.n_nodes * ca.n_actuators, -1, np.int64)
-
-
-def _views(ca: CompiledArm, out) -> dict:
-    """Named views into the packed output buffers (:data:`._layout.OUT_FIELDS`)."""
-    buf, reg = out
-    v = out_views(buf, ca.out_fields)
-    v['regions'] = reg.reshape(ca.n_nodes, ca.n_actuators)
-    return v
-
-
-_NO_LOADS = (np.zeros(2, np.int64), np.zeros(0))
-
-
-def _unloaded(ca: CompiledArm, p, out, closed_form: bool):
-    """Constant-curvature shape; the section state from the closed form when asked."""
-    guess = np.zeros((len(ca.seg_a) - 1, 3))
-    guess[:, 0] = 1.0
-    st, _it, _fe, _norm, node = _entry(ca)(
-        en.MODE_CLOSED_FORM if closed_form else en.MODE_CONSTANT_CURVATURE, _EMPTY, _EMPTY2,
-        False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I, ca.G, *_NO_LOADS, ca.out_offsets, out[0],
-        out[1], guess)
-    return st, node
-
-
-def _entry(ca: CompiledArm):
-    """The packed kernel entry for this arm's law (built-in or a CustomLaw)."""
-    if ca.law_id in (0, 1):
-        return en.solve_packed
-    from ._custom import solve_packed_for
-    return solve_packed_for(ca.arm.law.kernel())
-
-
-_EMPTY = np.zeros(0)
-_EMPTY2 = np.zeros((0, 0))
-
-
-def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray:
-    """Shooting unknowns from the loads acting on the unloaded shape in ``out``."""
-    v = _views(ca, out)
-    pos, rot = v['backbone'], v['rotations']
-    r_pl = pos[ca.plate_index]
-    m = np.cross(r_pl, cl.point_forces).sum(axis=0) + cl.qm + rot[-1] @ cl.qm_loc
-    tip_fixed = cl.fb[-1] - cl.point_forces[-1] - ca.mass_beyond_b[-1] * cl.gravity
-    ft = rot[-1] @ cl.f_loc
-    for t, a in zip(cl.cab_t, cl.cab_a):
-        d = a - pos[-1]
-        m = np.abs(d).max()
-        ft = ft + (t * (d / m) / np.linalg.norm(d / m) if m > 0 else 0.0)
-    m += np.cross(pos[-1], tip_fixed + ft)
-    mid = 0.5 * (pos[1:] + pos[:-1])
-    w = (ca.mass_beyond_a - ca.mass_beyond_b)[:, None] * cl.gravity[None, :]
-    m += np.cross(mid, w).sum(axis=0)
-    u = [m[1]] if n_m == 1 else list(m[:n_m])
-    if cl.n_f == 2:
-        u += [ft[0], ft[2]]
-    elif cl.n_f == 3:
-        u += list(ft)
-    return np.array(u, float)
-
-
-def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter):
-    mode = en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED
-    n = len(u)
-    fscale = cl.__dict__.get('_fscale')
-    if fscale is None:
-        fscale = max(1.0, float(np.abs(cl.fa).max(initial=0.0)), float(cl.cab_t.sum()),
-                     float(np.abs(cl.f_loc).sum()))
-        cl.__dict__['_fscale'] = fscale
-    uscale = np.full(n, fscale)
-    uscale[:n_m] *= ca.length
-    rscale = np.ones(n)
-    rscale[:n_m] /= ca.length
-    return _entry(ca)(mode, u, jac, have_j, uscale, rscale, tol, max_iter, float(alpha), p,
-                      ca.I, ca.G, cl.LI, cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2)
 
 
 def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane,
@@ -279,96 +198,6 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
         state = dataclasses.replace(state, branch='multiple' if multiple else 'unique',
                                     alternate_tip=alt if multiple else None)
     return state
-
-
-def _fixed_plane_twist(ca, cl, out, tol) -> Optional[str]:
-    """The fixed plane shoots on two base-moment components and matches the tip moment
-    across the tip section only: a tip torque about the arm axis is left unbalanced.  Say
-    so (not converged) instead of returning that answer."""
-    v = _views(ca, out)
-    rt = v['rotations'][-1]
-    d = v['internal_moment'][-1] - (cl.qm + rt @ cl.qm_loc)
-    twist = abs(float(d @ rt[:, 2]))
-    # In-plane loads leave ~1e-8 N m here (the base moment is met to tol); loads out of the
-    # plane leave 1e-3 N m and more.  100 x tol separates the two by four decades.
-    if twist / ca.length <= 100.0 * tol:
-        return None
-    return (f"fixed_plane_twist ({twist:.3g} N m of tip torque about the arm axis left "
-            "unbalanced: the single bend plane cannot carry it; use bend_plane='free')")
-
-
-def _has_width(arm: Arm) -> bool:
-    """True if every segment has actuators off the x axis (out-of-plane stiffness)."""
-    return all(not seg.is_collinear() for seg in arm.segments)
-
-
-def _follow(shoot_at, u, jac, have_j):
-    """Adaptive natural-parameter continuation of a fraction 0 -> 1 (bounded).
-
-    ``shoot_at(frac, u, jac, have_j)`` solves at ``frac`` from ``u``/``jac`` in place and
-    returns (status, iterations, evaluations, norm, node).  Returns (status, fraction
-    reached, iterations, evaluations, norm, node, u, jac, budget_spent).
-    """
-    frac, d, iters, nfev = 0.0, 0.25, 0, 0
-    status, norm, node = nw.SH_CONVERGED, 0.0, -1
-    for _ in range(_MAX_CONTINUATION):
-        f_try = min(1.0, frac + d)
-        u_try, j_try = u.copy(), jac.copy()
-        status, it, fe, norm, node = shoot_at(f_try, u_try, j_try, have_j)
-        iters, nfev = iters + it, nfev + fe
-        if status == nw.SH_CONVERGED:
-            frac, u, jac, have_j = f_try, u_try, j_try, True
-            if frac >= 1.0:
-                return status, frac, iters, nfev, norm, node, u, jac, False
-            d = min(0.5, 1.5 * d)
-        else:
-            d *= 0.5
-            if d < 1.0 / 4096:
-                break
-        if nfev > _MAX_EVALUATIONS:
-            return status, frac, iters, nfev, norm, node, u, jac, True
-    return status, frac, iters, nfev, norm, node, u, jac, False
-
-
-def _pressure_continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
-    """Pressure continuation under the full load from zero pressure (bounded, adaptive).
-
-    The zero-pressure state is found as a cold solve finds one: Newton from the loads on
-    the straight arm, then load continuation."""
-    st, _node = _unloaded(ca, 0.0 * p, out, False)
-    u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
-    jac = np.zeros((n_u, n_u))
-    status, iters, nfev, norm, node = _shoot(ca, cl, 0.0 * p, out, u, jac, False, 1.0, n_m,
-                                             tol, min(max_iter, _COLD_ITER))
-    if status != nw.SH_CONVERGED:
-        status, it, fe, norm, node, u, jac = _continuation(ca, cl, 0.0 * p, out, n_m, n_u,
-                                                           tol, max_iter)
-        iters, nfev = iters + it, nfev + fe
-    if status != nw.SH_CONVERGED:
-        return 'no equilibrium at zero pressure', iters, nfev, norm, node, u, jac
-    status, beta, it, fe, norm, node, u, jac, _spent = _follow(
-        lambda b, u_, j_, hj: _shoot(ca, cl, b * p, out, u_, j_, hj, 1.0, n_m, tol, max_iter),
-        u, jac, True)
-    iters, nfev = iters + it, nfev + fe
-    if status == nw.SH_CONVERGED and beta >= 1.0:
-        return status, iters, nfev, norm, node, u, jac
-    return (f'followed to {100 * beta:.1f} % of the pressures', iters, nfev, norm, node, u,
-            jac)
-
-
-def _continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
-    """Load continuation from zero load with adaptive steps (bounded)."""
-    status, alpha, iters, nfev, norm, node, u, jac, spent = _follow(
-        lambda a, u_, j_, hj: _shoot(ca, cl, p, out, u_, j_, hj, a, n_m, tol, max_iter),
-        np.zeros(n_u), np.zeros((n_u, n_u)), False)
-    if status == nw.SH_CONVERGED and alpha >= 1.0:
-        return status, iters, nfev, norm, node, u, jac
-    if spent:
-        return (f'iteration_limit (evaluation budget {_MAX_EVALUATIONS} spent at '
-                f'{100 * alpha:.1f} % of the load)', iters, nfev, norm, node, u, jac)
-    fail = 'load_beyond_capacity' if alpha > 0.0 else nw.SH_REASONS[status]
-    return (f'{fail} (equilibrium followed to {100 * alpha:.1f} % of the load)', iters, nfev,
-            norm, node, u, jac)
 
 
 def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, dropped, node,
