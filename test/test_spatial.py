@@ -333,3 +333,27 @@ def test_fixed_plane_is_unchanged_from_release_0_1(arms):
         assert st.validity.bend_plane_residual == pytest.approx(
             case['bend_plane_residual'], rel=1e-9, abs=1e-15)
     assert flipped == 3        # the side load, the sideways mounting, the 3-D tip force
+
+
+def test_random_3d_loads_converge_and_meet_the_whole_tip_moment(arms):
+    """Twenty seeded scenes with forces, torques and gravity in every direction: all
+    converge, the tip moment equals the applied one in all three components (the twist
+    included), and the base moment balances every load (independent sum)."""
+    from test_fuzz import _base_moment_of_loads
+    arm = arms['spatial_40mm']
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        p = np.zeros(6)
+        k = rng.integers(6)
+        p[[k, (k + 1) % 6]] = rng.uniform(0, 60e3, 2)
+        g = rng.normal(size=3)
+        loads = sm.Loads(tip_force=tuple(rng.normal(size=3) * 0.05),
+                         tip_moment=tuple(rng.normal(size=3) * 0.004),
+                         gravity=tuple(9.81 * g / np.linalg.norm(g)))
+        st = sm.solve(arm, p, loads)
+        assert st.converged, (p, loads, st.failure)
+        # Tip: M(L) = applied moment, to tol (1e-8 N x L = 2.4e-9 N m).
+        assert np.allclose(st.internal_moment[-1], loads.tip_moment, atol=1e-8)
+        expect = _base_moment_of_loads(arm, st, loads)
+        assert np.linalg.norm(st.internal_moment[0] - expect) < 1e-8 + 1e-4 * np.linalg.norm(
+            expect)
