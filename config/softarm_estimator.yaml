@@ -9,6 +9,8 @@
     input_mode: per_channel
     array_type: float64
     pressure_scale: 1.0
+    pressure_reference: gauge
+    ambient_pressure: 101325.0
     pressure_offset: 0.0
     pressure_tolerance: 1000.0
     pressure_resolution: 200.0

@@ -39,9 +39,21 @@ def pressure_of(msg, offset_pa: float = 0.0, scale: float = 1.0) -> float:
     return float(msg.fluid_pressure) * scale - offset_pa
 
 
-def pressures_of_array(msg, scale: float = 1.0) -> np.ndarray:
-    """std_msgs/Float{32,64}MultiArray -> pressures [Pa] in channel order."""
-    return np.asarray(msg.data, float) * scale
+def pressures_of_array(msg, scale: float = 1.0, offset_pa: float = 0.0) -> np.ndarray:
+    """std_msgs/Float{32,64}MultiArray -> gauge pressures [Pa] in channel order."""
+    return np.asarray(msg.data, float) * scale - offset_pa
+
+
+def gauge_offset(reference: str, ambient_pa: float, offset_pa: float) -> float:
+    """Pa to subtract from scaled readings: ``offset_pa``, plus the ambient pressure when the
+    sensors report absolute pressure (FluidPressure is absolute by its definition)."""
+    return float(offset_pa) + (float(ambient_pa) if reference == 'absolute' else 0.0)
+
+
+def input_stamp(stamp, now_ns: int) -> int:
+    """The input's header stamp [ns], or the receive time when a publisher left it zero."""
+    ns = stamp_to_ns(stamp)
+    return ns if ns > 0 else int(now_ns)
 
 
 def wrench_of(msg) -> tuple[np.ndarray, np.ndarray]:
@@ -92,9 +104,15 @@ def fill_path(msg, state: sm.ArmState, frame_id: str, stamp_ns: int, pose_stampe
     return msg
 
 
+MARKER_LIFETIME_S = 1.0     # markers vanish from RViz this long after the last estimate
+
+
 def fill_markers(msg, state: sm.ArmState, arm: sm.Arm, frame_id: str, stamp_ns: int,
                  marker_cls, point_cls, color_cls):
-    """visualization_msgs/MarkerArray: plates (discs), backbone, actuators coloured by region."""
+    """visualization_msgs/MarkerArray: plates (discs), backbone, actuators coloured by region.
+
+    Each marker lives :data:`MARKER_LIFETIME_S`, so a stale shape does not stay on screen
+    once estimates stop (no input, or no equilibrium)."""
     markers = []
 
     def new(kind, mid, ns):
@@ -103,6 +121,8 @@ def fill_markers(msg, state: sm.ArmState, arm: sm.Arm, frame_id: str, stamp_ns: 
         fill_stamp(m.header.stamp, stamp_ns)
         m.ns, m.id, m.type, m.action = ns, mid, kind, 0
         m.pose.orientation.w = 1.0
+        m.lifetime.sec, m.lifetime.nanosec = int(MARKER_LIFETIME_S), int(
+            (MARKER_LIFETIME_S % 1) * 1e9)
         return m
     radius = max(max(np.hypot(a.x, a.y) for a in s.actuators) for s in arm.segments)
     for i, row in enumerate(state.plate_poses):

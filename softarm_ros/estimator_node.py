@@ -75,6 +75,11 @@ class EstimatorNode(Node):
         self.get_logger().info(
             f'arm {self.arm.name!r} ({len(self.arm.segments)} segments, channels '
             f'{list(self.arm.channels)}), input {self._p("input_mode")}, frame {self.frame}')
+        self.get_logger().info(
+            f'pressure input taken as {self._p("pressure_reference")} pressure: gauge [Pa] = '
+            f'{self._p("pressure_scale"):g} x reading - {self._offset():g} Pa'
+            + ('' if self._p('pressure_reference') == 'absolute' else
+               " (set pressure_reference: absolute for absolute sensors)"))
 
     # ----------------------------------------------------------------- set-up helpers
 
@@ -164,15 +169,20 @@ class EstimatorNode(Node):
             level=bytes([level]), name=f'{self.get_fully_qualified_name()}: estimate',
             message=message, hardware_id=self.arm.name))
 
+    def _offset(self) -> float:
+        return cv.gauge_offset(self._p('pressure_reference'), self._p('ambient_pressure'),
+                               self._p('pressure_offset'))
+
     def _on_array(self, msg):
         stamp = self._now()   # MultiArray has no header: the receive time stamps the output
-        self._warn(self.core.submit_pressures(cv.pressures_of_array(msg, self._p(
-            'pressure_scale')), stamp, stamp))
+        self._warn(self.core.submit_pressures(cv.pressures_of_array(
+            msg, self._p('pressure_scale'), self._offset()), stamp, stamp))
 
     def _on_channel(self, index, msg):
-        p = cv.pressure_of(msg, self._p('pressure_offset'), self._p('pressure_scale'))
-        self._warn(self.core.submit_channel(index, p, cv.stamp_to_ns(msg.header.stamp),
-                                            self._now()))
+        p = cv.pressure_of(msg, self._offset(), self._p('pressure_scale'))
+        now = self._now()
+        self._warn(self.core.submit_channel(index, p, cv.input_stamp(msg.header.stamp, now),
+                                            now))
 
     def _on_wrench(self, msg):
         frame = msg.header.frame_id

@@ -39,8 +39,13 @@ SPECS = (
               choices=('float64', 'float32'), read_only=True),
     ParamSpec('pressure_scale', 1.0, 'multiplies incoming pressures to Pa (1000 for kPa)',
               1e-6, 1e9),
-    ParamSpec('pressure_offset', 0.0, 'Pa subtracted from FluidPressure readings (101325 '
-              'for absolute sensors; the model takes gauge pressure)', -1e6, 1e6),
+    ParamSpec('pressure_reference', 'gauge', "'gauge': inputs are gauge pressure; "
+              "'absolute': ambient_pressure is subtracted (FluidPressure is absolute by its "
+              "definition; the model takes gauge pressure)", choices=('gauge', 'absolute')),
+    ParamSpec('ambient_pressure', 101325.0, 'Pa subtracted from scaled inputs when '
+              "pressure_reference is 'absolute'", 0.0, 2e5),
+    ParamSpec('pressure_offset', 0.0, 'Pa subtracted from scaled inputs (a sensor offset)',
+              -1e6, 1e6),
     ParamSpec('pressure_tolerance', 1000.0, 'Pa beyond [0, p_max] still accepted (clamped '
               'below 0, flagged above p_max)', 0.0, 1e6),
     ParamSpec('pressure_resolution', 200.0, 'Pa; inputs unchanged within this reuse the last '

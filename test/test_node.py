@@ -321,3 +321,26 @@ def test_status_per_cycle_and_a_dead_channel_on_a_real_graph():
     finally:
         client.close()
         node.stop()
+
+
+def test_absolute_fluid_pressure_with_pressure_reference_absolute():
+    domain = 69
+    node = NodeProcess(domain, {'pressure_reference': 'absolute'})
+    client = Client(domain)
+    try:
+        client.listen(PointStamped, 'tip')
+        pubs = {c: client.publisher(FluidPressure, f'pressure/{c}') for c in ARM.channels}
+        assert all(client.wait_matched(p, 30) for p in pubs.values()), node.stop()[2]
+
+        def cycle():
+            for ch, gauge in (('left', 0.0), ('right', 80e3)):
+                pubs[ch].publish(FluidPressure(fluid_pressure=101325.0 + gauge))  # stamp 0
+        assert client.wait_for(lambda: client.got['tip'], 10, poke=cycle), node.stop()[2]
+        msg = client.got['tip'][-1]
+        ref = sm.solve(ARM, [0.0, 80e3]).tip_position
+        got = np.array([msg.point.x, msg.point.y, msg.point.z])
+        assert np.linalg.norm(got - ref) < EXACT
+        assert msg.header.stamp.sec > 0                 # a zero input stamp: receive time
+    finally:
+        client.close()
+        node.stop()

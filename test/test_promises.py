@@ -195,3 +195,21 @@ def test_plate_and_tip_frames_for_tf(arms):
     ez = np.array([2 * (qx * qz + qw * qy), 2 * (qy * qz - qw * qx), 1 - 2 * (qx * qx + qy * qy)])
     assert np.allclose(ez, st.tip_rotation[:, 2], atol=1e-12)
     assert [f for f, _ in cv.plate_frames(st, '')][-1] == 'tip'
+
+
+def test_absolute_sensors_zero_stamps_and_marker_lifetime(arms):
+    from builtin_interfaces.msg import Time
+    from std_msgs.msg import ColorRGBA
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from softarm_ros import conversions as cv
+    assert cv.gauge_offset('absolute', 101325.0, 500.0) == 101825.0
+    assert cv.gauge_offset('gauge', 101325.0, 500.0) == 500.0
+    assert cv.input_stamp(Time(sec=0, nanosec=0), 42) == 42        # a zero stamp: now
+    assert cv.input_stamp(Time(sec=3, nanosec=5), 42) == 3_000_000_005
+    st = sm.solve(arms['planar_30mm'], {'right': 40e3})
+    msg = cv.fill_markers(MarkerArray(), st, arms['planar_30mm'], 'softarm_base', 1, Marker,
+                          Point, ColorRGBA)
+    life = {(m.lifetime.sec, m.lifetime.nanosec) for m in msg.markers}
+    assert life == {(1, 0)}             # gone from RViz a second after estimates stop
