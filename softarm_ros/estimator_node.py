@@ -147,7 +147,8 @@ class EstimatorNode(Node):
                 self.create_subscription(FluidPressure, f'pressure/{ch}',
                                          lambda m, i=i: self._on_channel(i, m), sensor,
                                          qos_overriding_options=over)
-        self.create_subscription(WrenchStamped, 'tip_wrench', self._on_wrench, RELIABLE,
+        # Sensor-data QoS (best effort): F/T publishers of either reliability connect.
+        self.create_subscription(WrenchStamped, 'tip_wrench', self._on_wrench, sensor,
                                  qos_overriding_options=over)
 
     # ----------------------------------------------------------------- callbacks: convert, queue

@@ -44,6 +44,15 @@ def _wrench(frame, force):
     return w
 
 
+def _wrench_out(client, wpub, frame, force, times=5):
+    """Publish a wrench a few times over ~0.3 s: the node reads tip_wrench best effort
+    (sensor-data QoS), so a single message sent before its reader has matched this writer
+    can be lost, as with a real F/T sensor."""
+    for _ in range(times):
+        wpub.publish(_wrench(frame, force))
+        client.spin(0.06)
+
+
 @pytest.fixture(scope='module')
 def array_node():
     domain = 61
@@ -74,8 +83,7 @@ def _send(client, pub, values, expect_new=True, timeout=10.0):
 
 def test_array_input_matches_the_model_with_base_frame_wrench(array_node):
     node, client, pub, wpub = array_node
-    wpub.publish(_wrench('softarm_base', (-0.67, 0.0, 0.0)))
-    client.spin(0.5)
+    _wrench_out(client, wpub, 'softarm_base', (-0.67, 0.0, 0.0))
     loads = sm.Loads(tip_force=(-0.67, 0, 0))
     tip, poses = _send(client, pub, [0.0, 80e3])
     first = sm.solve(ARM, [0.0, 80e3], loads)                 # the node's first solve is cold
@@ -88,8 +96,7 @@ def test_array_input_matches_the_model_with_base_frame_wrench(array_node):
     quat = np.array([[p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]
                      for p in poses.poses])
     assert np.allclose(quat, second.plate_poses[:, 3:], atol=1e-9)
-    wpub.publish(_wrench('softarm_base', (0.0, 0.0, 0.0)))
-    client.spin(0.3)
+    _wrench_out(client, wpub, 'softarm_base', (0.0, 0.0, 0.0))
 
 
 def test_bad_inputs_are_skipped_and_reported(array_node):
@@ -99,17 +106,14 @@ def test_bad_inputs_are_skipped_and_reported(array_node):
     for bad in ([math.nan, 1e3], [math.inf, 0.0], [1e3], [0.0, 1e3, 2e3], [-5e3, 0.0],
                 [0.0, 150e3]):
         _send(client, pub, bad, expect_new=False)
-    wpub.publish(_wrench('world', (1.0, 0.0, 0.0)))          # unknown frame
-    client.spin(0.3)
-    wpub.publish(_wrench('softarm_base', (-40.0, 0.0, 0.0)))  # beyond the arm's capacity
-    client.spin(0.3)
+    _wrench_out(client, wpub, 'world', (1.0, 0.0, 0.0))          # unknown frame
+    _wrench_out(client, wpub, 'softarm_base', (-40.0, 0.0, 0.0))  # beyond the arm's capacity
     _send(client, pub, [0.0, 90e3], expect_new=False, timeout=5)
     assert node.alive()
     assert client.wait_for(lambda: int(_diag(client).get('convergence_failures', 0)) >= 1, 5)
     d = _diag(client)
     assert int(d['bad_inputs']) - int(before.get('bad_inputs', 0)) >= 7
-    wpub.publish(_wrench('softarm_base', (0.0, 0.0, 0.0)))
-    client.spin(0.3)
+    _wrench_out(client, wpub, 'softarm_base', (0.0, 0.0, 0.0))
     tip, _ = _send(client, pub, [0.0, 45e3])                   # still serving
     assert all(math.isfinite(v) for v in (tip.point.x, tip.point.y, tip.point.z))
     levels = {m.status[0].level for m in client.got['/diagnostics']}
@@ -146,8 +150,7 @@ def test_per_channel_input_with_follower_wrench_and_stamps():
         wpub = client.publisher(WrenchStamped, 'tip_wrench')
         assert all(client.wait_matched(p, 30) for p in pubs.values()), node.stop()[2]
         assert client.wait_matched(wpub, 10)
-        wpub.publish(_wrench('softarm_tip', (-0.3, 0.0, 0.0)))
-        client.spin(0.5)
+        _wrench_out(client, wpub, 'softarm_tip', (-0.3, 0.0, 0.0))
         for ch, value, sec in (('left', 0.0, 5), ('right', 70e3, 7)):
             msg = FluidPressure(fluid_pressure=value)
             msg.header.stamp.sec, msg.header.stamp.nanosec = sec, 123
@@ -341,6 +344,27 @@ def test_absolute_fluid_pressure_with_pressure_reference_absolute():
         got = np.array([msg.point.x, msg.point.y, msg.point.z])
         assert np.linalg.norm(got - ref) < EXACT
         assert msg.header.stamp.sec > 0                 # a zero input stamp: receive time
+    finally:
+        client.close()
+        node.stop()
+
+
+def test_a_best_effort_wrench_publisher_connects_and_is_applied():
+    from rclpy.qos import qos_profile_sensor_data
+    domain = 70
+    node = NodeProcess(domain, {'input_mode': 'array'})
+    client = Client(domain)
+    try:
+        client.listen(PointStamped, 'tip')
+        pub = client.publisher(Float64MultiArray, 'pressures')
+        wpub = client.publisher(WrenchStamped, 'tip_wrench', qos_profile_sensor_data)
+        assert client.wait_matched(wpub, 30) and client.wait_matched(pub, 30), node.stop()[2]
+        _wrench_out(client, wpub, 'softarm_base', (-0.5, 0.0, 0.0))
+        msg = Float64MultiArray(data=[0.0, 60e3])
+        assert client.wait_for(lambda: client.got['tip'], 10, poke=lambda: pub.publish(msg))
+        tip = client.got['tip'][-1].point
+        ref = sm.solve(ARM, [0.0, 60e3], sm.Loads(tip_force=(-0.5, 0, 0))).tip_position
+        assert np.linalg.norm([tip.x - ref[0], tip.y - ref[1], tip.z - ref[2]]) < EXACT
     finally:
         client.close()
         node.stop()
