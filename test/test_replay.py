@@ -169,6 +169,10 @@ def test_cli_writes_every_report(tmp_path):
         assert (out / name).stat().st_size > 100
     mcap = read_log(out / 'replay_mcap', ARM)
     assert '/softarm/plate_poses' in mcap.topics and '/softarm/tip' in mcap.topics
+    meta = bagio.custom_metadata(out / 'replay_mcap')   # the log's metadata survives
+    assert meta['synthetic'] is True and meta == {**bagio.custom_metadata(path),
+                                                  'replay': meta['replay']}
+    assert meta['replay']['arm'] == 'planar_30mm' and 'Cable' in meta['replay']['scene_loads']
     bad = subprocess.run([sys.executable, '-m', 'softarm_ros.replay.cli', str(tmp_path /
                           'nope'), '--arm', 'planar_30mm', '--quiet'], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)

@@ -121,7 +121,10 @@ def _run(args) -> int:
     if not args.no_plots:
         report.write_plots(out, res, spatial=not arm.planar)
     if not args.no_mcap:
-        report.write_mcap(out / 'replay_mcap', log, res, log.samples)
+        report.write_mcap(out / 'replay_mcap', log, res, log.samples,
+                          meta=dict(arm=arm.name, arm_file=str(args.arm),
+                                    scene=str(args.scene) if args.scene else None,
+                                    scene_loads=repr(scene)))
     print(f'wrote {out}/summary.json, samples.csv' + ('' if args.no_plots else ', *.png')
           + ('' if args.no_mcap else ', replay_mcap/'))
     return 0 if summary['samples'] > summary['failures'] else 1

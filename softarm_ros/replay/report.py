@@ -130,13 +130,16 @@ def write_plots(folder: Path, r: ReplayResult, spatial: bool, levels_kpa=(0, 40,
     return written
 
 
-def write_mcap(path: Path, log: LogData, r: ReplayResult, log_samples):
+def write_mcap(path: Path, log: LogData, r: ReplayResult, log_samples, meta: dict = None):
     """The log's input and measurement topics plus the prediction (mocap frame, to overlay):
-    ``/softarm/plate_poses`` (PoseArray) and ``/softarm/tip`` (PointStamped)."""
+    ``/softarm/plate_poses`` (PoseArray) and ``/softarm/tip`` (PointStamped).  The output
+    keeps the log's ``custom_data`` (``synthetic`` and all) and adds ``replay``: ``meta``
+    (the arm and the scene)."""
     import shutil
     if Path(path).is_dir() and (Path(path) / 'metadata.yaml').is_file():
         shutil.rmtree(path)                  # our own earlier output
     with bagio.BagWriter(Path(path), 'mcap') as out:
+        out.metadata({**log.metadata, 'replay': dict(meta or {})})
         for topic, kind, t, raw in log.raw:
             out.write_raw(topic, kind, t, raw)
         for i, s in enumerate(log_samples):
