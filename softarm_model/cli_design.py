@@ -16,9 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _cli as cli
 from . import analysis as an
 from .design import load_arm
-from .errors import InputError, SoftarmError
+from .errors import InputError
 from .statics import solve
 
 
@@ -210,23 +211,13 @@ def main(argv=None) -> int:
     m.add_argument('--n', type=_int_in(10, 10 ** 7), default=10000)
     m.add_argument('--loads', nargs='*', type=_newtons, default=[0.1, 0.3, 0.5])
     m.add_argument('--processes', type=_int_in(1, 1024), default=None)
-    args = ap.parse_args(argv)
+    return cli.run('softarm-design', _run, ap.parse_args(argv))
+
+
+def _run(args) -> int:
     cmds = {'workspace': cmd_workspace, 'tip-paths': cmd_tip_paths, 'capacity': cmd_capacity,
             'compare': cmd_compare}
-    try:
-        try:
-            args.out.mkdir(parents=True, exist_ok=True)
-            (args.out / '.write-test').write_text('')
-            (args.out / '.write-test').unlink()
-        except OSError as err:
-            raise InputError(f'cannot write the output folder {args.out}: '
-                             f'{err.strerror or err}') from err
-        res = cmds[args.cmd](args, args.out)
-    except SoftarmError as err:
-        if args.debug:
-            raise
-        print(f'softarm-design: error: {err}', file=sys.stderr)
-        return 2
+    res = cmds[args.cmd](args, cli.writable(args.out))
     (args.out / f'{args.cmd}.json').write_text(json.dumps(res, indent=1, default=float))
     print(json.dumps(res, indent=1, default=float))
     return 0

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import softarm_model as sm
+from softarm_model import _cli as cli
 
 from . import bagio
 
@@ -189,14 +190,7 @@ def main(argv=None) -> int:
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--no-perturbations', action='store_true')
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
-    args = ap.parse_args(argv)
-    try:
-        return _main(args)
-    except sm.SoftarmError as err:
-        if args.debug:
-            raise
-        print(f'softarm-synth-log: error: {err}', file=sys.stderr)
-        return 2
+    return cli.run('softarm-synth-log', _main, ap.parse_args(argv))
 
 
 def _main(args) -> int:

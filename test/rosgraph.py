@@ -4,6 +4,7 @@
 client with its own rclpy Context on the same private domain (loopback discovery only)."""
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -98,3 +99,16 @@ class Client:
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.shutdown(context=self.ctx)
+
+
+@contextlib.contextmanager
+def graph(domain: int, params: dict, **kwargs):
+    """A node process and a client on ``domain``; both torn down on exit."""
+    node = NodeProcess(domain, params, **kwargs)
+    client = Client(domain)
+    try:
+        yield node, client
+    finally:
+        client.close()
+        node.stop()
+

@@ -17,7 +17,7 @@ from sensor_msgs.msg import FluidPressure  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
-from rosgraph import Client, NodeProcess  # noqa: E402
+from rosgraph import Client, NodeProcess, graph  # noqa: E402
 from conftest import ROOT as ROOT_DIR  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -216,11 +216,9 @@ def test_float32_kpa_input_and_a_qos_override():
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Float32MultiArray
     domain = 64
-    node = NodeProcess(domain, {
+    with graph(domain, {
         'input_mode': 'array', 'array_type': 'float32', 'pressure_scale': 1000.0,
-        'qos_overrides./pressures.subscription.reliability': 'reliable'})
-    client = Client(domain)
-    try:
+        'qos_overrides./pressures.subscription.reliability': 'reliable'}) as (node, client):
         client.listen(PointStamped, 'tip')
         best = client.publisher(Float32MultiArray, 'pressures', QoSProfile(
             depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -233,9 +231,6 @@ def test_float32_kpa_input_and_a_qos_override():
         tip = client.got['tip'][-1].point
         ref = sm.solve(ARM, [0.0, 70e3]).tip_position
         assert np.linalg.norm([tip.x - ref[0], tip.y - ref[1], tip.z - ref[2]]) < EXACT
-    finally:
-        client.close()
-        node.stop()
 
 
 def test_the_parameter_file_applies_to_a_namespaced_node(tmp_path):
@@ -247,10 +242,8 @@ def test_the_parameter_file_applies_to_a_namespaced_node(tmp_path):
     params = tmp_path / 'params.yaml'
     params.write_text(text)
     domain = 65
-    node = NodeProcess(domain, {}, ros_args=('--params-file', str(params), '-r',
-                                              '__ns:=/arm1'))
-    client = Client(domain)
-    try:
+    with graph(domain, {}, ros_args=('--params-file', str(params), '-r', '__ns:=/arm1')) \
+            as (node, client):
         client.listen(PointStamped, '/arm1/tip')
         pub = client.publisher(Float64MultiArray, '/arm1/pressures')
         assert client.wait_matched(pub, 30), node.stop()[2]
@@ -261,9 +254,6 @@ def test_the_parameter_file_applies_to_a_namespaced_node(tmp_path):
         tip = client.got['/arm1/tip'][-1].point
         ref = sm.solve(sm.load_arm('spatial_40mm'), [60e3, 0, 0, 0, 0, 0]).tip_position
         assert np.linalg.norm([tip.x - ref[0], tip.y - ref[1], tip.z - ref[2]]) < EXACT
-    finally:
-        client.close()
-        node.stop()
 
 
 
@@ -271,18 +261,13 @@ def test_integer_values_for_float_parameters_and_qualified_diagnostics():
     """-p max_rate_hz:=100 (an int) is taken as 100.0; a string is a one-line configuration
     error; diagnostics name the node by its fully qualified name."""
     domain = 67
-    node = NodeProcess(domain, {'input_mode': 'array', 'max_rate_hz': 100,
-                                'diagnostics_period': 0.2}, ros_args=('-r', '__ns:=/arm2'))
-    client = Client(domain)
-    try:
+    params = {'input_mode': 'array', 'max_rate_hz': 100, 'diagnostics_period': 0.2}
+    with graph(domain, params, ros_args=('-r', '__ns:=/arm2')) as (node, client):
         client.listen(DiagnosticArray, '/diagnostics')
         assert client.wait_for(lambda: client.got['/diagnostics'], 30), node.stop()[2]
         st = client.got['/diagnostics'][-1].status[0]
         assert st.name == '/arm2/softarm_estimator: solver'
         assert st.hardware_id == '/arm2/softarm_estimator (planar_30mm)'
-    finally:
-        client.close()
-        node.stop()
     bad = NodeProcess(domain, {'max_rate_hz': 'fast'})
     code = bad.proc.wait(timeout=60)
     out = bad.proc.stdout.read()
@@ -294,9 +279,7 @@ def test_status_per_cycle_and_a_dead_channel_on_a_real_graph():
     nothing is published meanwhile (per-channel input)."""
     from diagnostic_msgs.msg import DiagnosticStatus
     domain = 68
-    node = NodeProcess(domain, {'diagnostics_period': 0.1, 'channel_timeout': 0.1})
-    client = Client(domain)
-    try:
+    with graph(domain, {'diagnostics_period': 0.1, 'channel_timeout': 0.1}) as (node, client):
         client.listen(DiagnosticStatus, '/softarm_estimator/status')
         client.listen(PointStamped, 'tip')
         client.listen(DiagnosticArray, '/diagnostics')
@@ -321,16 +304,11 @@ def test_status_per_cycle_and_a_dead_channel_on_a_real_graph():
         diag = client.got['/diagnostics'][-1].status[0]
         assert diag.level == b'\x02' and 'left' in diag.message
         assert len(client.got['tip']) <= n_tip + 2   # at most what was in flight
-    finally:
-        client.close()
-        node.stop()
 
 
 def test_absolute_fluid_pressure_with_pressure_reference_absolute():
     domain = 69
-    node = NodeProcess(domain, {'pressure_reference': 'absolute'})
-    client = Client(domain)
-    try:
+    with graph(domain, {'pressure_reference': 'absolute'}) as (node, client):
         client.listen(PointStamped, 'tip')
         pubs = {c: client.publisher(FluidPressure, f'pressure/{c}') for c in ARM.channels}
         assert all(client.wait_matched(p, 30) for p in pubs.values()), node.stop()[2]
@@ -344,17 +322,12 @@ def test_absolute_fluid_pressure_with_pressure_reference_absolute():
         got = np.array([msg.point.x, msg.point.y, msg.point.z])
         assert np.linalg.norm(got - ref) < EXACT
         assert msg.header.stamp.sec > 0                 # a zero input stamp: receive time
-    finally:
-        client.close()
-        node.stop()
 
 
 def test_a_best_effort_wrench_publisher_connects_and_is_applied():
     from rclpy.qos import qos_profile_sensor_data
     domain = 70
-    node = NodeProcess(domain, {'input_mode': 'array'})
-    client = Client(domain)
-    try:
+    with graph(domain, {'input_mode': 'array'}) as (node, client):
         client.listen(PointStamped, 'tip')
         pub = client.publisher(Float64MultiArray, 'pressures')
         wpub = client.publisher(WrenchStamped, 'tip_wrench', qos_profile_sensor_data)
@@ -365,6 +338,3 @@ def test_a_best_effort_wrench_publisher_connects_and_is_applied():
         tip = client.got['tip'][-1].point
         ref = sm.solve(ARM, [0.0, 60e3], sm.Loads(tip_force=(-0.5, 0, 0))).tip_position
         assert np.linalg.norm([tip.x - ref[0], tip.y - ref[1], tip.z - ref[2]]) < EXACT
-    finally:
-        client.close()
-        node.stop()

@@ -6,10 +6,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import tempfile
 from pathlib import Path
 
 import softarm_model as sm
+from softarm_model import _cli as cli
 from softarm_model.yamlio import load_scene, load_yaml
 
 from ..estimator_core import Settings
@@ -44,17 +44,6 @@ def _steps(text: str) -> int:
     return v
 
 
-def _writable(folder: Path):
-    """Fail before the replay, not after it, when the report folder cannot be written."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder):
-            pass
-    except OSError as err:
-        raise LogError(f'cannot write the report folder {folder}: '
-                       f'{err.strerror or err}') from err
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='softarm-replay', description=__doc__.split('\n')[0])
     ap.add_argument('bag', type=Path, help='rosbag2 directory (mcap or sqlite3) or .mcap file')
@@ -73,14 +62,7 @@ def main(argv=None) -> int:
                     help='skip the cold solve per sample that finds multiple equilibria '
                          '(about 4x faster; snaps are still counted)')
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
-    args = ap.parse_args(argv)
-    try:
-        return _run(args)
-    except sm.SoftarmError as err:
-        if args.debug:
-            raise
-        print(f'softarm-replay: error: {err}', file=sys.stderr)
-        return 2
+    return cli.run('softarm-replay', _run, ap.parse_args(argv))
 
 
 def _run(args) -> int:
@@ -89,7 +71,7 @@ def _run(args) -> int:
                                    str(args.topics)) if args.topics else TopicMap()
     scene = _scene(args.scene, {})
     out = args.out or args.bag.with_name(args.bag.name.replace('.mcap', '') + '_replay')
-    _writable(out)
+    cli.writable(out, 'report folder')
     bar = None
     if not args.quiet:
         from tqdm import tqdm
