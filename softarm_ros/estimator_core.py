@@ -93,6 +93,7 @@ class EstimatorCore:
         self._last_input_ns = None
         self._held = None                             # (level, message, time) of a fault
         self._pending: Optional[Sample] = None
+        self._latest: Optional[tuple] = None          # (sample, receive time) last queued
         self._wrench: Optional[tuple] = None          # (force, torque, follower, recv time)
         self._loads = scene
         self._stale_warned = False
@@ -228,6 +229,25 @@ class EstimatorCore:
             if self._pending is not None:
                 self.stats.dropped += 1                  # newest wins, never queued
             self._pending = Sample(int(stamp_ns), p, self._loads)
+            self._latest = (self._pending, int(now_ns))
+
+    def latest_input(self) -> Optional[tuple]:
+        """(sample, receive time [ns]) of the newest queued sample, solved or not; the
+        replay pairs each measurement with it."""
+        with self._lock:
+            return self._latest
+
+    def has_faults(self) -> bool:
+        """True while a channel is silent or non-finite (nothing would be published)."""
+        with self._lock:
+            return bool(self._faults)
+
+    def submit_sample(self, sample: Sample):
+        """Queue a sample prepared by another core's input stage (the replay's reader)."""
+        with self._lock:
+            if self._pending is not None:
+                self.stats.dropped += 1
+            self._pending = sample
 
     def has_pending(self) -> bool:
         """True while an input waits to be solved."""

@@ -32,8 +32,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 import softarm_model as sm
 
 from . import conversions as cv
-from .estimator_core import EstimatorCore, Settings
-from .parameters import BY_NAME, SPECS, check
+from .estimator_core import EstimatorCore
+from .inputs import InputConfig, InputStage, coerce
+from .parameters import SPECS, check
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -49,7 +50,9 @@ class EstimatorNode(Node):
         if bad:
             raise sm.ConfigError('; '.join(bad), source='parameters')
         self.arm = sm.load_arm(self._p('arm_config'))
-        self.core = EstimatorCore(self.arm, self._scene(), self._settings())
+        config = InputConfig.from_values(self._values())
+        self.core = EstimatorCore(self.arm, config.scene, config.settings)
+        self.stage = InputStage(self.core, config)     # the replay's input path too
         self.frame = self._p('base_frame')
         over = QoSOverridingOptions.with_default_policies()
         self.pub_poses = self.create_publisher(PoseArray, 'plate_poses', RELIABLE,
@@ -77,7 +80,7 @@ class EstimatorNode(Node):
             f'{list(self.arm.channels)}), input {self._p("input_mode")}, frame {self.frame}')
         self.get_logger().info(
             f'pressure input taken as {self._p("pressure_reference")} pressure: gauge [Pa] = '
-            f'{self._p("pressure_scale"):g} x reading - {self._offset():g} Pa'
+            f'{config.scale:g} x reading - {config.offset_pa:g} Pa'
             + ('' if self._p('pressure_reference') == 'absolute' else
                " (set pressure_reference: absolute for absolute sensors)"))
 
@@ -95,11 +98,7 @@ class EstimatorNode(Node):
         return TransformBroadcaster(self)
 
     def _p(self, name):
-        value = self.get_parameter(name).value
-        if isinstance(value, int) and not isinstance(value, bool) and isinstance(
-                BY_NAME[name].default, float):
-            value = float(value)                      # -p max_rate_hz:=100 means 100.0
-        return value
+        return coerce(name, self.get_parameter(name).value)   # max_rate_hz:=100 is 100.0
 
     @staticmethod
     def _descriptor(spec) -> ParameterDescriptor:
@@ -115,26 +114,10 @@ class EstimatorNode(Node):
                                             step=1)]
         return d
 
-    def _settings(self, **over) -> Settings:
+    def _values(self, **over) -> dict:
         v = {s.name: self._p(s.name) for s in SPECS}
-        v.update(over)
-        return Settings(steps=int(v['steps']), tolerance=float(v['tolerance']),
-                        pressure_resolution_pa=float(v['pressure_resolution']),
-                        pressure_tolerance_pa=float(v['pressure_tolerance']),
-                        load_timeout_s=float(v['load_timeout']),
-                        channel_timeout_s=float(v['channel_timeout']),
-                        stale_timeout_s=float(v['stale_timeout']),
-                        fault_hold_s=float(v['fault_hold']))
-
-    def _scene(self, **over) -> sm.Loads:
-        v = {s.name: self._p(s.name) for s in SPECS}
-        v.update(over)
-        g = [float(x) for x in v['gravity']]
-        cables = ((sm.Cable(float(v['cable_tension']), v['cable_anchor']),)
-                  if v['cable_tension'] > 0 else ())
-        fric = (sm.Friction(float(v['friction_mu']), v['friction_direction'])
-                if v['friction_mu'] > 0 else None)
-        return sm.Loads(gravity=g if any(g) else None, cables=cables, friction=fric)
+        v.update({k: coerce(k, x) for k, x in over.items()})
+        return v
 
     def _subscribe(self, over):
         sensor = qos_profile_sensor_data
@@ -170,37 +153,19 @@ class EstimatorNode(Node):
             level=bytes([level]), name=f'{self.get_fully_qualified_name()}: estimate',
             message=message, hardware_id=self.arm.name))
 
-    def _offset(self) -> float:
-        return cv.gauge_offset(self._p('pressure_reference'), self._p('ambient_pressure'),
-                               self._p('pressure_offset'))
-
     def _on_array(self, msg):
-        stamp = self._now()   # MultiArray has no header: the receive time stamps the output
-        self._warn(self.core.submit_pressures(cv.pressures_of_array(
-            msg, self._p('pressure_scale'), self._offset()), stamp, stamp))
+        self._warn(self.stage.array(msg, self._now()))
 
     def _on_channel(self, index, msg):
-        p = cv.pressure_of(msg, self._offset(), self._p('pressure_scale'))
-        now = self._now()
-        self._warn(self.core.submit_channel(index, p, cv.input_stamp(msg.header.stamp, now),
-                                            now))
+        self._warn(self.stage.channel(index, msg, self._now()))
 
     def _on_wrench(self, msg):
-        frame = msg.header.frame_id
-        if frame not in (self.frame, self._p('tip_frame'), ''):
-            why = self.core.report_bad(f'unknown wrench frame {frame!r}; use {self.frame!r} or '
-                                 f'{self._p("tip_frame")!r}')
-            self.get_logger().warn(why, throttle_duration_sec=2.0)
-            return
-        force, torque = cv.wrench_of(msg)
-        why = self.core.submit_wrench(force, torque, frame == self._p('tip_frame'), self._now())
+        why = self.stage.wrench(msg, self._now())
         if why:
             self.get_logger().warn(why, throttle_duration_sec=2.0)
 
     def _on_parameters(self, params) -> SetParametersResult:
-        changes = {p.name: (float(p.value) if isinstance(p.value, int) and not isinstance(
-            p.value, bool) and isinstance(getattr(BY_NAME.get(p.name), 'default', None), float)
-            else p.value) for p in params}
+        changes = {p.name: coerce(p.name, p.value) for p in params}
         for name, value in changes.items():
             why = check(name, value)
             if why is None and name in ('arm_config', 'input_mode', 'array_type'):
@@ -208,10 +173,11 @@ class EstimatorNode(Node):
             if why:
                 return SetParametersResult(successful=False, reason=why)
         try:
-            self.core.settings = self._settings(**changes)
-            self.core.scene = self._scene(**changes)
+            config = InputConfig.from_values(self._values(**changes))
         except sm.InputError as err:
             return SetParametersResult(successful=False, reason=str(err))
+        self.core.settings, self.core.scene = config.settings, config.scene
+        self.stage.config = config
         if 'base_frame' in changes:
             self.frame = changes['base_frame']
         if 'diagnostics_period' in changes:          # takes effect: a new timer

@@ -63,10 +63,9 @@ def play(path: Path, topics, rate: float = 1.0, start_delay: float = 1.0, log=pr
             qos = qos_profile_sensor_data if 'pressure' in c.topic else QoSProfile(
                 depth=10, reliability=ReliabilityPolicy.RELIABLE)
             pubs[c.topic] = node.create_publisher(classes[c.topic], c.topic, qos)
-        end = time.monotonic() + start_delay           # let subscribers match
+        end = time.monotonic() + start_delay           # let subscribers match: every topic
         while time.monotonic() < end or (time.monotonic() < end + 10.0 and not all(
-                p.get_subscription_count() for p in pubs.values() if 'pressure' in
-                p.topic_name)):
+                p.get_subscription_count() for p in pubs.values())):
             rclpy.spin_once(node, timeout_sec=0.05)
         t_log0, t_wall0 = None, time.monotonic()
         for conn, t, raw in reader.messages(connections=conns):

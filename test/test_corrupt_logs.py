@@ -142,7 +142,7 @@ def test_nan_wrench_is_skipped_not_applied(clean, tmp_path):
         return msg
     log = read_log(_rewrite(clean, tmp_path / 'w', spoil), ARM)
     assert log.bad_wrenches > 5
-    assert all(s.wrench is None or np.isfinite(s.wrench[0]).all() for s in log.samples)
+    assert all(np.isfinite(s.loads.tip_force).all() for s in log.samples)
 
 
 # --------------------------------------------------------------- wrong logs and options

@@ -12,6 +12,7 @@ import pytest
 import softarm_model as sm
 
 from softarm_ros import bagio
+from softarm_ros.inputs import InputConfig
 from softarm_ros.replay import LogError, TopicMap, read_log, replay, summarize
 from softarm_ros.synthetic import Perturbations, Protocol, generate
 
@@ -30,8 +31,8 @@ def _log(tmp_path, name='log', pert=NONE, **kw):
 
 
 def _run(path, arm=ARM, scene=SCENE, **kw):
-    log = read_log(path, arm, **kw)
-    res = replay(log, arm, scene)
+    log = read_log(path, arm, inputs=InputConfig(scene=scene), **kw)
+    res = replay(log, arm)
     return log, res, summarize(res, log)
 
 
@@ -207,8 +208,8 @@ def test_replay_counts_multiple_equilibria_and_reports_them_apart(tmp_path):
     proto = Protocol(('right',), (90e3,), trials=1, ramp_s=2.0, hold_s=0.3, rest_s=0.2)
     out = tmp_path / 'bistable'
     generate(arm, scene, proto, out, perturbations=NONE)
-    log = read_log(out, arm)
-    res = replay(log, arm, scene)                   # check_branch on by default
+    log = read_log(out, arm, inputs=InputConfig(scene=scene))
+    res = replay(log, arm)                          # check_branch on by default
     s = summarize(res, log)
     assert s['multiple_equilibria'] > 10 and s['failures'] == 0
     assert s['multiple_equilibria'] == int(res.multiple.sum())

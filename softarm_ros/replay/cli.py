@@ -12,16 +12,10 @@ import softarm_model as sm
 from softarm_model import _cli as cli
 from softarm_model.yamlio import load_scene, load_yaml
 
-from ..estimator_core import Settings
+from ..inputs import InputConfig, defaults, load_params
 from . import report
 from .logread import LogError, TopicMap, read_log
 from .run import replay, summarize
-
-
-def _scene(path: Path | None, meta: dict) -> sm.Loads:
-    if path is None:
-        return sm.Loads()
-    return load_scene(path)
 
 
 def _positive_time(text: str) -> float:
@@ -47,14 +41,21 @@ def _steps(text: str) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='softarm-replay', description=__doc__.split('\n')[0])
     ap.add_argument('bag', type=Path, help='rosbag2 directory (mcap or sqlite3) or .mcap file')
-    ap.add_argument('--arm', required=True, help='arm YAML file or bundled arm name')
-    ap.add_argument('--scene', type=Path, help='scene loads YAML (gravity, cables, friction)')
+    ap.add_argument('--arm', help='arm YAML file or bundled arm name (default: the '
+                    "parameter file's arm_config)")
+    ap.add_argument('--params', type=Path,
+                    help="the node's parameter file (config/softarm_estimator.yaml): input "
+                         'scale, offset, frames, timeouts, solver settings and loads, so the '
+                         'log replays as the node ran')
+    ap.add_argument('--scene', type=Path, help='scene loads YAML (gravity, cables, friction); '
+                    "replaces the parameter file's loads")
     ap.add_argument('--topics', type=Path, help='YAML mapping of topic names (bags/README.md)')
     ap.add_argument('--out', type=Path, help='report folder (default: <bag>_replay)')
     ap.add_argument('--tolerance', type=_positive_time, default=0.05,
                     help='s: a measurement pairs with pressures at most this old')
-    ap.add_argument('--steps', type=_steps, default=sm.DEFAULT_STEPS,
-                    help='RK4 steps per segment')
+    ap.add_argument('--steps', type=_steps, default=None,
+                    help='RK4 steps per segment (default: the parameter file, else '
+                         f'{sm.DEFAULT_STEPS})')
     ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--no-mcap', action='store_true')
     ap.add_argument('--quiet', action='store_true', help='no progress bar')
@@ -65,33 +66,47 @@ def main(argv=None) -> int:
     return cli.run('softarm-replay', _run, ap.parse_args(argv))
 
 
+def _inputs(args) -> InputConfig:
+    """The node's input configuration: its parameter file, then --scene and --steps."""
+    values = load_params(args.params) if args.params else defaults()
+    if args.steps is not None:
+        values['steps'] = args.steps
+    if args.arm is None:
+        if args.params is None:
+            raise sm.ConfigError('give --arm ARM, or --params FILE with arm_config')
+        args.arm = values['arm_config']
+    scene = load_scene(args.scene) if args.scene else None
+    return InputConfig.from_values(values, scene=scene, check_branch=not args.no_branch_check)
+
+
 def _run(args) -> int:
+    inputs = _inputs(args)
     arm = sm.load_arm(args.arm)
     topics = TopicMap.from_mapping(load_yaml(args.topics, what='topics file') or {},
                                    str(args.topics)) if args.topics else TopicMap()
-    scene = _scene(args.scene, {})
+    scene = inputs.scene
     out = args.out or args.bag.with_name(args.bag.name.replace('.mcap', '') + '_replay')
     cli.writable(out, 'report folder')
     bar = None
     if not args.quiet:
         from tqdm import tqdm
         bar = tqdm(desc='reading', unit='msg', leave=False, file=sys.stderr)
-    log = read_log(args.bag, arm, topics, tolerance_s=args.tolerance,
+    log = read_log(args.bag, arm, topics, inputs=inputs, tolerance_s=args.tolerance,
                    keep_raw=not args.no_mcap, progress=(lambda _t: bar.update(1))
                    if bar is not None else None)
     if not log.samples:
         raise LogError(f'no aligned samples in {args.bag}: {log.unaligned} measurements '
                        f'without pressures in time, {log.bad_pressures} non-finite pressure '
                        f'messages, {log.bad_frames} unusable mocap frames, '
-                       f'{log.incomplete_frames} incomplete frames'
+                       f'{log.incomplete_frames} incomplete frames, {log.channel_faults} '
+                       f'channel faults, {log.rejected_pressures} rejected pressures'
                        + (f'; {log.truncated}' if log.truncated else ''))
     if bar is not None:
         bar.close()
         bar = tqdm(total=len(log.samples), desc='solving', unit='sample', leave=False,
                    file=sys.stderr)
     sm.warm_up(arm)                          # compile (or load) the kernels before timing
-    settings = Settings(steps=args.steps, check_branch=not args.no_branch_check)
-    res = replay(log, arm, scene, settings, progress=bar.update if bar is not None else None)
+    res = replay(log, arm, inputs.settings, progress=bar.update if bar is not None else None)
     if bar is not None:
         bar.close()
     summary = summarize(res, log)
@@ -106,6 +121,7 @@ def _run(args) -> int:
         report.write_mcap(out / 'replay_mcap', log, res, log.samples,
                           meta=dict(arm=arm.name, arm_file=str(args.arm),
                                     scene=str(args.scene) if args.scene else None,
+                                    params=str(args.params) if args.params else None,
                                     scene_loads=repr(scene)))
     print(f'wrote {out}/summary.json, samples.csv' + ('' if args.no_plots else ', *.png')
           + ('' if args.no_mcap else ', replay_mcap/'))

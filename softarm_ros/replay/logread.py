@@ -2,10 +2,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """Read a validation log (schema in ``bags/README.md``) into aligned samples.
 
-Each measurement (a plate PoseArray, or one PoseStamped per plate with the same stamp) is
-paired with the latest pressure (and wrench) received no more than ``tolerance_s`` before
-it.  Bad logs raise :class:`LogError` naming what is wrong; a truncated or corrupt file
-keeps everything read before the damage and reports where it stopped.
+Every pressure and wrench message goes through the node's own input stage
+(:class:`softarm_ros.inputs.InputStage`, clocked by the log time): the same scale, offset,
+wrench-frame rules, range checks, channel timeout and load timeout.  Each measurement (a
+plate PoseArray, or one PoseStamped per plate with the same stamp) is paired with the
+newest input sample that stage queued no more than ``tolerance_s`` before it.  Bad logs
+raise :class:`LogError` naming what is wrong; a truncated or corrupt file keeps everything
+read before the damage and reports where it stopped.
 """
 from __future__ import annotations
 
@@ -19,6 +22,8 @@ import numpy as np
 import softarm_model as sm
 
 from .. import bagio
+from ..estimator_core import EstimatorCore, Sample
+from ..inputs import InputConfig, InputStage, finite_reading
 
 __all__ = ['LogError', 'TopicMap', 'Aligned', 'LogData', 'read_log']
 
@@ -35,15 +40,18 @@ class LogError(sm.SoftarmError, ValueError):
 
 @dataclass(frozen=True)
 class TopicMap:
-    """Topic names of a log; ``bodies`` maps plate index -> PoseStamped topic."""
+    """Topic names of a log; ``bodies`` maps plate index -> PoseStamped topic.
+
+    ``base_frame`` / ``tip_frame``, when set, replace the parameters' wrench frames.
+    """
 
     pressure_prefix: str = '/pressure/'
     pressures: str = '/pressures'
     wrench: str = '/tip_wrench'
     plates: str = '/mocap/plates'
     bodies: tuple = ()
-    base_frame: str = 'softarm_base'
-    tip_frame: str = 'softarm_tip'
+    base_frame: Optional[str] = None
+    tip_frame: Optional[str] = None
 
     @classmethod
     def from_mapping(cls, data: Mapping, source: str = '<mapping>') -> 'TopicMap':
@@ -71,13 +79,21 @@ class TopicMap:
 
 @dataclass(frozen=True)
 class Aligned:
-    """One measurement with the inputs in force at its time."""
+    """One measurement with the input sample in force at its time."""
 
     stamp_ns: int                 # measurement time (log time)
-    pressures: np.ndarray         # Pa, channel order
-    wrench: Optional[tuple]       # (force, torque, follower) or None
-    wrench_ns: int                # log time of that wrench message (-1: none)
+    sample: Sample                # what the node would solve: pressures [Pa], loads, stamp
     plates_world: np.ndarray      # (n_plates, 7) measured poses in the mocap frame
+
+    @property
+    def pressures(self) -> np.ndarray:
+        """Gauge pressures [Pa] in channel order, after the input stage."""
+        return self.sample.pressures
+
+    @property
+    def loads(self) -> sm.Loads:
+        """Configured loads plus the logged wrench in force (load timeout applied)."""
+        return self.sample.loads
 
 
 @dataclass
@@ -93,7 +109,10 @@ class LogData:
     clock_jumps: int = 0
     bad_pressures: int = 0        # non-finite pressure messages, skipped
     bad_frames: int = 0           # measurements with non-finite values or a zero quaternion
-    bad_wrenches: int = 0         # non-finite wrench messages, skipped
+    bad_wrenches: int = 0         # non-finite or unknown-frame wrench messages, skipped
+    rejected_pressures: int = 0   # outside [0, p_max] beyond the tolerance, skipped
+    channel_faults: int = 0       # a silent (channel_timeout) or non-finite channel
+    config: Optional[InputConfig] = None
     truncated: Optional[str] = None
     metadata: dict = field(default_factory=dict)
     pressure_mode: str = 'per_channel'
@@ -146,8 +165,18 @@ def _pose_row(p) -> list:
 
 
 def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
-             tolerance_s: float = 0.05, keep_raw: bool = False, progress=None) -> LogData:
-    """Read and align a log; see the module docstring."""
+             inputs: Optional[InputConfig] = None, tolerance_s: float = 0.05,
+             keep_raw: bool = False, progress=None) -> LogData:
+    """Read and align a log; see the module docstring.
+
+    ``inputs`` is the node's configuration (:meth:`InputConfig.from_file` of its parameter
+    file); the default is the node's defaults with no configured loads.
+    """
+    inputs = inputs or InputConfig()
+    if topics.base_frame or topics.tip_frame:
+        import dataclasses
+        inputs = dataclasses.replace(inputs, base_frame=topics.base_frame or inputs.base_frame,
+                                     tip_frame=topics.tip_frame or inputs.tip_frame)
     path = Path(path)
     if not path.exists():
         raise LogError(f'no such log: {path}')
@@ -175,7 +204,7 @@ def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
         if not reader.message_count:
             raise LogError(f'cannot read {path}: no readable message ({damaged})') from err
     try:
-        data = _read(reader, path, arm, topics, tolerance_s, keep_raw, progress)
+        data = _read(reader, path, arm, topics, inputs, tolerance_s, keep_raw, progress)
     finally:
         reader.close()
     if damaged and not data.truncated:
@@ -185,17 +214,19 @@ def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
     return data
 
 
-def _read(reader, path, arm, tm, tolerance_s, keep_raw, progress) -> LogData:
+def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> LogData:
     present = {c.topic: c.msgtype for c in reader.connections}
     if reader.message_count == 0 or not present:
         raise LogError(f'empty log: {path} has no messages')
     mode, layout, body_of, per = _check_topics(present, arm, tm)
     data = LogData(topics=present, pressure_mode=mode, start_ns=reader.start_time,
-                   metadata=bagio.custom_metadata(path) if path.is_dir() else {})
-    n_ch, n_pl = len(arm.channels), arm.n_plates
-    last_p = np.full(n_ch, np.nan)
-    p_time = np.full(n_ch, -np.inf)
-    wrench, wrench_ns, frame = None, -1, {}
+                   metadata=bagio.custom_metadata(path) if path.is_dir() else {},
+                   config=inputs)
+    core = EstimatorCore(arm, inputs.scene, inputs.settings)
+    stage = InputStage(core, inputs)
+    index = {t: arm.channels.index(c) for t, c in per.items()}
+    n_pl = arm.n_plates
+    frame = {}
     last_header = {}
     tol = int(tolerance_s * 1e9)
     wanted = [c for c in reader.connections if c.topic in per or c.topic in (
@@ -223,27 +254,20 @@ def _read(reader, path, arm, tm, tolerance_s, keep_raw, progress) -> LogData:
                 data.clock_jumps += 1
             last_header[conn.topic] = ns
         topic = conn.topic
-        if topic in per:
-            k = arm.channels.index(per[topic])
-            if not math.isfinite(msg.fluid_pressure):
+        if topic in per or (topic == tm.pressures and mode == 'array'):
+            finite = finite_reading(msg)
+            bad_before = core.stats.bad_inputs
+            if topic in per:
+                stage.channel(index[topic], msg, t)
+            else:
+                stage.array(msg, t)
+            if not finite:
                 data.bad_pressures += 1
-                continue
-            last_p[k], p_time[k] = msg.fluid_pressure, t
-        elif topic == tm.pressures:
-            vals = np.asarray(msg.data, float)
-            if vals.size == n_ch:
-                if not np.isfinite(vals).all():
-                    data.bad_pressures += 1
-                    continue
-                last_p[:], p_time[:] = vals, t
+            elif core.stats.bad_inputs > bad_before:
+                data.rejected_pressures += 1
         elif topic == tm.wrench:
-            f, q = msg.wrench.force, msg.wrench.torque
-            w = ((f.x, f.y, f.z), (q.x, q.y, q.z))
-            if not np.isfinite(w).all():
+            if stage.wrench(msg, t):
                 data.bad_wrenches += 1
-                continue
-            wrench = (*w, msg.header.frame_id == tm.tip_frame)
-            wrench_ns = t
         else:
             if topic == tm.plates:
                 rows = [_pose_row(p) for p in msg.poses]
@@ -265,8 +289,10 @@ def _read(reader, path, arm, tm, tolerance_s, keep_raw, progress) -> LogData:
                                                  < 1e-9).any():
                 data.bad_frames += 1                 # NaN or a zero quaternion: unusable
                 continue
-            if np.any(np.isnan(last_p)) or t - p_time.min() > tol:
+            latest = core.latest_input()
+            if latest is None or t - latest[1] > tol or core.has_faults():
                 data.unaligned += 1
                 continue
-            data.samples.append(Aligned(t, last_p.copy(), wrench, wrench_ns, ready))
+            data.samples.append(Aligned(t, latest[0], ready))
+    data.channel_faults = core.stats.channel_faults
     return data

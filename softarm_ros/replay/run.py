@@ -3,8 +3,10 @@
 """Run aligned log samples through the same estimator core as the live node."""
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -43,31 +45,35 @@ class ReplayResult:
     notes: list = field(default_factory=list)
     snapped: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))   # branch ended
     multiple: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # warm != cold
+    input_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # sample stamp
 
 
-def replay(log: LogData, arm: sm.Arm, scene: sm.Loads,
-           settings: Settings = Settings(check_branch=True), progress=None) -> ReplayResult:
+def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
+           progress=None) -> ReplayResult:
     """Solve every aligned sample (warm-started) and compute the paper's metrics.
 
-    With ``settings.check_branch`` each sample is also solved cold, so samples where the
-    model has more than one equilibrium are counted and summarized apart.
+    The samples carry their pressures and loads from the node's input stage (see
+    :func:`~softarm_ros.replay.logread.read_log`); ``settings`` default to the ones the log
+    was read with, branch check on.  With ``settings.check_branch`` each sample is also solved cold, so
+    samples where the model has more than one equilibrium are counted and summarized apart.
     """
-    core = EstimatorCore(arm, scene, settings)
+    if settings is None:                 # as read, plus the branch check
+        settings = dataclasses.replace(log.config.settings if log.config is not None
+                                       else Settings(), check_branch=True)
+    core = EstimatorCore(arm, sm.Loads(), settings)
     n, n_pl = len(log.samples), arm.n_plates
     out = {k: np.full(n, np.nan) for k in ('mean', 'tip', 'dm', 'dmeas', 'r2', 'rmse', 'load')}
     model = np.full((n, n_pl, 3), np.nan)
     poses = np.full((n, n_pl, 7), np.nan)
     meas = np.full((n, n_pl, 3), np.nan)
     snapped, multiple = np.zeros(n, bool), np.zeros(n, bool)
-    t0, failures, last_w = time.perf_counter(), 0, -1
+    input_ns = np.array([s.sample.stamp_ns for s in log.samples], np.int64)
+    t0, failures = time.perf_counter(), 0
     for i, s in enumerate(log.samples):
-        if s.wrench is not None and s.wrench_ns != last_w:
-            core.submit_wrench(s.wrench[0], s.wrench[1], s.wrench[2], s.wrench_ns)
-            last_w = s.wrench_ns
-        core.submit_pressures(s.pressures, s.stamp_ns, s.stamp_ns)
+        core.submit_sample(s.sample)
         res = core.solve_next()
         meas[i] = metrics.to_base_frame(s.plates_world)
-        load = res.sample.loads if res is not None else scene
+        load = s.loads
         out['load'][i] = float(np.linalg.norm(np.add(load.tip_force, load.tip_force_local))
                                + sum(c.tension for c in load.cables))
         if res is None or res.state is None:
@@ -90,7 +96,8 @@ def replay(log: LogData, arm: sm.Arm, scene: sm.Loads,
     return ReplayResult(t, p, out['load'], model, meas, poses, out['mean'], out['tip'],
                         out['dm'], out['dmeas'], out['r2'], out['rmse'],
                         rate < STEADY_RATE_PA_S, wall_s=time.perf_counter() - t0,
-                        failures=failures, snapped=snapped, multiple=multiple)
+                        failures=failures, snapped=snapped, multiple=multiple,
+                        input_ns=input_ns)
 
 
 def summarize(r: ReplayResult, log: LogData) -> dict:

@@ -1,0 +1,186 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The one input path of the node and the replay, without ROS.
+
+Parameter values (the node's parameters, or its YAML file read by :func:`load_params`)
+become an :class:`InputConfig`: the estimator :class:`~softarm_ros.estimator_core.Settings`,
+the configured loads, and the rules that turn messages into model inputs (pressure scale,
+gauge offset, wrench frames).  :class:`InputStage` applies those rules to a message and
+hands the result to an :class:`~softarm_ros.estimator_core.EstimatorCore`.  The node calls
+it from its callbacks with the ROS clock; the replay calls it for every logged message with
+the log time.  So a log replays exactly as the node would have run on it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping, Optional
+
+import numpy as np
+
+import softarm_model as sm
+from softarm_model.yamlio import load_yaml
+
+from . import conversions as cv
+from .estimator_core import EstimatorCore, Settings
+from .parameters import BY_NAME, SPECS, check
+
+__all__ = ['defaults', 'coerce', 'load_params', 'InputConfig', 'InputStage']
+
+NODE_NAME = 'softarm_estimator'
+
+
+def defaults() -> dict:
+    """Every parameter at its default value."""
+    return {s.name: s.default for s in SPECS}
+
+
+def coerce(name: str, value):
+    """An int given for a float parameter is that float (``-p max_rate_hz:=100``)."""
+    spec = BY_NAME.get(name)
+    if (spec is not None and isinstance(spec.default, float) and isinstance(value, int)
+            and not isinstance(value, bool)):
+        return float(value)
+    return value
+
+
+def load_params(path, node: str = NODE_NAME) -> dict:
+    """The node's parameter values from a ROS 2 parameter file (defaults for the rest).
+
+    Blocks keyed ``/**``, ``<node>``, ``/**/<node>`` or ``/<namespace>/<node>`` apply, in
+    file order, as ``--params-file`` applies them.  Unknown names and bad values raise
+    :class:`softarm_model.ConfigError` naming the file and the key.
+    """
+    path = Path(path)
+    data = load_yaml(path, what='parameter file')
+    if not isinstance(data, Mapping):
+        raise sm.ConfigError(f'expected a mapping of node names to {{ros__parameters: ...}}, '
+                             f'got {type(data).__name__}', source=str(path))
+    values, used = defaults(), False
+    for key, block in data.items():
+        name = str(key).rstrip('/').rsplit('/', 1)[-1]
+        if name not in ('**', node):
+            continue
+        if not isinstance(block, Mapping) or not isinstance(block.get('ros__parameters'),
+                                                             Mapping):
+            raise sm.ConfigError('expected {ros__parameters: {name: value, ...}}',
+                                 source=str(path), key=str(key))
+        used = True
+        for k, v in block['ros__parameters'].items():
+            if k not in BY_NAME:
+                raise sm.ConfigError(f'unknown parameter {k!r}; allowed: {sorted(BY_NAME)}',
+                                     source=str(path), key=f'{key}.ros__parameters.{k}')
+            v = coerce(k, v)
+            why = check(k, v)
+            if why is None and type(v) is not type(BY_NAME[k].default):
+                why = (f'{k}={v!r}: expects a {type(BY_NAME[k].default).__name__} '
+                       f'({BY_NAME[k].description})')
+            if why:
+                raise sm.ConfigError(why, source=str(path), key=f'{key}.ros__parameters.{k}')
+            values[k] = v
+    if not used:
+        raise sm.ConfigError(f'no block for node {node!r}: expected a key /**, {node} or '
+                             f'/<namespace>/{node}; found {list(data)}', source=str(path))
+    return values
+
+
+def _settings(v: Mapping, check_branch: bool) -> Settings:
+    return Settings(steps=int(v['steps']), tolerance=float(v['tolerance']),
+                    pressure_resolution_pa=float(v['pressure_resolution']),
+                    pressure_tolerance_pa=float(v['pressure_tolerance']),
+                    load_timeout_s=float(v['load_timeout']),
+                    channel_timeout_s=float(v['channel_timeout']),
+                    stale_timeout_s=float(v['stale_timeout']),
+                    fault_hold_s=float(v['fault_hold']), check_branch=check_branch)
+
+
+def _scene(v: Mapping) -> sm.Loads:
+    g = [float(x) for x in v['gravity']]
+    cables = ((sm.Cable(float(v['cable_tension']), v['cable_anchor']),)
+              if v['cable_tension'] > 0 else ())
+    fric = (sm.Friction(float(v['friction_mu']), v['friction_direction'])
+            if v['friction_mu'] > 0 else None)
+    return sm.Loads(gravity=g if any(g) else None, cables=cables, friction=fric)
+
+
+@dataclass(frozen=True)
+class InputConfig:
+    """How inputs become model inputs: settings, configured loads, conversion rules.
+
+    ``scale`` multiplies readings to Pa and ``offset_pa`` is then subtracted (the ambient
+    pressure included for absolute sensors); a wrench in ``tip_frame`` is a follower load,
+    one in ``base_frame`` (or with an empty frame_id) a fixed-direction load, any other
+    frame is rejected.
+    """
+
+    settings: Settings = field(default_factory=Settings)
+    scene: sm.Loads = field(default_factory=sm.Loads)
+    scale: float = 1.0
+    offset_pa: float = 0.0
+    base_frame: str = 'softarm_base'
+    tip_frame: str = 'softarm_tip'
+    values: Mapping = field(default_factory=defaults, compare=False, repr=False)
+
+    @classmethod
+    def from_values(cls, values: Mapping, *, scene: Optional[sm.Loads] = None,
+                    check_branch: bool = False) -> 'InputConfig':
+        """From parameter values (missing ones at their defaults); ``scene`` replaces the
+        parameters' loads (gravity, cable, friction) when given."""
+        v = defaults()
+        v.update({k: coerce(k, x) for k, x in values.items()})
+        bad = [why for k, x in v.items() if (why := check(k, x))]
+        if bad:
+            raise sm.ConfigError('; '.join(bad), source='parameters')
+        return cls(settings=_settings(v, check_branch),
+                   scene=_scene(v) if scene is None else scene,
+                   scale=float(v['pressure_scale']),
+                   offset_pa=cv.gauge_offset(v['pressure_reference'],
+                                             v['ambient_pressure'], v['pressure_offset']),
+                   base_frame=v['base_frame'], tip_frame=v['tip_frame'], values=v)
+
+    @classmethod
+    def from_file(cls, path, *, scene: Optional[sm.Loads] = None,
+                  check_branch: bool = False) -> 'InputConfig':
+        """From the node's parameter file (:func:`load_params`)."""
+        return cls.from_values(load_params(path), scene=scene, check_branch=check_branch)
+
+
+class InputStage:
+    """Messages -> :class:`EstimatorCore` by the rules of an :class:`InputConfig`.
+
+    Each method returns why the input was not used, or None.
+    """
+
+    def __init__(self, core: EstimatorCore, config: InputConfig):
+        self.core, self.config = core, config
+
+    def channel(self, index: int, msg, now_ns: int) -> Optional[str]:
+        """sensor_msgs/FluidPressure of channel ``index`` (stamp 0: the receive time)."""
+        c = self.config
+        p = cv.pressure_of(msg, c.offset_pa, c.scale)
+        return self.core.submit_channel(index, p, cv.input_stamp(msg.header.stamp, now_ns),
+                                        now_ns)
+
+    def array(self, msg, now_ns: int) -> Optional[str]:
+        """Float{32,64}MultiArray of every channel; it has no header: stamped ``now_ns``."""
+        c = self.config
+        return self.core.submit_pressures(cv.pressures_of_array(msg, c.scale, c.offset_pa),
+                                          now_ns, now_ns)
+
+    def wrench(self, msg, now_ns: int) -> Optional[str]:
+        """geometry_msgs/WrenchStamped in the base or the tip frame."""
+        c = self.config
+        frame = msg.header.frame_id
+        if frame not in (c.base_frame, c.tip_frame, ''):
+            return self.core.report_bad(f'unknown wrench frame {frame!r}; use '
+                                        f'{c.base_frame!r} or {c.tip_frame!r}')
+        force, torque = cv.wrench_of(msg)
+        return self.core.submit_wrench(force, torque, frame == c.tip_frame, now_ns)
+
+
+def finite_reading(msg) -> bool:
+    """True when a pressure message (FluidPressure or MultiArray) holds finite numbers."""
+    if hasattr(msg, 'fluid_pressure'):
+        return math.isfinite(msg.fluid_pressure)
+    return bool(np.isfinite(np.asarray(msg.data, float)).all())

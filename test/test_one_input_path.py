@@ -1,0 +1,173 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""One input path (issue 11): the replay reads messages through the node's own input stage
+and parameter file, and a log replayed offline gives the states the node computed live."""
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+from rosbags.highlevel import AnyReader
+
+import softarm_model as sm
+from softarm_ros import bagio
+from softarm_ros.inputs import InputConfig, defaults, load_params
+from softarm_ros.replay import read_log, replay
+from softarm_ros.synthetic import Perturbations, Protocol, generate
+
+from conftest import ROOT, ros_env
+
+ARM = sm.load_arm('planar_30mm')
+CABLE = sm.Cable(0.67, (-0.3, 0.0, 0.235))
+SHORT = Protocol(('right',), (80e3,), trials=1, ramp_s=1.0, hold_s=0.3, rest_s=0.2)
+NOISY = Perturbations(lag_inflate_s=0, lag_deflate_s=0, channel_gain_sigma=0,
+                      actuator_jitter_m=0)
+
+
+@pytest.fixture(scope='module')
+def log(tmp_path_factory):
+    out = tmp_path_factory.mktemp('logs') / 'clean'
+    generate(ARM, sm.Loads(cables=(CABLE,)), SHORT, out, perturbations=NOISY,
+             tip_wrench=((0.0, 0.0, -0.05), (0.0, 0.0, 0.0)))
+    return out
+
+
+def _params(tmp_path, **values):
+    path = tmp_path / 'params.yaml'
+    path.write_text(yaml.safe_dump({'/**': {'ros__parameters': values}}))
+    return path
+
+
+def _rewrite(src, dst, edit):
+    """Copy ``src`` to ``dst`` with ``edit(topic, msg, k) -> msg or None`` (None: drop)."""
+    counts = {}
+    with AnyReader([src], default_typestore=bagio.TYPESTORE) as rd, bagio.BagWriter(dst) as w:
+        for conn, t, raw in rd.messages():
+            k = counts[conn.topic] = counts.get(conn.topic, -1) + 1
+            msg = edit(conn.topic, rd.deserialize(raw, conn.msgtype), k)
+            if msg is not None:
+                w.write(conn.topic, t, msg)
+    return dst
+
+
+# ----------------------------------------------------------------- the parameter file
+
+def test_the_shipped_parameter_file_holds_the_defaults():
+    assert load_params(ROOT / 'config' / 'softarm_estimator.yaml') == defaults()
+
+
+def test_parameter_file_errors_name_the_file_and_key(tmp_path):
+    with pytest.raises(sm.ConfigError, match=r"params.yaml.*ros__parameters.stepz.*allowed"):
+        load_params(_params(tmp_path, stepz=3))
+    with pytest.raises(sm.ConfigError, match=r"params.yaml.*pressure_reference.*allowed"):
+        load_params(_params(tmp_path, pressure_reference='relative'))
+    with pytest.raises(sm.ConfigError, match=r"params.yaml.*steps.*expects a int"):
+        load_params(_params(tmp_path, steps=2.5))
+    other = tmp_path / 'other.yaml'
+    other.write_text('some_node: {ros__parameters: {steps: 3}}\n')
+    with pytest.raises(sm.ConfigError, match=r'other.yaml.*no block for node'):
+        load_params(other)
+
+
+def test_blocks_apply_in_file_order_as_params_file_does(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**: {ros__parameters: {steps: 12, channel_timeout: 0.5}}\n'
+                    '/arm1/softarm_estimator: {ros__parameters: {steps: 30}}\n'
+                    'other_node: {ros__parameters: {steps: 99}}\n')
+    v = load_params(path)
+    assert v['steps'] == 30 and v['channel_timeout'] == 0.5 and v['max_rate_hz'] == 500.0
+
+
+# ----------------------------------------------------------------- the node's rules in the replay
+
+def test_scale_and_absolute_reference_apply_in_the_replay(log, tmp_path):
+    """The same log recorded as absolute kPa replays to the same gauge pressures [Pa]
+    (rounding of the float arithmetic only: < 1e-9 relative)."""
+    def to_abs_kpa(topic, msg, k):
+        if topic.startswith('/pressure/'):
+            msg.fluid_pressure = (msg.fluid_pressure + 101325.0) / 1e3
+        return msg
+    kpa = _rewrite(log, tmp_path / 'kpa', to_abs_kpa)
+    cfg = InputConfig.from_file(_params(tmp_path, pressure_scale=1000.0,
+                                        pressure_reference='absolute'))
+    a = read_log(log, ARM)
+    b = read_log(kpa, ARM, inputs=cfg)
+    pa, pb = (np.array([s.pressures for s in x.samples]) for x in (a, b))
+    assert pa.shape == pb.shape and pa.shape[0] > 50
+    np.testing.assert_allclose(pb, pa, rtol=0, atol=1e-9 * 101325.0)
+    # Read as gauge Pa, the same kPa log is ~100 Pa: nothing near the recorded 80 kPa.
+    assert max(s.pressures.max() for s in read_log(kpa, ARM).samples) < 300.0
+
+
+def test_loads_come_from_the_parameter_file(log, tmp_path):
+    cfg = InputConfig.from_file(_params(tmp_path, cable_tension=0.67,
+                                        cable_anchor=[-0.3, 0.0, 0.235]))
+    s = read_log(log, ARM, inputs=cfg).samples[-1]
+    assert s.loads.cables == (CABLE,)
+    np.testing.assert_allclose(s.loads.tip_force, (0.0, 0.0, -0.05))    # + the logged wrench
+
+
+def test_a_wrench_in_an_unknown_frame_is_rejected_not_taken_as_base(log, tmp_path):
+    def camera_frame(topic, msg, k):
+        if topic == '/tip_wrench':
+            msg.header.frame_id = 'camera'
+        return msg
+    data = read_log(_rewrite(log, tmp_path / 'cam', camera_frame), ARM)
+    assert data.bad_wrenches > 10
+    assert all(s.loads.tip_force == (0.0, 0.0, 0.0) for s in data.samples)
+
+
+def test_a_silent_channel_in_a_log_is_a_fault_as_on_the_node(log, tmp_path):
+    """'left' stops for 0.5 s (> channel_timeout 0.1 s): no sample pairs with the frames of
+    that gap; the default timeout comes from the parameters."""
+    def gap(topic, msg, k):
+        return None if topic == '/pressure/left' and 100 <= k < 150 else msg
+    full, cut = read_log(log, ARM), read_log(_rewrite(log, tmp_path / 'gap', gap), ARM)
+    assert full.channel_faults == 0 and cut.channel_faults >= 1
+    # ~0.4 s of 50 Hz frames (0.1 s of the gap is within the timeout) become unaligned.
+    assert 15 <= len(full.samples) - len(cut.samples) <= 26
+    longer = read_log(_rewrite(log, tmp_path / 'gap2', gap), ARM,
+                      inputs=InputConfig.from_values({'channel_timeout': 1.0}))
+    assert longer.channel_faults == 0
+
+
+# ----------------------------------------------------------------- node vs replay
+
+def test_the_node_live_and_the_replay_offline_give_the_same_states(log, tmp_path):
+    """The log is played into a real node (softarm-play, recorded timing and stamps) and
+    replayed offline with the node's parameter file.  Every estimate the node published
+    matches the replay's state for the sample of the same input stamp.  Both solve to the
+    residual tolerance 1e-8 N from different warm starts; the tip compliance of this arm is
+    below 1 m/N, so the two differ by < 1e-8 m; the bound is 1e-7 m."""
+    from geometry_msgs.msg import PointStamped
+    from rosgraph import graph
+    params = _params(tmp_path, cable_tension=0.67, cable_anchor=[-0.3, 0.0, 0.235],
+                     pressure_resolution=0.0)
+    domain = 71
+    with graph(domain, {}, ros_args=('--params-file', str(params))) as (node, client):
+        client.listen(PointStamped, 'tip')
+        assert client.wait_for(lambda: client.node.count_publishers('tip') > 0, 60)
+        player = subprocess.Popen([sys.executable, '-m', 'softarm_ros.player', str(log)],
+                                  cwd=ROOT, env=ros_env(domain), text=True,
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        end = time.monotonic() + 60
+        while player.poll() is None and time.monotonic() < end:
+            client.spin(0.1)
+        client.spin(1.0)
+        out = player.communicate(timeout=5)[0]
+        assert player.returncode == 0, out
+    live = {m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec:
+            (m.point.x, m.point.y, m.point.z) for m in client.got['tip']}
+    data = read_log(log, ARM, inputs=InputConfig.from_file(params))
+    res = replay(data, ARM)
+    offline = {int(ns): tip for ns, tip in zip(res.input_ns, res.model[:, -1])}
+    common = sorted(set(live) & set(offline))
+    assert len(common) >= 0.8 * len(offline) and len(offline) > 50, (len(common), len(live))
+    diff = max(np.linalg.norm(np.subtract(live[k], offline[k])) for k in common)
+    worst = max(common, key=lambda k: np.linalg.norm(np.subtract(live[k], offline[k])))
+    assert diff < 1e-7, (diff, common.index(worst), len(common))
+    # And the loads mattered: without the cable the tips differ by centimetres.
+    bare = replay(read_log(log, ARM), ARM)
+    assert np.nanmax(np.linalg.norm(bare.model[:, -1] - res.model[:, -1], axis=1)) > 0.01
