@@ -110,6 +110,18 @@ class BagWriter:
             point=g['geometry_msgs/msg/Point'](x=float(xyz[0]), y=float(xyz[1]),
                                                z=float(xyz[2]))))
 
+    def tf(self, topic, stamp_ns, frames):
+        """tf2_msgs/TFMessage of ``frames``: (parent, child, pose row x y z qx qy qz qw)."""
+        g = _T
+        v, q = g['geometry_msgs/msg/Vector3'], g['geometry_msgs/msg/Quaternion']
+        self.write(topic, stamp_ns, g['tf2_msgs/msg/TFMessage'](transforms=[
+            g['geometry_msgs/msg/TransformStamped'](
+                header=_header(stamp_ns, parent), child_frame_id=child,
+                transform=g['geometry_msgs/msg/Transform'](
+                    translation=v(x=float(r[0]), y=float(r[1]), z=float(r[2])),
+                    rotation=q(x=float(r[3]), y=float(r[4]), z=float(r[5]), w=float(r[6]))))
+            for parent, child, r in frames]))
+
 
 def open_reader(path: Path) -> AnyReader:
     """An (unopened) AnyReader for a rosbag2 directory or a bare .mcap file."""

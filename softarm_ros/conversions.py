@@ -154,13 +154,15 @@ def fill_markers(msg, state: sm.ArmState, arm: sm.Arm, frame_id: str, stamp_ns: 
     return msg
 
 
-def plate_frames(state: sm.ArmState, prefix: str) -> list:
+def plate_frames(state, prefix: str) -> list:
     """(child frame, pose row x y z qx qy qz qw) of every plate and the tip, in the base
-    frame: ``<prefix>/plate_<k>`` (base plate 0) and ``<prefix>/tip`` (the tip plate)."""
+    frame: ``<prefix>/plate_<k>`` (base plate 0) and ``<prefix>/tip`` (the tip plate).
+    ``state`` is an :class:`~softarm_model.ArmState` or its ``plate_poses`` (n, 7)."""
+    poses = np.asarray(getattr(state, 'plate_poses', state))
     pre = prefix.strip('/')
     name = (lambda f: f'{pre}/{f}') if pre else (lambda f: f)
-    rows = [(name(f'plate_{k}'), row) for k, row in enumerate(state.plate_poses)]
-    return rows + [(name('tip'), state.plate_poses[-1])]
+    rows = [(name(f'plate_{k}'), row) for k, row in enumerate(poses)]
+    return rows + [(name('tip'), poses[-1])]
 
 
 def fill_transforms(state: sm.ArmState, parent: str, prefix: str, stamp_ns: int,

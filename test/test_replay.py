@@ -174,10 +174,43 @@ def test_cli_writes_every_report(tmp_path):
     assert meta['synthetic'] is True and meta == {**bagio.custom_metadata(path),
                                                   'replay': meta['replay']}
     assert meta['replay']['arm'] == 'planar_30mm' and 'Cable' in meta['replay']['scene_loads']
+    _check_tf(out / 'replay_mcap', ARM.n_plates)
     bad = subprocess.run([sys.executable, '-m', 'softarm_ros.replay.cli', str(tmp_path /
                           'nope'), '--arm', 'planar_30mm', '--quiet'], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and 'no such log' in bad.stderr
+
+
+def _check_tf(path, n_plates):
+    """/tf of the output MCAP: mocap -> softarm_base (the logged base plate), then the
+    node's plate and tip frames.  Composing mocap -> base -> softarm/tip gives the
+    /softarm/tip point written beside it (float rounding: < 1e-12 m)."""
+    from rosbags.highlevel import AnyReader
+    from scipy.spatial.transform import Rotation
+    tfs, tips, base_meas = {}, {}, {}
+    with AnyReader([path], default_typestore=bagio.TYPESTORE) as rd:
+        for conn, t, raw in rd.messages():
+            if conn.topic == '/tf':
+                tfs[t] = rd.deserialize(raw, conn.msgtype).transforms
+            elif conn.topic == '/softarm/tip':
+                p = rd.deserialize(raw, conn.msgtype).point
+                tips[t] = np.array([p.x, p.y, p.z])
+            elif conn.topic == '/mocap/plate_0/pose':
+                p = rd.deserialize(raw, conn.msgtype).pose.position
+                base_meas[t] = np.array([p.x, p.y, p.z])
+    assert len(tfs) == len(tips) > 50
+    names = [f'softarm/plate_{k}' for k in range(n_plates)] + ['softarm/tip']
+    for t, frames in tfs.items():
+        assert [(f.header.frame_id, f.child_frame_id) for f in frames] == [
+            ('mocap', 'softarm_base')] + [('softarm_base', c) for c in names]
+        (base, tip) = (frames[0].transform, frames[-1].transform)
+        rot = Rotation.from_quat([base.rotation.x, base.rotation.y, base.rotation.z,
+                                  base.rotation.w])
+        p = rot.apply([tip.translation.x, tip.translation.y, tip.translation.z]) + [
+            base.translation.x, base.translation.y, base.translation.z]
+        np.testing.assert_allclose(p, tips[t], rtol=0, atol=1e-12)
+        np.testing.assert_allclose([base.translation.x, base.translation.y,
+                                    base.translation.z], base_meas[t], rtol=0, atol=1e-12)
 
 
 @pytest.mark.ros

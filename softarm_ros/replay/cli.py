@@ -122,7 +122,9 @@ def _run(args) -> int:
                           meta=dict(arm=arm.name, arm_file=str(args.arm),
                                     scene=str(args.scene) if args.scene else None,
                                     params=str(args.params) if args.params else None,
-                                    scene_loads=repr(scene)))
+                                    scene_loads=repr(scene)),
+                          base_frame=inputs.base_frame,
+                          prefix=inputs.values['tf_prefix'] or 'softarm')
     print(f'wrote {out}/summary.json, samples.csv' + ('' if args.no_plots else ', *.png')
           + ('' if args.no_mcap else ', replay_mcap/'))
     return 0 if summary['samples'] > summary['failures'] else 1
