@@ -171,3 +171,28 @@ def test_the_node_live_and_the_replay_offline_give_the_same_states(log, tmp_path
     # And the loads mattered: without the cable the tips differ by centimetres.
     bare = replay(read_log(log, ARM), ARM)
     assert np.nanmax(np.linalg.norm(bare.model[:, -1] - res.model[:, -1], axis=1)) > 0.01
+
+
+def test_replay_cli_takes_the_node_parameter_file(log, tmp_path):
+    """--params alone names the arm and the loads; --scene replaces the loads; a replay
+    without --arm or --params is a one-line error."""
+    import json
+    params = _params(tmp_path, arm_config='planar_30mm', cable_tension=0.67,
+                     cable_anchor=[-0.3, 0.0, 0.235])
+    flags = ['--quiet', '--no-plots', '--no-mcap', '--no-branch-check']
+
+    def run(*args):
+        return subprocess.run([sys.executable, '-m', 'softarm_ros.replay.cli', str(log),
+                               *map(str, args), *flags], cwd=ROOT, capture_output=True,
+                              text=True, timeout=300)
+    res = run('--params', params, '--out', tmp_path / 'a')
+    assert res.returncode == 0, res.stderr
+    a = json.loads((tmp_path / 'a' / 'summary.json').read_text())
+    assert a['arm'] == 'planar_30mm' and a['tip_error_mm'] < 1.0      # noise only
+    scene = tmp_path / 'none.yaml'
+    scene.write_text('gravity: [0, 0, 0]\n')
+    res = run('--params', params, '--scene', scene, '--out', tmp_path / 'b')
+    b = json.loads((tmp_path / 'b' / 'summary.json').read_text())
+    assert b['tip_error_mm'] > 10 * a['tip_error_mm']                   # the cable is gone
+    res = run('--out', tmp_path / 'c')
+    assert res.returncode == 2 and 'give --arm ARM, or --params' in res.stderr

@@ -132,7 +132,8 @@ def test_the_bundled_logs_replay(tmp_path, name, arm, scene, tip_mm):
     res = subprocess.run([sys.executable, '-m', 'softarm_ros.replay.cli',
                           str(ROOT / 'bags' / name), '--arm', arm, '--scene',
                           str(ROOT / 'bags' / scene), '--out', str(out), '--quiet',
-                          '--no-plots', '--no-mcap', '--no-branch-check'], cwd=ROOT,
+                          '--no-plots', '--no-mcap', '--no-branch-check', '--min-bend-mm', '5'],
+                         cwd=ROOT,
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     import json
@@ -140,8 +141,15 @@ def test_the_bundled_logs_replay(tmp_path, name, arm, scene, tip_mm):
     assert s['samples'] == 1800 and s['failures'] == 0 and s['synthetic'] is True
     assert tip_mm[0] < s['tip_error_mm'] < tip_mm[1]
     if arm == 'spatial_40mm':
-        assert 0.5 < s['direction_rmse_deg'] < 10.0
-        assert 0.9 < s['bend_plane_r2_min'] <= 1.0
+        assert 0.5 < s['direction_rmse_deg'] < 10.0 and s['direction_min_bend_mm'] == 5
+        assert 0.9 < s['bend_plane_r2_orthogonal_min'] <= 1.0
+        # The plane is 19-54 deg off x: the regression R^2 is close to the orthogonal one,
+        # lowest (0.81) for the least bent samples, where 0.3 mm mocap noise is largest.
+        assert 0.99 < s['bend_plane_r2_regression_median'] <= 1.0
+        assert 0.5 < s['bend_plane_r2_regression_min'] <= 1.0
+    rows = {g['pressure_kpa']: g for g in s['paper_table']['rows'] if g['load_n'] > 0.1}
+    assert sorted(rows) == [0.0, 40.0, 80.0] and all(g['trials'] == 3 for g in
+                                                       (rows[40.0], rows[80.0]))
 
 
 def test_synth_log_cli_writes_a_log_the_replay_reads(tmp_path):

@@ -14,6 +14,7 @@ import softarm_model as sm
 from softarm_ros import bagio
 from softarm_ros.inputs import InputConfig
 from softarm_ros.replay import LogError, TopicMap, read_log, replay, summarize
+from softarm_ros.replay.tables import paper_table
 from softarm_ros.synthetic import Perturbations, Protocol, generate
 
 from conftest import ROOT, ros_env
@@ -60,6 +61,47 @@ def test_inflation_lag_shows_as_hysteresis(tmp_path):
     top = [g for g in s['groups'] if g['pressure_kpa'] == 90.0]
     assert min(g['tip_error_mm'] for g in mid) > 2 * top[0]['steady_tip_error_mm']
     assert s['tip_error_mm'] > 1.0
+
+
+def test_paper_table_averages_inflation_and_deflation_as_the_paper_does(tmp_path):
+    """Tables 1-3 as defined: the model at each level against the trial-averaged shape.
+    With lag only (no noise), inflation and deflation sit on either side of the model at
+    40 kPa; their average is far closer than the per-sample mean (the issue: about half).
+    On a log with nothing injected the table is ~0: the band of +-2.5 kPa around a level
+    only adds the second-order error of averaging shapes over it (measured 0.002-0.05 mm,
+    largest at 0 kPa where the law's slope changes fastest; bound 0.1 mm)."""
+    slow = Protocol(('right',), (90e3,), trials=2, ramp_s=3.0, hold_s=1.0, rest_s=0.5)
+    lag = tmp_path / 'lag'
+    generate(ARM, SCENE, slow, lag, perturbations=Perturbations(0, 0, 0, 0.3, 0.8, 0, 0))
+    log, res, s = _run(lag)
+    table = paper_table(res, log, ARM)
+    row = {g['pressure_kpa']: g for g in table['rows']}
+    assert sorted(row) == [0.0, 40.0, 80.0] and row[40.0]['trials'] == 2
+    mid = [g for g in s['groups'] if g['pressure_kpa'] == 40.0][0]
+    assert row[40.0]['tip_error_mm'] < 0.5 * mid['tip_error_mm']
+    assert table['loads'][0]['tip_error_mm'] == pytest.approx(
+        np.mean([row[k]['tip_error_mm'] for k in (0.0, 40.0, 80.0)]))
+    clean_log, clean_res, _s = _run(_log(tmp_path, 'clean'))
+    clean = paper_table(clean_res, clean_log, ARM)
+    assert len(clean['rows']) == 3
+    assert max(g['tip_error_mm'] for g in clean['rows']) < 0.1
+
+
+def test_regression_and_orthogonal_r2_of_the_bend_plane():
+    """Points on y = 0.5 x plus a known perpendicular offset pattern: the orthogonal R^2 is
+    1 - SS_perp/SS_total and the regression R^2 the squared correlation, both by hand."""
+    from softarm_ros.replay import metrics
+    t = np.linspace(0, 0.1, 7)
+    e = 1e-3 * np.array([1, -1, 1, -1, 1, -1, 0])
+    d, n = np.array([2, 1]) / np.sqrt(5), np.array([-1, 2]) / np.sqrt(5)
+    pts = t[:, None] * d + e[:, None] * n
+    direction, r2, rmse = metrics.bend_plane_fit(pts)
+    assert direction == pytest.approx(np.arctan2(1, 2), abs=1e-2)
+    q = pts - pts.mean(axis=0)
+    assert r2 == pytest.approx(1 - np.sum((q @ n) ** 2) / np.sum(q ** 2), rel=1e-3)
+    assert metrics.regression_r2(pts) == pytest.approx(np.corrcoef(pts.T)[0, 1] ** 2)
+    along_y = np.c_[e, t]              # a plane along y: regression R^2 collapses
+    assert metrics.bend_plane_fit(along_y)[1] > 0.99 > 0.5 > metrics.regression_r2(along_y)
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])

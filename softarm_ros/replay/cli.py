@@ -16,6 +16,7 @@ from ..inputs import InputConfig, defaults, load_params
 from . import report
 from .logread import LogError, TopicMap, read_log
 from .run import replay, summarize
+from .tables import LEVELS_KPA, paper_table
 
 
 def _positive_time(text: str) -> float:
@@ -25,6 +26,27 @@ def _positive_time(text: str) -> float:
         v = math.nan
     if not (math.isfinite(v) and v > 0):
         raise argparse.ArgumentTypeError(f'must be a finite time > 0 s, got {text!r}')
+    return v
+
+
+def _pressure_list(text: str) -> tuple:
+    try:
+        v = tuple(float(x) for x in text.split(','))
+    except ValueError:
+        v = ()
+    if not v or not all(math.isfinite(x) and 0 <= x <= 1e4 for x in v):
+        raise argparse.ArgumentTypeError(f'must be comma-separated pressures in kPa, e.g. '
+                                         f'0,40,80; got {text!r}')
+    return v
+
+
+def _nonnegative(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f'must be a finite number >= 0, got {text!r}')
     return v
 
 
@@ -56,6 +78,11 @@ def main(argv=None) -> int:
     ap.add_argument('--steps', type=_steps, default=None,
                     help='RK4 steps per segment (default: the parameter file, else '
                          f'{sm.DEFAULT_STEPS})')
+    ap.add_argument('--levels-kpa', type=_pressure_list, default=LEVELS_KPA,
+                    help="held levels of the paper's Tables 1-3, e.g. 0,40,80 (default)")
+    ap.add_argument('--min-bend-mm', type=_nonnegative, default=0.0,
+                    help='bend direction only where both tips are this far off the base axis '
+                         '(default 0: every sample)')
     ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--no-mcap', action='store_true')
     ap.add_argument('--quiet', action='store_true', help='no progress bar')
@@ -109,7 +136,10 @@ def _run(args) -> int:
     res = replay(log, arm, inputs.settings, progress=bar.update if bar is not None else None)
     if bar is not None:
         bar.close()
-    summary = summarize(res, log)
+    summary = summarize(res, log, min_bend_m=args.min_bend_mm / 1e3)
+    summary['paper_table'] = paper_table(res, log, arm, levels_kpa=args.levels_kpa,
+                                         steps=inputs.settings.steps,
+                                         tol=inputs.settings.tolerance)
     summary.update(bag=str(args.bag), arm=arm.name, synthetic=bool(log.metadata.get(
         'synthetic')))
     print(report.table(summary))

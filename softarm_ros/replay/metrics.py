@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-__all__ = ['to_base_frame', 'distance_errors', 'bend_plane_fit', 'angle_error_deg']
+__all__ = ['to_base_frame', 'distance_errors', 'bend_plane_fit', 'regression_r2',
+           'angle_error_deg']
 
 
 def to_base_frame(plates_world: np.ndarray) -> np.ndarray:
@@ -44,6 +45,21 @@ def bend_plane_fit(points_xy: np.ndarray) -> tuple[float, float, float]:
     ss_tot = float((q ** 2).sum())
     r2 = 1.0 - float((perp ** 2).sum()) / ss_tot if ss_tot > 0 else float('nan')
     return float(np.arctan2(d[1], d[0])), r2, float(np.sqrt(np.mean(perp ** 2)))
+
+
+def regression_r2(points_xy: np.ndarray) -> float:
+    """The usual regression R^2 of y on x (ordinary least squares), 1 - SS_res / SS_y.
+
+    Beside :func:`bend_plane_fit`'s orthogonal R^2 (the paper does not say which it used):
+    the two agree for a bend plane near the x axis, and the regression R^2 falls toward 0
+    as the plane turns toward the y axis, where y barely depends on x.
+    """
+    p = np.asarray(points_xy, float)
+    x, y = p[:, 0] - p[:, 0].mean(), p[:, 1] - p[:, 1].mean()
+    sxx, syy = float(x @ x), float(y @ y)
+    if sxx == 0 or syy == 0:
+        return float('nan')
+    return float((x @ y) ** 2 / (sxx * syy))
 
 
 def angle_error_deg(a_rad, b_rad) -> np.ndarray:

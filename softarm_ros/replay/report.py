@@ -19,9 +19,28 @@ __all__ = ['table', 'write_json', 'write_csv', 'write_plots', 'write_mcap']
 
 
 def table(summary: dict) -> str:
-    """The summary grouped by load and pressure level, as the paper's Tables 1-3."""
-    lines = [f"{'load [N]':>9} {'P [kPa]':>8} {'n':>6} {'avg err [mm]':>13} "
-             f"{'tip err [mm]':>13} {'steady avg':>11} {'steady tip':>11}"]
+    """The paper's Tables 1-3 (trial-averaged shapes at held levels), the all-samples
+    statistics by load and pressure bin, then branches, bend direction and run notes."""
+    lines = []
+    paper = summary.get('paper_table')
+    if paper and paper['rows']:
+        lines.append("paper's Tables 1-3: model at each level vs the trial-averaged measured "
+                     f"shape (samples within {paper['band_kpa']:g} kPa)")
+        lines.append(f"{'load [N]':>9} {'P [kPa]':>8} {'trials':>6} {'n':>6} "
+                     f"{'avg err [mm]':>13} {'tip err [mm]':>13}")
+        for g in paper['rows']:
+            lines.append(f"{g['load_n']:9.2f} {g['pressure_kpa']:8.0f} {g['trials']:6d} "
+                         f"{g['samples']:6d} {g['mean_error_mm']:13.2f} "
+                         f"{g['tip_error_mm']:13.2f}")
+        for g in paper['loads']:
+            lines.append(f"{g['load_n']:9.2f} {'levels':>8} {'':>6} {'':>6} "
+                         f"{g['mean_error_mm']:13.2f} {g['tip_error_mm']:13.2f}   (mean over "
+                         f"{', '.join(f'{x:g}' for x in g['levels_kpa'])} kPa)")
+        if paper.get('missing_levels_kpa'):
+            lines.append(f"  no samples at {paper['missing_levels_kpa']} kPa")
+    lines.append('all samples (ramps included), by 10 kPa bin:')
+    lines.append(f"{'load [N]':>9} {'P [kPa]':>8} {'n':>6} {'avg err [mm]':>13} "
+                 f"{'tip err [mm]':>13} {'steady avg':>11} {'steady tip':>11}")
     for g in summary['groups']:
         if g['samples']:
             lines.append(f"{g['load_n']:9.2f} {g['pressure_kpa']:8.0f} {g['samples']:6d} "
@@ -40,8 +59,14 @@ def table(summary: dict) -> str:
                      f"{summary['mean_error_mm_multiple']:.2f} mm, tip "
                      f"{summary['tip_error_mm_multiple']:.2f} mm")
     if 'direction_rmse_deg' in summary:
-        lines.append(f"bend direction RMSE {summary['direction_rmse_deg']:.2f} deg; bend-plane "
-                     f"fit min R^2 {summary['bend_plane_r2_min']:.4f}, max RMSE "
+        which = (f"tips >= {summary['direction_min_bend_mm']:g} mm off the axis"
+                 if summary['direction_min_bend_mm'] else 'every sample')
+        lines.append(f"bend direction RMSE {summary['direction_rmse_deg']:.2f} deg over "
+                     f"{summary['direction_samples']} samples ({which}); bend-plane R^2 "
+                     f"median/min: orthogonal {summary['bend_plane_r2_orthogonal_median']:.4f}"
+                     f"/{summary['bend_plane_r2_orthogonal_min']:.4f}, regression "
+                     f"{summary['bend_plane_r2_regression_median']:.4f}/"
+                     f"{summary['bend_plane_r2_regression_min']:.4f}; max RMSE "
                      f"{summary['bend_plane_rmse_max_mm']:.2f} mm")
     lines.append(f"throughput {summary['samples_per_s']:.0f} samples/s, "
                  f"{summary['realtime_factor']:.1f}x real time")
@@ -66,14 +91,15 @@ def write_csv(path: Path, r: ReplayResult, channels):
                     'tip_error_m', 'tip_model_x', 'tip_model_y', 'tip_model_z',
                     'tip_meas_x', 'tip_meas_y', 'tip_meas_z', 'direction_model_rad',
                     'direction_measured_rad', 'fit_r2', 'fit_rmse_m', 'steady', 'snapped',
-                    'multiple_equilibria'])
+                    'multiple_equilibria', 'fit_r2_regression'])
         for i in range(len(r.t_s)):
             w.writerow([f'{r.t_s[i]:.4f}', *r.pressures[i], r.load_n[i], r.mean_error[i],
                         r.tip_error[i], *r.model[i, -1], *r.measured[i, -1],
                         r.direction_model[i], r.direction_measured[i], r.fit_r2[i],
                         r.fit_rmse[i], int(r.steady[i]),
                         int(r.snapped[i]) if len(r.snapped) else 0,
-                        int(r.multiple[i]) if len(r.multiple) else 0])
+                        int(r.multiple[i]) if len(r.multiple) else 0,
+                        r.fit_r2_regression[i] if len(r.fit_r2_regression) else ''])
 
 
 def write_plots(folder: Path, r: ReplayResult, spatial: bool, levels_kpa=(0, 40, 80)):

@@ -20,7 +20,6 @@ __all__ = ['ReplayResult', 'replay', 'summarize']
 
 PRESSURE_BIN_PA = 10e3        # pressure levels of the summary table
 STEADY_RATE_PA_S = 3e3        # |dP/dt| below this counts as steady state
-MIN_BEND_M = 0.005            # bend direction only where the tip left the axis by this
 
 
 @dataclass
@@ -37,7 +36,7 @@ class ReplayResult:
     tip_error: np.ndarray         # [m]
     direction_model: np.ndarray   # rad (spatial arms)
     direction_measured: np.ndarray
-    fit_r2: np.ndarray
+    fit_r2: np.ndarray            # orthogonal fit (Section 4.4)
     fit_rmse: np.ndarray
     steady: np.ndarray
     wall_s: float = 0.0
@@ -46,6 +45,7 @@ class ReplayResult:
     snapped: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))   # branch ended
     multiple: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # warm != cold
     input_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # sample stamp
+    fit_r2_regression: np.ndarray = field(default_factory=lambda: np.zeros(0))   # y on x
 
 
 def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
@@ -62,7 +62,8 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
                                        else Settings(), check_branch=True)
     core = EstimatorCore(arm, sm.Loads(), settings)
     n, n_pl = len(log.samples), arm.n_plates
-    out = {k: np.full(n, np.nan) for k in ('mean', 'tip', 'dm', 'dmeas', 'r2', 'rmse', 'load')}
+    out = {k: np.full(n, np.nan) for k in ('mean', 'tip', 'dm', 'dmeas', 'r2', 'rmse', 'load',
+                                           'r2reg')}
     model = np.full((n, n_pl, 3), np.nan)
     poses = np.full((n, n_pl, 7), np.nan)
     meas = np.full((n, n_pl, 3), np.nan)
@@ -83,11 +84,12 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
             snapped[i], multiple[i] = st.snapped, st.branch == 'multiple'
             model[i], poses[i] = st.plate_positions, st.plate_poses
             out['mean'][i], out['tip'][i], _d = metrics.distance_errors(model[i], meas[i])
-            if not arm.planar and np.hypot(*model[i, -1, :2]) > MIN_BEND_M:
-                out['dm'][i] = st.bend_direction[0]     # undefined for a near-straight arm
-        if not arm.planar and np.hypot(*meas[i, -1, :2]) > MIN_BEND_M:
+            if not arm.planar:
+                out['dm'][i] = st.bend_direction[0]
+        if not arm.planar:
             out['dmeas'][i], out['r2'][i], out['rmse'][i] = metrics.bend_plane_fit(
                 meas[i, :, :2])
+            out['r2reg'][i] = metrics.regression_r2(meas[i, :, :2])
         if progress is not None:
             progress(1)
     t = (np.array([s.stamp_ns for s in log.samples]) - log.start_ns) / 1e9 if n else np.zeros(0)
@@ -97,11 +99,18 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
                         out['dm'], out['dmeas'], out['r2'], out['rmse'],
                         rate < STEADY_RATE_PA_S, wall_s=time.perf_counter() - t0,
                         failures=failures, snapped=snapped, multiple=multiple,
-                        input_ns=input_ns)
+                        input_ns=input_ns, fit_r2_regression=out['r2reg'])
 
 
-def summarize(r: ReplayResult, log: LogData) -> dict:
-    """Tables 1-4 style summary, grouped by load and pressure level."""
+def summarize(r: ReplayResult, log: LogData, min_bend_m: float = 0.0) -> dict:
+    """Run statistics and the all-samples errors, grouped by load and 10 kPa pressure bin.
+
+    These average the per-sample error over every sample, ramps included; the paper's own
+    Tables 1-3 are :func:`~softarm_ros.replay.tables.paper_table`.  Bend direction
+    (Table 4) covers every sample, or, with ``min_bend_m`` > 0, those whose measured and
+    predicted tips are at least that far from the base axis (the direction of a nearly
+    straight arm is noise).
+    """
     level = np.round(r.pressures.max(axis=1) / PRESSURE_BIN_PA) * PRESSURE_BIN_PA \
         if len(r.t_s) else np.zeros(0)
     groups = []
@@ -134,11 +143,20 @@ def summarize(r: ReplayResult, log: LogData) -> dict:
                    mean_error_mm_multiple=_mm(r.mean_error[r.multiple]),
                    tip_error_mm_multiple=_mm(r.tip_error[r.multiple]))
     d = metrics.angle_error_deg(r.direction_model, r.direction_measured)
-    d = d[np.isfinite(d)]
-    if d.size:
-        out.update(direction_rmse_deg=float(np.sqrt(np.mean(d ** 2))),
-                   bend_plane_r2_min=float(np.nanmin(r.fit_r2)),
-                   bend_plane_rmse_max_mm=1e3 * float(np.nanmax(r.fit_rmse)))
+    use = np.isfinite(d)
+    if use.any() and min_bend_m > 0:
+        use &= (np.hypot(r.measured[:, -1, 0], r.measured[:, -1, 1]) >= min_bend_m) & (
+            np.hypot(r.model[:, -1, 0], r.model[:, -1, 1]) >= min_bend_m)
+    if use.any():
+        reg = r.fit_r2_regression[use] if len(r.fit_r2_regression) else np.full(1, np.nan)
+        out.update(direction_samples=int(use.sum()), direction_min_bend_mm=1e3 * min_bend_m,
+                   direction_rmse_deg=float(np.sqrt(np.mean(d[use] ** 2))),
+                   direction_mean_error_deg=float(np.mean(d[use])),
+                   bend_plane_r2_orthogonal_median=float(np.nanmedian(r.fit_r2[use])),
+                   bend_plane_r2_orthogonal_min=float(np.nanmin(r.fit_r2[use])),
+                   bend_plane_r2_regression_median=float(np.nanmedian(reg)),
+                   bend_plane_r2_regression_min=float(np.nanmin(reg)),
+                   bend_plane_rmse_max_mm=1e3 * float(np.nanmax(r.fit_rmse[use])))
     return out
 
 
