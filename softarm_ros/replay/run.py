@@ -54,8 +54,9 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
 
     The samples carry their pressures and loads from the node's input stage (see
     :func:`~softarm_ros.replay.logread.read_log`); ``settings`` default to the ones the log
-    was read with, branch check on.  With ``settings.check_branch`` each sample is also solved cold, so
-    samples where the model has more than one equilibrium are counted and summarized apart.
+    was read with, branch check on.  With ``settings.check_branch`` each sample is also
+    solved cold, so samples where the model has more than one equilibrium are counted and
+    summarized apart.
     """
     if settings is None:                 # as read, plus the branch check
         settings = dataclasses.replace(log.config.settings if log.config is not None
