@@ -2,7 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """softarm_estimator: live arm-shape estimation from pressures and tip loads.
 
-Callbacks only convert and queue (newest wins); a worker thread solves and publishes.
+Callbacks hand messages to the input stage (:mod:`softarm_ros.inputs`, shared with the
+replay), which queues them (newest wins); a worker thread solves, and
+:mod:`softarm_ros.outputs` publishes.
 Subscribes ``pressure/<channel>`` (sensor_msgs/FluidPressure) or ``pressures``
 (Float64/Float32MultiArray) and ``tip_wrench`` (geometry_msgs/WrenchStamped); publishes
 ``plate_poses``, ``tip``, ``backbone`` and ``markers`` (only while subscribed) and
@@ -15,28 +17,21 @@ import threading
 import time
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (Point, PointStamped, Pose, PoseArray, PoseStamped,
-                               TransformStamped, WrenchStamped)
-from nav_msgs.msg import Path
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import FluidPressure
-from std_msgs.msg import ColorRGBA, Float32MultiArray, Float64MultiArray
-from visualization_msgs.msg import Marker, MarkerArray
+from std_msgs.msg import Float32MultiArray, Float64MultiArray
 
 import softarm_model as sm
 
-from . import conversions as cv
 from .estimator_core import EstimatorCore
 from .inputs import InputConfig, InputStage, coerce
-from .parameters import SPECS, check
-
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+from .outputs import Outputs
+from .parameters import SPECS, check, descriptor
 
 
 class EstimatorNode(Node):
@@ -45,7 +40,7 @@ class EstimatorNode(Node):
     def __init__(self, **kwargs):
         super().__init__('softarm_estimator', **kwargs)
         for spec in SPECS:
-            self.declare_parameter(spec.name, spec.default, self._descriptor(spec))
+            self.declare_parameter(spec.name, spec.default, descriptor(spec))
         bad = [why for s in SPECS if (why := check(s.name, self._p(s.name)))]
         if bad:
             raise sm.ConfigError('; '.join(bad), source='parameters')
@@ -55,15 +50,7 @@ class EstimatorNode(Node):
         self.stage = InputStage(self.core, config)     # the replay's input path too
         self.frame = self._p('base_frame')
         over = QoSOverridingOptions.with_default_policies()
-        self.pub_poses = self.create_publisher(PoseArray, 'plate_poses', RELIABLE,
-                                               qos_overriding_options=over)
-        self.pub_tip = self.create_publisher(PointStamped, 'tip', RELIABLE,
-                                             qos_overriding_options=over)
-        self.pub_path = self.create_publisher(Path, 'backbone', RELIABLE)
-        self.pub_markers = self.create_publisher(MarkerArray, 'markers', RELIABLE)
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
-        self.pub_status = self.create_publisher(DiagnosticStatus, '~/status', RELIABLE)
-        self._tf = self._tf_broadcaster()
+        self.out = Outputs(self, self.arm, over, self._p('tf_prefix'))
         self.get_logger().info('preparing the solver kernels before subscribing (compiled on '
                                'a first start, then loaded from the disk cache)')
         self.get_logger().info(f'solver ready in {sm.warm_up(self.arm):.1f} s')
@@ -86,33 +73,8 @@ class EstimatorNode(Node):
 
     # ----------------------------------------------------------------- set-up helpers
 
-    def _tf_broadcaster(self):
-        """tf2_ros's broadcaster where it is importable (a lab machine), else None."""
-        try:
-            from tf2_ros import TransformBroadcaster
-        except ImportError:
-            self.get_logger().info('tf2_ros not importable: plate and tip frames are not '
-                                   'broadcast on /tf')
-            return None
-        self._tf_prefix = self._p('tf_prefix') or self.get_namespace().strip('/') or 'softarm'
-        return TransformBroadcaster(self)
-
     def _p(self, name):
         return coerce(name, self.get_parameter(name).value)   # max_rate_hz:=100 is 100.0
-
-    @staticmethod
-    def _descriptor(spec) -> ParameterDescriptor:
-        d = ParameterDescriptor(description=spec.description, read_only=spec.read_only,
-                                dynamic_typing=isinstance(spec.default, float))
-        if spec.choices:
-            d.additional_constraints = f'one of {list(spec.choices)}'
-        if spec.low is not None and isinstance(spec.default, float):
-            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
-                                                         to_value=float(spec.high))]
-        elif spec.low is not None and isinstance(spec.default, int):
-            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
-                                            step=1)]
-        return d
 
     def _values(self, **over) -> dict:
         v = {s.name: self._p(s.name) for s in SPECS}
@@ -142,16 +104,9 @@ class EstimatorNode(Node):
     def _warn(self, why):
         if why:
             self.get_logger().warn(f'input skipped: {why}', throttle_duration_sec=2.0)
-            self._status(2, f'input skipped: {why}')
+            self.out.status(2, f'input skipped: {why}')
         else:
             self._wake.set()
-
-    def _status(self, level: int, message: str):
-        """One DiagnosticStatus per cycle on ~/status: solved, or why nothing was published
-        (so "no solution" reads differently from "no input")."""
-        self.pub_status.publish(DiagnosticStatus(
-            level=bytes([level]), name=f'{self.get_fully_qualified_name()}: estimate',
-            message=message, hardware_id=self.arm.name))
 
     def _on_array(self, msg):
         self._warn(self.stage.array(msg, self._now()))
@@ -214,42 +169,22 @@ class EstimatorNode(Node):
         if out.state is None:
             self.get_logger().warn(f'no pose published: {out.problem}',
                                    throttle_duration_sec=2.0)
-            self._status(2, f'no pose published: {out.problem}')
+            self.out.status(2, f'no pose published: {out.problem}')
             return
-        st, stamp = out.state, out.sample.stamp_ns
-        self._status(0 if st.validity.in_domain else 1,
-                     f'solved ({st.method}, residual {st.residual:.2g} N'
-                     + (', reused' if out.reused else '') + ')')
+        st = out.state
+        self.out.status(0 if st.validity.in_domain else 1,
+                        f'solved ({st.method}, residual {st.residual:.2g} N'
+                        + (', reused' if out.reused else '') + ')')
         if st.snapped and not out.reused:
             self.get_logger().warn('snap: the followed branch ended at a fold; re-solved '
                                    f'(method {st.method})', throttle_duration_sec=1.0)
-        self.pub_poses.publish(cv.fill_pose_array(PoseArray(), st, self.frame, stamp, Pose))
-        self.pub_tip.publish(cv.fill_point(PointStamped(), st.tip_position, self.frame, stamp))
-        if self._tf is not None:
-            self._tf.sendTransform(cv.fill_transforms(st, self.frame, self._tf_prefix, stamp,
-                                                      TransformStamped))
-        if not self._p('publish_backbone'):
-            return
-        if self.pub_path.get_subscription_count() > 0:
-            self.core.stats.backbones += 1
-            self.pub_path.publish(cv.fill_path(Path(), st, self.frame, stamp, PoseStamped))
-        if self.pub_markers.get_subscription_count() > 0:
-            self.core.stats.markers += 1
-            self.pub_markers.publish(cv.fill_markers(MarkerArray(), st, self.arm, self.frame,
-                                                     stamp, Marker, Point, ColorRGBA))
+        drawn = self.out.estimate(st, self.frame, out.sample.stamp_ns,
+                                  self._p('publish_backbone'))
+        self.core.stats.backbones += 'backbone' in drawn
+        self.core.stats.markers += 'markers' in drawn
 
     def _publish_diagnostics(self):
-        level, message, values = self.core.summary(self._now())
-        msg = DiagnosticArray()
-        cv.fill_stamp(msg.header.stamp, self._now())
-        status = DiagnosticStatus(level=bytes([level]),
-                                  name=f'{self.get_fully_qualified_name()}: solver',
-                                  message=message,
-                                  hardware_id=f'{self.get_fully_qualified_name()} '
-                                              f'({self.arm.name})')
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        msg.status = [status]
-        self.pub_diag.publish(msg)
+        self.out.diagnostics(*self.core.summary(self._now()), self._now())
 
     def destroy_node(self):
         """Stop the solver thread, then destroy the node."""

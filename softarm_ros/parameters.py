@@ -11,7 +11,7 @@ from typing import Any, Optional
 
 import softarm_model as sm
 
-__all__ = ['ParamSpec', 'SPECS', 'check']
+__all__ = ['ParamSpec', 'SPECS', 'check', 'descriptor']
 
 
 @dataclass(frozen=True)
@@ -96,3 +96,19 @@ def check(name: str, value) -> Optional[str]:
         if name == 'friction_direction' and not any(value):
             return f'{name} must be non-zero'
     return None
+
+
+def descriptor(spec: ParamSpec):
+    """rcl_interfaces/ParameterDescriptor of a spec (imported here: ROS only when asked)."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+    d = ParameterDescriptor(description=spec.description, read_only=spec.read_only,
+                            dynamic_typing=isinstance(spec.default, float))
+    if spec.choices:
+        d.additional_constraints = f'one of {list(spec.choices)}'
+    if spec.low is not None and isinstance(spec.default, float):
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                     to_value=float(spec.high))]
+    elif spec.low is not None and isinstance(spec.default, int):
+        d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                        step=1)]
+    return d

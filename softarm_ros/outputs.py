@@ -1,0 +1,88 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The estimator's outputs: publishers, TF, the per-cycle status and /diagnostics.
+
+Messages are filled by :mod:`softarm_ros.conversions` (pure functions, tested without
+ROS); this class only owns the publishers and decides what a subscriber-less topic skips.
+"""
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import (Point, PointStamped, Pose, PoseArray, PoseStamped,
+                               TransformStamped)
+from nav_msgs.msg import Path
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+import softarm_model as sm
+
+from . import conversions as cv
+
+__all__ = ['RELIABLE', 'Outputs']
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class Outputs:
+    """Publishers of one estimator node (all names relative, so namespaces apply)."""
+
+    def __init__(self, node, arm: sm.Arm, qos_override, tf_prefix: str = ''):
+        self.node, self.arm = node, arm
+        self.poses = node.create_publisher(PoseArray, 'plate_poses', RELIABLE,
+                                           qos_overriding_options=qos_override)
+        self.tip = node.create_publisher(PointStamped, 'tip', RELIABLE,
+                                         qos_overriding_options=qos_override)
+        self.path = node.create_publisher(Path, 'backbone', RELIABLE)
+        self.markers = node.create_publisher(MarkerArray, 'markers', RELIABLE)
+        self.diag = node.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
+        self.status_pub = node.create_publisher(DiagnosticStatus, '~/status', RELIABLE)
+        self.tf_prefix = tf_prefix or node.get_namespace().strip('/') or 'softarm'
+        self.tf = self._tf_broadcaster()
+
+    def _tf_broadcaster(self):
+        """tf2_ros's broadcaster where it is importable (a lab machine), else None."""
+        try:
+            from tf2_ros import TransformBroadcaster
+        except ImportError:
+            self.node.get_logger().info('tf2_ros not importable: plate and tip frames are '
+                                        'not broadcast on /tf')
+            return None
+        return TransformBroadcaster(self.node)
+
+    def estimate(self, st: sm.ArmState, frame: str, stamp_ns: int, backbone: bool) -> set:
+        """Publish one estimate; returns which optional outputs were computed."""
+        self.poses.publish(cv.fill_pose_array(PoseArray(), st, frame, stamp_ns, Pose))
+        self.tip.publish(cv.fill_point(PointStamped(), st.tip_position, frame, stamp_ns))
+        if self.tf is not None:
+            self.tf.sendTransform(cv.fill_transforms(st, frame, self.tf_prefix, stamp_ns,
+                                                     TransformStamped))
+        drawn = set()
+        if not backbone:
+            return drawn
+        if self.path.get_subscription_count() > 0:          # skip what nobody draws
+            drawn.add('backbone')
+            self.path.publish(cv.fill_path(Path(), st, frame, stamp_ns, PoseStamped))
+        if self.markers.get_subscription_count() > 0:
+            drawn.add('markers')
+            self.markers.publish(cv.fill_markers(MarkerArray(), st, self.arm, frame,
+                                                 stamp_ns, Marker, Point, ColorRGBA))
+        return drawn
+
+    def status(self, level: int, message: str):
+        """One DiagnosticStatus per cycle on ~/status: solved, or why nothing was published
+        (so "no solution" reads differently from "no input")."""
+        self.status_pub.publish(DiagnosticStatus(
+            level=bytes([level]), name=f'{self.node.get_fully_qualified_name()}: estimate',
+            message=message, hardware_id=self.arm.name))
+
+    def diagnostics(self, level: int, message: str, values: dict, now_ns: int):
+        """/diagnostics: the solver status with every statistic as a key-value."""
+        msg = DiagnosticArray()
+        cv.fill_stamp(msg.header.stamp, now_ns)
+        fqn = self.node.get_fully_qualified_name()
+        status = DiagnosticStatus(level=bytes([level]), name=f'{fqn}: solver', message=message,
+                                  hardware_id=f'{fqn} ({self.arm.name})')
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        msg.status = [status]
+        self.diag.publish(msg)
