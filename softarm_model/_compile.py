@@ -30,6 +30,7 @@ class CompiledArm:
     law_id: int
     seg_a: np.ndarray       # group offsets per segment (n_seg + 1)
     actuator_group: np.ndarray   # group of each arm actuator (arm order)
+    group_channel: np.ndarray    # channel index of each group
     seg_st: np.ndarray      # step offsets per segment (n_seg + 1)
     h: np.ndarray           # step lengths [m]
     s: np.ndarray           # node arc lengths [m]
@@ -139,6 +140,7 @@ def _compile_arm(arm: Arm, steps: int, planar: bool) -> CompiledArm:
         out_fields=out_fields(n, n_a, n_seg),
         arm=arm, steps=steps, spatial=not planar, law_id=law.law_id,
         seg_a=np.asarray(seg_a, np.int64), actuator_group=np.asarray(agroup, np.int64),
+        group_channel=np.asarray(gch, np.int64),
         seg_st=np.asarray(seg_st, np.int64), h=h, s=s,
         plate_index=np.asarray(plate_index, np.int64), plate_mass=np.asarray(plate_mass),
         mass_beyond_a=mass_a, mass_beyond_m=mass_m, mass_beyond_b=mass_b,

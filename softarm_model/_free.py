@@ -26,8 +26,9 @@ import numpy as np
 
 from ._jit import njit
 from ._kernels import ST_LOCAL_FAIL, ST_NONFINITE, ST_OK, section_solve, unit
-
-NY = 15                 # state: p (3), e_x (3), e_y (3), e_z (3), M (3), all in the base frame
+from ._layout import NY     # state: p, e_x, e_y, e_z, M (3 each), all in the base frame
+from ._tangent import (tangent_record, tangent_residual, tangent_rhs, tangent_start,
+                       tangent_step)
 
 
 @njit
@@ -61,12 +62,17 @@ def _free_rhs(law_id, lc, lo, hi, a0, a1, ax, ay, p, w, amax, y, f0, f1, f2, g, 
 
 
 @njit
-def _rk_stage(law_id, lc, lo, hi, a0, a1, ax, ay, p, w, amax, y, k_in, c, yt, f, g, k_out):
-    """One RK4 stage: ``k_out`` at ``yt = y + c k_in`` (section guess ``g``, in place)."""
+def _rk_stage(law_id, lc, lo, hi, a0, a1, ax, ay, p, w, amax, y, k_in, c, yt, f, g, k_out,
+              T, stage):
+    """One RK4 stage: ``k_out`` at ``yt = y + c k_in`` (section guess ``g``, in place), and
+    its tangents ``T.K[stage]`` when sensitivities are asked for."""
     for i in range(NY):
         yt[i] = y[i] + c * k_in[i]
     ok, _n = _free_rhs(law_id, lc, lo, hi, a0, a1, ax, ay, p, w, amax, yt, f[0], f[1], f[2],
                        g, k_out)
+    if ok and T.nd > 0:
+        ok = tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, T.Y, c,
+                         T.K[stage - 1], T.K[stage])
     return ok
 
 
@@ -113,8 +119,10 @@ def integrate_free(u, A, O, res):
 
     ``u`` = (M_x, M_y, M_z) at the base [N m] and, for ``n_f = 3``, the tip force [N];
     ``A`` a :class:`~._layout.ShootIn`, ``O`` a :class:`~._layout.NodeOut`.  Fills the node
-    outputs and ``res``; returns (status, failed node or -1).
+    outputs and ``res``; with ``A.tg.nd > 0`` also the state tangents at every node and the
+    residual's tangents (``_tangent``).  Returns (status, failed node or -1).
     """
+    T = A.tg
     n_f, law_id, lc, lo, hi, alpha = A.n_f, A.law_id, A.lc, A.lo, A.hi, A.alpha
     seg_a, ax, ay, aw, amaxs, p, seg_st, h = (A.seg_a, A.ax, A.ay, A.aw, A.amaxs, A.p,
                                               A.seg_st, A.h)
@@ -127,6 +135,8 @@ def integrate_free(u, A, O, res):
     y = np.zeros(NY)
     y[3], y[7], y[11] = 1.0, 1.0, 1.0
     y[12], y[13], y[14] = u[0], u[1], u[2]
+    if T.nd > 0:
+        tangent_start(T)
     k1, k2, k3, k4 = np.empty(NY), np.empty(NY), np.empty(NY), np.empty(NY)
     yt = np.empty(NY)
     g = np.array([1.0, 0.0, 0.0])
@@ -144,6 +154,10 @@ def integrate_free(u, A, O, res):
             _force_at(fa, j, alpha, fv, f)
             ok, nax = _free_rhs(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, y, f[0], f[1],
                                 f[2], g, k1)
+            if ok and T.nd > 0:
+                tangent_record(T, j)
+                ok = tangent_rhs(law_id, lc, a0, a1, ax, ay, p, aw, y, f, g, T, T.Y, 0.0,
+                                 T.K[0], T.K[0])
             if not ok:
                 return ST_LOCAL_FAIL, j
             _record_free(j, y, g, nax, pos, rot, lam_o, kap_o, curv, mom, nax_o)
@@ -156,9 +170,9 @@ def integrate_free(u, A, O, res):
                 gs[i] = 2.0 * g[i] - gm[i] if have_mid else g[i]
             _force_at(fm, j, alpha, fv, f)
             if not (_rk_stage(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, y, k1,
-                              0.5 * hj, yt, f, gs, k2)
+                              0.5 * hj, yt, f, gs, k2, T, 1)
                     and _rk_stage(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, y, k2,
-                                  0.5 * hj, yt, f, gs, k3)):
+                                  0.5 * hj, yt, f, gs, k3, T, 2)):
                 return ST_LOCAL_FAIL, j
             for i in range(3):
                 gm[i] = gs[i]
@@ -166,11 +180,13 @@ def integrate_free(u, A, O, res):
             have_mid = True
             _force_at(fb, j, alpha, fv, f)
             if not _rk_stage(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, y, k3, hj, yt,
-                             f, gs, k4):
+                             f, gs, k4, T, 3):
                 return ST_LOCAL_FAIL, j
             s6 = hj / 6.0
             for i in range(NY):
                 y[i] += s6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            if T.nd > 0:
+                tangent_step(T, hj)
             _orthonormalize(y)
             g[:] = gs
         if k == n_seg - 1:
@@ -181,7 +197,11 @@ def integrate_free(u, A, O, res):
             if not ok:
                 return ST_LOCAL_FAIL, jt
             _record_free(jt, y, g, nax, pos, rot, lam_o, kap_o, curv, mom, nax_o)
+            if T.nd > 0:
+                tangent_record(T, jt)
     _residual_free(n_f, y, fv, alpha, A.qm, A.qm_loc, A.f_loc, A.cab_t, A.cab_a, res)
+    if T.nd > 0:
+        tangent_residual(n_f, y, alpha, A.qm_loc, A.f_loc, A.cab_t, A.cab_a, T)
     for i in range(len(res)):
         if not math.isfinite(res[i]):
             return ST_NONFINITE, -1

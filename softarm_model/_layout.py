@@ -15,7 +15,8 @@ from collections import namedtuple
 
 import numpy as np
 
-__all__ = ['OUT_FIELDS', 'out_fields', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut']
+__all__ = ['OUT_FIELDS', 'out_fields', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut',
+           'Tangent', 'NY', 'tangent']
 
 OUT_FIELDS = (
     ('backbone', ('n', 3)),         # base-curve points [m]
@@ -84,7 +85,28 @@ ShootIn = namedtuple('ShootIn', [
     'cab_t', 'cab_a',                       # cable tensions [N], anchors [m]
     'spatial',      # the arm has a bend plane to resolve
     'an',           # scratch: in-plane normal offsets per group
+    'tg',           # a Tangent: forward sensitivities to integrate alongside (nd = 0: none)
 ])
 
 #: Per-node outputs written by an integration.
 NodeOut = namedtuple('NodeOut', ['pos', 'rot', 'lam', 'kap', 'curv', 'mom', 'nax', 'thb'])
+
+
+NY = 15     # free-plane state: p, e_x, e_y, e_z, M (3 each, base frame)
+
+#: Forward sensitivities of the free-plane integration (variational equations).  ``nd``
+#: directions: the first ``n_u`` are the shooting unknowns; each direction sets how the
+#: group pressures (``dP``), the distal force (``dF``: constant along s, the tip force and
+#: the shape-dependent tip-force unknowns) and those unknowns themselves (``dFV``) move.
+#: Outputs: ``node`` (n, NY, nd) state tangents at every node, ``dres`` (n_res, nd) of the
+#: shooting residual.  ``Y``, ``Yt``, ``K`` and ``dfp`` are scratch.
+Tangent = namedtuple('Tangent', ['nd', 'n_u', 'dP', 'dF', 'dFV', 'Y', 'Yt', 'K', 'node',
+                                 'dres', 'dfp'])
+
+
+def tangent(nd: int, n_u: int, n_nodes: int, n_groups: int, n_res: int) -> Tangent:
+    """Zeroed :class:`Tangent` arrays (``nd = 0``: the no-sensitivity placeholder)."""
+    return Tangent(nd, n_u, np.zeros((n_groups, nd)), np.zeros((3, nd)), np.zeros((3, nd)),
+                   np.zeros((NY, nd)), np.zeros((NY, nd)), np.zeros((4, NY, nd)),
+                   np.zeros((n_nodes if nd else 0, NY, nd)), np.zeros((n_res, nd)),
+                   np.zeros(n_groups))

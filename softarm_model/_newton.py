@@ -1,7 +1,10 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""Shooting driver: Newton with a finite-difference Jacobian, Broyden updates, backtracking.
+"""Shooting driver: Newton with backtracking.
 
+The Jacobian is exact where the integration carries its variational equations
+(``A.tg.nd > 0``, the free bend plane: a fresh Jacobian with every evaluation, so plain
+Newton with a quadratic final approach), else finite differences with Broyden updates.
 ``A`` is a :class:`~._layout.ShootIn` and ``O`` a :class:`~._layout.NodeOut`; ``A.free``
 picks the integrator (free bend plane or the paper's fixed plane).
 """
@@ -60,6 +63,15 @@ def _fd_jacobian(u, r, uscale, rscale, A, O, J):
 
 
 @njit
+def _exact_jacobian(dres, uscale, rscale, J):
+    """J <- the variational Jacobian of the residual in the unknowns (scaled)."""
+    n = J.shape[0]
+    for i in range(n):
+        for j in range(n):
+            J[i, j] = dres[i, j] * rscale[i] * uscale[j]
+
+
+@njit
 def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O):
     """Drive the shooting residual to ``tol`` (scaled norm); ``u`` and ``J`` update in place.
 
@@ -74,7 +86,11 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O):
         return SH_LOCAL_FAIL if st == ST_LOCAL_FAIL else SH_NONFINITE, 0, nfev, math.inf, node
     norm = _norm(r, rscale)
     fresh = False
-    if not have_j:
+    exact = A.tg.nd >= n
+    if exact:
+        _exact_jacobian(A.tg.dres, uscale, rscale, J)
+        fresh = True
+    elif not have_j:
         ok, k = _fd_jacobian(u, r, uscale, rscale, A, O, J)
         nfev += k
         if not ok:
@@ -120,23 +136,26 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O):
                 return SH_LOCAL_FAIL, it, nfev, norm, -1
             fresh = True
             continue
-        # Broyden's good update in scaled variables.
-        sh = t * dh
-        ss = 0.0
-        for i in range(n):
-            ss += sh[i] * sh[i]
-        if ss > 0.0:
-            y = np.empty(n)
+        if exact:                         # the accepted evaluation carried its Jacobian
+            _exact_jacobian(A.tg.dres, uscale, rscale, J)
+        else:
+            # Broyden's good update in scaled variables.
+            sh = t * dh
+            ss = 0.0
             for i in range(n):
-                y[i] = (r_new[i] - r[i]) * rscale[i]
-            corr = y - J @ sh
-            for i in range(n):
-                for j in range(n):
-                    J[i, j] += corr[i] * sh[j] / ss
+                ss += sh[i] * sh[i]
+            if ss > 0.0:
+                y = np.empty(n)
+                for i in range(n):
+                    y[i] = (r_new[i] - r[i]) * rscale[i]
+                corr = y - J @ sh
+                for i in range(n):
+                    for j in range(n):
+                        J[i, j] += corr[i] * sh[j] / ss
+            fresh = False
         u[:] = u_try
         r[:] = r_new
         norm = nn
-        fresh = False
     if norm <= tol:
         return SH_CONVERGED, max_iter, nfev, norm, -1
     return SH_MAX_ITER, max_iter, nfev, norm, -1

@@ -12,7 +12,7 @@ import numpy as np
 from . import _entry as en
 from . import _newton as nw
 from ._compile import CompiledArm, CompiledLoads
-from ._layout import out_views
+from ._layout import out_views, tangent
 from .design import Arm
 
 _MAX_CONTINUATION = 200       # continuation steps
@@ -42,7 +42,7 @@ def _unloaded(ca: CompiledArm, p, out, closed_form: bool):
     st, _it, _fe, _norm, node = _entry(ca)(
         en.MODE_CLOSED_FORM if closed_form else en.MODE_CONSTANT_CURVATURE, _EMPTY, _EMPTY2,
         False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I, ca.G, *_NO_LOADS, ca.out_offsets, out[0],
-        out[1], guess)
+        out[1], guess, NO_TANGENT)
     return st, node
 
 
@@ -56,6 +56,7 @@ def _entry(ca: CompiledArm):
 
 _EMPTY = np.zeros(0)
 _EMPTY2 = np.zeros((0, 0))
+NO_TANGENT = tangent(0, 0, 0, 0, 0)      # no sensitivities: the tangent code is skipped
 
 
 def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray:
@@ -82,7 +83,7 @@ def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray
     return np.array(u, float)
 
 
-def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter):
+def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None):
     mode = en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED
     n = len(u)
     fscale = cl.__dict__.get('_fscale')
@@ -95,7 +96,8 @@ def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter):
     rscale = np.ones(n)
     rscale[:n_m] /= ca.length
     return _entry(ca)(mode, u, jac, have_j, uscale, rscale, tol, max_iter, float(alpha), p,
-                      ca.I, ca.G, cl.LI, cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2)
+                      ca.I, ca.G, cl.LI, cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2,
+                      NO_TANGENT if tg is None else tg)
 
 
 def _fixed_plane_twist(ca, cl, out, tol) -> Optional[str]:

@@ -53,6 +53,8 @@ class ArmState:
     branch (a fold) and the state was re-solved from the unloaded shape.  ``branch``:
     ``'unchecked'``, ``'unique'`` or ``'multiple'`` (``solve(..., check_branch=True)``: the
     cold path ends elsewhere, at ``alternate_tip`` [m], or at a fold when that is None).
+    ``sensitivities`` (``solve(..., sensitivities=True)``): first derivatives in the
+    pressures and the tip force, also as ``tip_jacobian`` and friends.
     Solver diagnostics: ``converged``,
     ``failure`` (None or a reason), ``residual`` (scaled, N), ``iterations``,
     ``evaluations`` (integrations of the arm), ``method`` (the path that computed it) and
@@ -90,6 +92,33 @@ class ArmState:
     snapped: bool = False
     branch: str = 'unchecked'
     alternate_tip: Optional[np.ndarray] = None
+    sensitivities: Optional[object] = field(default=None, repr=False)
+
+    def _sens(self):
+        if self.sensitivities is None:
+            raise AttributeError('no sensitivities: solve(..., sensitivities=True)')
+        return self.sensitivities
+
+    @property
+    def tip_jacobian(self) -> np.ndarray:
+        """(3, n_channels) d(tip position)/d(pressure) [m/Pa]; needs
+        ``solve(..., sensitivities=True)`` (see :class:`~softarm_model.Sensitivities`)."""
+        return self._sens().tip
+
+    @property
+    def plate_jacobian(self) -> np.ndarray:
+        """(n_plates, 3, n_channels) d(plate positions)/d(pressure) [m/Pa]."""
+        return self._sens().plates
+
+    @property
+    def tip_force_jacobian(self) -> np.ndarray:
+        """(3, 3) d(tip position)/d(tip force) [m/N] (``Loads.tip_force``)."""
+        return self._sens().tip_force
+
+    @property
+    def plate_force_jacobian(self) -> np.ndarray:
+        """(n_plates, 3, 3) d(plate positions)/d(tip force) [m/N]."""
+        return self._sens().plates_force
 
     @property
     def tip_position(self) -> np.ndarray:

@@ -81,7 +81,7 @@ def pressure_vector(arm: Arm, pressures) -> np.ndarray:
 
 
 def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane,
-             continuation=True, check_branch=False):
+             continuation=True, check_branch=False, sensitivities=False):
     """Validate the arguments of :func:`solve`; returns (pressures [Pa], loads)."""
     if not isinstance(arm, Arm):
         raise InputError(f'arm must be an Arm (see load_arm), got {type(arm).__name__}')
@@ -106,6 +106,8 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_pl
         raise InputError(f'continuation must be True or False, got {continuation!r}')
     if not isinstance(check_branch, (bool, np.bool_)):
         raise InputError(f'check_branch must be True or False, got {check_branch!r}')
+    if not isinstance(sensitivities, (bool, np.bool_)):
+        raise InputError(f'sensitivities must be True or False, got {sensitivities!r}')
     if start is not None and not isinstance(start, ArmState):
         raise InputError(f'start must be an ArmState, got {type(start).__name__}')
     return p, loads
@@ -114,7 +116,8 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_pl
 def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional[ArmState] = None,
           method: str = 'auto', steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
           max_iter: int = DEFAULT_MAX_ITER, continuation: bool = True,
-          bend_plane: Optional[str] = None, check_branch: bool = False) -> ArmState:
+          bend_plane: Optional[str] = None, check_branch: bool = False,
+          sensitivities: bool = False) -> ArmState:
     """Solve the equilibrium shape of ``arm`` at ``pressures`` [Pa] under ``loads``.
 
     ``pressures``: mapping channel -> Pa, or a sequence in ``arm.channels`` order.
@@ -124,10 +127,23 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
     ``check_branch``: after a converged warm solve, also solve cold and compare: the state's
     ``branch`` is then ``'unique'`` or ``'multiple'`` (the cold path reaches another
     equilibrium, ``alternate_tip``, or none: a fold lies on it); else ``'unchecked'``.
+    ``sensitivities``: also compute the exact first derivatives of the shape in the
+    pressures and the tip force (:mod:`~softarm_model.sensitivity`; a converged state's
+    ``tip_jacobian``, ``plate_jacobian``, ``tip_force_jacobian``, ...).
     """
     p, loads = _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane,
-                        continuation, check_branch)
-    tol = float(tol)
+                        continuation, check_branch, sensitivities)
+    state = _solve(arm, p, loads, start, method, int(steps), float(tol), max_iter,
+                   continuation, bend_plane, check_branch)
+    if sensitivities and state.converged:
+        from .sensitivity import sensitivities as _sens
+        state = dataclasses.replace(state, sensitivities=_sens(arm, state, loads,
+                                                               steps=int(steps), tol=float(tol)))
+    return state
+
+
+def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, bend_plane,
+           check_branch) -> ArmState:
     ca = compile_arm(arm, int(steps))
     plane = 'planar' if arm.planar else (bend_plane or arm.bend_plane)
     out = _buffers(ca)

@@ -1,0 +1,167 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Variational equations of the free-plane kernel: forward sensitivities alongside the shape.
+
+For every direction ``d`` of a :class:`~._layout.Tangent` the state tangent ``Y = dy/dd``
+obeys the linearization of ``_free._free_rhs``.  The section solution (lam, kx, ky) is an
+implicit function of the section loads and the pressures (Eqs. 13-15): with the section
+Jacobian ``J`` (the one the section Newton solve converged with),
+
+    J dv = (dN, -dM.e_y, dM.e_x) - dR/dp dp,    dR/dp_i = w_i dF_i/dP (1, ax_i, ay_i),
+
+and then ``p' = lam e_z`` etc. are differentiated by the product rule.  Each RK4 stage's
+tangent is taken at that stage's state and section solution, so the result is the exact
+derivative of the discrete RK4 map, except for the re-projection of the frame onto SO(3)
+(it moves the frame by O(h^5) and its derivative is taken as the identity; measured effect
+on the Jacobians below 1e-9 relative).
+"""
+import math
+
+from ._jit import njit
+from ._kernels import unit
+from ._law_kernels import law_eval
+from ._layout import NY
+
+
+@njit
+def tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, Yin, c, Kin, Kout):
+    """``Kout`` <- d(rhs)/d(direction) at the stage state ``yt`` (section solution ``g``),
+    for the stage tangent ``Yin + c Kin``.  Returns False for a singular section."""
+    nd = T.nd
+    Yt, dF, dP, dfp = T.Yt, T.dF, T.dP, T.dfp
+    for i in range(NY):
+        for d in range(nd):
+            Yt[i, d] = Yin[i, d] + c * Kin[i, d]
+    lam, kx, ky = g[0], g[1], g[2]
+    j00 = 0.0
+    j01 = 0.0
+    j02 = 0.0
+    j11 = 0.0
+    j12 = 0.0
+    j22 = 0.0
+    for i in range(a0, a1):
+        e = lam - 1.0 - ax[i] * kx - ay[i] * ky
+        _f, dfe, dfdp, _r = law_eval(law_id, lc, e, p[i])
+        wd = w[i] * dfe
+        j00 += wd
+        j01 -= wd * ax[i]
+        j02 -= wd * ay[i]
+        j11 -= wd * ax[i] * ax[i]
+        j12 -= wd * ax[i] * ay[i]
+        j22 -= wd * ay[i] * ay[i]
+        dfp[i] = w[i] * dfdp
+    # J = [[j00, j01, j02], [-j01, j11, j12], [-j02, j12, j22]]: inverse by cofactors.
+    a, b, cc = j00, j01, j02
+    dd, ee, ff = -j01, j11, j12
+    gg, hh, ii = -j02, j12, j22
+    c00, c01, c02 = ee * ii - ff * hh, -(dd * ii - ff * gg), dd * hh - ee * gg
+    det = a * c00 + b * c01 + cc * c02
+    if det == 0.0 or not math.isfinite(det):
+        return False
+    q00, q01, q02 = c00 / det, -(b * ii - cc * hh) / det, (b * ff - cc * ee) / det
+    q10, q11, q12 = c01 / det, (a * ii - cc * gg) / det, -(a * ff - cc * dd) / det
+    q20, q21, q22 = c02 / det, -(a * hh - b * gg) / det, (a * ee - b * dd) / det
+    f0, f1, f2 = f[0], f[1], f[2]
+    cx = yt[10] * f2 - yt[11] * f1
+    cy = yt[11] * f0 - yt[9] * f2
+    cz = yt[9] * f1 - yt[10] * f0
+    for d in range(nd):
+        dn = (f0 * Yt[9, d] + f1 * Yt[10, d] + f2 * Yt[11, d]
+              + dF[0, d] * yt[9] + dF[1, d] * yt[10] + dF[2, d] * yt[11])
+        dmx = 0.0
+        dmy = 0.0
+        for i in range(3):
+            dmx += Yt[12 + i, d] * yt[3 + i] + yt[12 + i] * Yt[3 + i, d]
+            dmy += Yt[12 + i, d] * yt[6 + i] + yt[12 + i] * Yt[6 + i, d]
+        b0, b1, b2 = dn, -dmy, dmx
+        for i in range(a0, a1):
+            q = dfp[i] * dP[i, d]
+            if q != 0.0:
+                b0 -= q
+                b1 -= q * ax[i]
+                b2 -= q * ay[i]
+        dl = q00 * b0 + q01 * b1 + q02 * b2
+        dkx = q10 * b0 + q11 * b1 + q12 * b2
+        dky = q20 * b0 + q21 * b1 + q22 * b2
+        for i in range(3):
+            ez, dez = yt[9 + i], Yt[9 + i, d]
+            Kout[i, d] = dl * ez + lam * dez
+            Kout[3 + i, d] = -(dkx * ez + kx * dez)
+            Kout[6 + i, d] = -(dky * ez + ky * dez)
+            Kout[9 + i, d] = (dkx * yt[3 + i] + kx * Yt[3 + i, d]
+                              + dky * yt[6 + i] + ky * Yt[6 + i, d])
+        dcx = (Yt[10, d] * f2 + yt[10] * dF[2, d]) - (Yt[11, d] * f1 + yt[11] * dF[1, d])
+        dcy = (Yt[11, d] * f0 + yt[11] * dF[0, d]) - (Yt[9, d] * f2 + yt[9] * dF[2, d])
+        dcz = (Yt[9, d] * f1 + yt[9] * dF[1, d]) - (Yt[10, d] * f0 + yt[10] * dF[0, d])
+        Kout[12, d] = -(dl * cx + lam * dcx)
+        Kout[13, d] = -(dl * cy + lam * dcy)
+        Kout[14, d] = -(dl * cz + lam * dcz)
+    return True
+
+
+@njit
+def tangent_start(T):
+    """Base state tangents: the base-moment unknowns are the first three directions."""
+    for i in range(NY):
+        for d in range(T.nd):
+            T.Y[i, d] = 0.0
+    for d in range(min(3, T.nd)):
+        T.Y[12 + d, d] = 1.0
+
+
+@njit
+def tangent_record(T, j):
+    for i in range(NY):
+        for d in range(T.nd):
+            T.node[j, i, d] = T.Y[i, d]
+
+
+@njit
+def tangent_step(T, hj):
+    """Y += h/6 (K1 + 2 K2 + 2 K3 + K4)."""
+    K = T.K
+    s6 = hj / 6.0
+    for i in range(NY):
+        for d in range(T.nd):
+            T.Y[i, d] += s6 * (K[0, i, d] + 2.0 * K[1, i, d] + 2.0 * K[2, i, d] + K[3, i, d])
+
+
+@njit
+def tangent_residual(n_f, y, alpha, qm_loc, f_loc, cab_t, cab_a, T):
+    """Tangent of ``_free._residual_free`` in every direction (into ``T.dres``)."""
+    Y = T.Y
+    for d in range(T.nd):
+        for i in range(3):
+            T.dres[i, d] = Y[12 + i, d] - alpha * (Y[3 + i, d] * qm_loc[0]
+                                                   + Y[6 + i, d] * qm_loc[1]
+                                                   + Y[9 + i, d] * qm_loc[2])
+        if n_f == 0:
+            continue
+        dft0 = 0.0
+        dft1 = 0.0
+        dft2 = 0.0
+        for i in range(3):
+            v = alpha * (Y[3 + i, d] * f_loc[0] + Y[6 + i, d] * f_loc[1]
+                         + Y[9 + i, d] * f_loc[2])
+            if i == 0:
+                dft0 += v
+            elif i == 1:
+                dft1 += v
+            else:
+                dft2 += v
+        for c in range(len(cab_t)):
+            vx, vy, vz = cab_a[c, 0] - y[0], cab_a[c, 1] - y[1], cab_a[c, 2] - y[2]
+            ln = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if ln == 0.0 or not math.isfinite(ln):
+                continue
+            ux, uy, uz = unit(vx, vy, vz)
+            # d(unit(a - p)) = -(I - u u^T) dp / |a - p|
+            px, py, pz = Y[0, d], Y[1, d], Y[2, d]
+            up = ux * px + uy * py + uz * pz
+            k = -alpha * cab_t[c] / ln
+            dft0 += k * (px - ux * up)
+            dft1 += k * (py - uy * up)
+            dft2 += k * (pz - uz * up)
+        T.dres[3, d] = T.dFV[0, d] - dft0
+        T.dres[4, d] = T.dFV[1, d] - dft1
+        T.dres[5, d] = T.dFV[2, d] - dft2

@@ -1,0 +1,197 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Exact sensitivities of a solved shape: d(plate poses)/d(pressures, tip force).
+
+The free-plane integration carries its variational equations (``_tangent``): the shooting
+residual's derivatives in the unknowns ``u`` and in the inputs ``theta`` (channel pressures
+[Pa], then the tip force [N]), and the state's at every node.  At the equilibrium the
+implicit function theorem gives ``du/dtheta = -(dr/du)^-1 dr/dtheta``, so
+
+    d(node)/d(theta) = d(node)/du du/dtheta + d(node)/d(theta)|_u.
+
+Planar arms are linearized with the same 3-D kernel (their equilibrium is its symmetric
+solution; ``planar: true`` arms get zero out-of-plane rows and columns).  A spatial arm
+solved with ``bend_plane: fixed`` has no variational kernel: its sensitivities are central
+differences of :func:`~softarm_model.statics.solve` (``method = 'finite_difference'``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import _newton as nw
+from ._compile import compile_arm, compile_loads
+from ._layout import tangent
+from ._paths import _buffers, _shoot, _views
+from .errors import InputError
+
+__all__ = ['Sensitivities', 'sensitivities']
+
+_POLISH_ITER = 12
+
+
+@dataclass(frozen=True, eq=False)
+class Sensitivities:
+    """First derivatives of the solved shape, base frame, SI units.
+
+    ``tip`` (3, n_channels) [m/Pa] and ``plates`` (n_plates, 3, n_channels) [m/Pa] with
+    respect to the channel pressures; ``tip_force`` (3, 3) [m/N] and ``plates_force``
+    (n_plates, 3, 3) [m/N] with respect to the fixed-direction tip force
+    (``Loads.tip_force``).  ``tip_rotation`` (3, n_channels) [rad/Pa] and
+    ``tip_rotation_force`` (3, 3) [rad/N]: the tip plate's small rotation (a rotation
+    vector in the base frame).  ``condition``: condition number of the scaled shooting
+    Jacobian (it grows without bound at a fold, where the first-order answer fails);
+    ``method``: ``'variational'`` or ``'finite_difference'``; ``tip_offset`` [m]: distance
+    between the linearization point and the state's tip (the two kernels' discretizations
+    differ by this).  ``one_sided``: an actuator sits at the law's zero-force point, where
+    dF/d(strain) jumps between tension and compression (an unloaded arm: every actuator);
+    the derivatives are then those of the tension side, and a load that pushes the other
+    way meets a different stiffness (measured on the unloaded 30 mm arm: 0.0222 vs 0.0174
+    m/N).
+    """
+
+    tip: np.ndarray
+    plates: np.ndarray
+    tip_force: np.ndarray
+    plates_force: np.ndarray
+    tip_rotation: np.ndarray
+    tip_rotation_force: np.ndarray
+    condition: float
+    method: str
+    tip_offset: float = 0.0
+    one_sided: bool = False
+    arm: object = field(default=None, repr=False)      # what was linearized (for checks)
+    loads: object = field(default=None, repr=False)
+    steps: int = 0
+    tol: float = 0.0
+
+
+def _shape_dependent_tip_force(state, cl) -> np.ndarray:
+    """The cable and follower tip force [N] (base frame) on the solved shape."""
+    rt, pt = state.rotations[-1], state.backbone[-1]
+    ft = rt @ cl.f_loc
+    for t, a in zip(cl.cab_t, cl.cab_a):
+        d = a - pt
+        n = np.linalg.norm(d)
+        if n > 0:
+            ft = ft + t * d / n
+    return ft
+
+
+def _rotation_vector_tangent(rot: np.ndarray, d_frame: np.ndarray) -> np.ndarray:
+    """Small rotation (3, k) of a frame whose columns e_x, e_y, e_z move by ``d_frame``
+    (9, k: e_x, e_y, e_z stacked): omega = 1/2 sum_i e_i x de_i."""
+    out = np.zeros((3, d_frame.shape[1]))
+    for i in range(3):
+        out += 0.5 * np.cross(rot[:, i][:, None], d_frame[3 * i:3 * i + 3], axis=0)
+    return out
+
+
+def sensitivities(arm, state, loads, *, steps: int, tol: float) -> Sensitivities:
+    """Sensitivities of a converged ``state`` of ``arm`` under ``loads`` (module docstring)."""
+    return replace(_sensitivities(arm, state, loads, steps, tol), arm=arm, loads=loads,
+                   steps=int(steps), tol=float(tol))
+
+
+def _sensitivities(arm, state, loads, steps, tol) -> Sensitivities:
+    if not state.converged:
+        raise InputError('sensitivities need a converged state')
+    if state.bend_plane == 'fixed':
+        return _finite_difference(arm, state, loads, steps=steps, tol=tol)
+    ca = compile_arm(arm, int(steps), three_d=True)
+    cl = compile_loads(ca, loads)
+    n_ch = len(arm.channels)
+    n_u = 3 + cl.n_f
+    nd = n_u + n_ch + 3
+    tg = tangent(nd, n_u, ca.n_nodes, len(ca.group_channel), n_u)
+    for i in range(cl.n_f):
+        tg.dF[i, 3 + i] = tg.dFV[i, 3 + i] = 1.0
+    for g, c in enumerate(ca.group_channel):
+        tg.dP[g, n_u + c] = 1.0
+    for d in range(3):
+        tg.dF[d, n_u + n_ch + d] = 1.0
+    u = np.asarray(state.internal_moment[0], float).copy()
+    if cl.n_f:
+        u = np.concatenate([u, _shape_dependent_tip_force(state, cl)])
+    out = _buffers(ca)
+    jac = np.zeros((n_u, n_u))
+    status, _it, _fe, _norm, _node = _shoot(ca, cl, np.asarray(state.pressures, float), out,
+                                            u, jac, False, 1.0, 3, tol, _POLISH_ITER, tg)
+    if status != nw.SH_CONVERGED:
+        return _finite_difference(arm, state, loads, steps=steps, tol=tol)
+    ju, jt = tg.dres[:, :n_u], tg.dres[:, n_u:]
+    du = -np.linalg.solve(ju, jt)
+    nodes = tg.node[:, :, :n_u] @ du + tg.node[:, :, n_u:]          # (n, 15, n_ch + 3)
+    pl = ca.plate_index
+    rot = _views(ca, out)['rotations'][-1]
+    omega = _rotation_vector_tangent(rot, nodes[-1, 3:12])
+    scale = np.ones(n_u)
+    scale[:3] = 1.0 / ca.length
+    cond = float(np.linalg.cond(ju * scale[:, None]))
+    tip_off = float(np.linalg.norm(_views(ca, out)['backbone'][-1] - state.tip_position))
+    tip, plates = nodes[-1, 0:3], nodes[pl, 0:3]
+    if arm.planar and arm.planar_only:
+        tip, plates, omega = tip.copy(), plates.copy(), omega.copy()
+        tip[1], plates[:, 1] = 0.0, 0.0
+        tip[:, n_ch + 1], plates[:, :, n_ch + 1] = 0.0, 0.0
+        omega[[0, 2]], omega[:, n_ch + 1] = 0.0, 0.0
+    return Sensitivities(tip=tip[:, :n_ch], plates=plates[:, :, :n_ch],
+                         tip_force=tip[:, n_ch:], plates_force=plates[:, :, n_ch:],
+                         tip_rotation=omega[:, :n_ch], tip_rotation_force=omega[:, n_ch:],
+                         condition=cond, method='variational', tip_offset=tip_off,
+                         one_sided=_at_kink(state))
+
+
+def _at_kink(state) -> bool:
+    """True where an actuator carries (numerically) no force: the law's kink."""
+    on = state.actuator_mask
+    scale = max(1.0, float(np.abs(state.forces[on]).max(initial=0.0)))
+    return bool((np.abs(state.forces[on]) < 1e-9 * scale).any())
+
+
+def _finite_difference(arm, state, loads, *, steps, tol) -> Sensitivities:
+    """Central differences of solve, warm-started from ``state``: steps of 10 Pa and 1e-5 N
+    solved to 1e-12 N (the law's strain-pressure regions make larger steps average over
+    region changes along s: 100 Pa gave 3e-3 relative error on the spatial arm, 10 Pa
+    1e-7)."""
+    import dataclasses
+
+    from .statics import solve
+    n_ch = len(arm.channels)
+    p0 = np.asarray(state.pressures, float)
+    cols, rots = [], []
+
+    tol = min(tol, 1e-12)
+
+    def probe(p, ld):
+        s = solve(arm, p, ld, start=state, steps=steps, tol=tol)
+        if not s.converged:
+            raise InputError(f'finite-difference sensitivities: no equilibrium at a probe '
+                             f'({s.failure}); the state is at or near a fold')
+        return s
+    for k in range(n_ch + 3):
+        if k < n_ch:                   # one-sided where p - h would leave [0, p_max]
+            h = 10.0
+            hi, lo = p0.copy(), p0.copy()
+            hi[k], lo[k] = p0[k] + h, max(p0[k] - h, 0.0)
+            a, b = probe(hi, loads), probe(lo, loads)
+            span = hi[k] - lo[k]
+        else:
+            h, d = 1e-5, k - n_ch
+            f_hi, f_lo = np.array(loads.tip_force, float), np.array(loads.tip_force, float)
+            f_hi[d] += h
+            f_lo[d] -= h
+            a = probe(p0, dataclasses.replace(loads, tip_force=tuple(f_hi)))
+            b = probe(p0, dataclasses.replace(loads, tip_force=tuple(f_lo)))
+            span = 2 * h
+        cols.append((a.plate_positions - b.plate_positions) / span)
+        d_frame = (a.rotations[-1] - b.rotations[-1]).T.reshape(9, 1) / span
+        rots.append(_rotation_vector_tangent(state.rotations[-1], d_frame)[:, 0])
+    plates = np.stack(cols, axis=-1)                                # (n_pl, 3, n_ch + 3)
+    omega = np.stack(rots, axis=-1)
+    return Sensitivities(tip=plates[-1, :, :n_ch], plates=plates[:, :, :n_ch],
+                         tip_force=plates[-1, :, n_ch:], plates_force=plates[:, :, n_ch:],
+                         tip_rotation=omega[:, :n_ch], tip_rotation_force=omega[:, n_ch:],
+                         condition=float('nan'), method='finite_difference',
+                         one_sided=_at_kink(state))

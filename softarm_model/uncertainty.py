@@ -1,0 +1,121 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Tip and plate uncertainty from sensor noise, to first order (the exact sensitivities).
+
+``Sigma_tip = J_p diag(var_p) J_p^T + J_F Sigma_F J_F^T`` with ``J_p`` [m/Pa] and ``J_F``
+[m/N] from :mod:`~softarm_model.sensitivity`.  First order is only as good as the shape is
+linear over the noise: each result is checked by two solves at +-2 sigma along the
+dominant pressure direction, and near a fold (a solve fails, or the response departs from
+the linear one by more than 30 % there) ``first_order`` is False and ``note`` says why.
+"""
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ['TipCovariance', 'tip_covariance']
+
+# Departure from the linear response at 2 sigma that voids first order: for a quadratic
+# response a departure d at 2 sigma changes the variance by about d^2 / 2, so 0.3 keeps the
+# first-order covariance within ~5 % (the 10 % the Monte Carlo check allows).
+NONLINEAR = 0.30
+
+
+@dataclass(frozen=True, eq=False)
+class TipCovariance:
+    """First-order covariances in the base frame.
+
+    ``tip`` (3, 3) [m^2]; ``plates`` (n_plates, 3, 3) [m^2]; ``tip_rotation`` (3, 3)
+    [rad^2] of the tip plate's small rotation vector; ``tip_pose`` (6, 6): position then
+    rotation, the layout of ``geometry_msgs/PoseWithCovariance``.  ``first_order``: the
+    linear model held over +-2 sigma (else ``note`` says where it failed);
+    ``nonlinearity``: the measured relative departure.
+    """
+
+    tip: np.ndarray
+    plates: np.ndarray
+    tip_rotation: np.ndarray
+    tip_pose: np.ndarray
+    first_order: bool
+    nonlinearity: float
+    note: str = ''
+
+    @property
+    def tip_sigma(self) -> np.ndarray:
+        """(3,) standard deviations of the tip position [m]."""
+        return np.sqrt(np.clip(np.diag(self.tip), 0.0, None))
+
+
+def _variances(value, n: int) -> np.ndarray:
+    v = np.asarray(value, float) if not isinstance(value, numbers.Real) else np.full(n, value)
+    if v.shape != (n,) or not np.all(np.isfinite(v)) or np.any(v < 0):
+        raise InputError(f'pressure_variance must be one finite number >= 0 or {n} of them '
+                         f'[Pa^2], got {value!r}')
+    return v
+
+
+def tip_covariance(state, pressure_variance, load_covariance: Optional[np.ndarray] = None,
+                   *, check: bool = True) -> TipCovariance:
+    """First-order covariance of the tip (and plates) of ``state``.
+
+    ``state`` from ``solve(..., sensitivities=True)``.  ``pressure_variance`` [Pa^2]: one
+    value for every channel or one per channel (independent sensors).
+    ``load_covariance`` (3, 3) [N^2]: of the tip force, when it is measured.  ``check``:
+    verify first order by two solves (see the module docstring).
+    """
+    sens = getattr(state, 'sensitivities', None)
+    if sens is None:
+        raise InputError('tip_covariance needs solve(..., sensitivities=True)')
+    n = sens.tip.shape[1]
+    var = _variances(pressure_variance, n)
+    jp = np.concatenate([sens.plates, sens.tip_rotation[None]], axis=0)   # (n_pl + 1, 3, n)
+    cov = np.einsum('kin,n,kjn->kij', jp, var, jp)
+    # Tip position and rotation jointly, for the 6 x 6 pose covariance.
+    jt = np.vstack([sens.tip, sens.tip_rotation])                         # (6, n)
+    pose = jt @ np.diag(var) @ jt.T
+    if load_covariance is not None:
+        lc = np.asarray(load_covariance, float)
+        if lc.shape != (3, 3) or not np.all(np.isfinite(lc)) or not np.allclose(lc, lc.T):
+            raise InputError(f'load_covariance must be a symmetric finite 3 x 3 matrix [N^2], '
+                             f'got {load_covariance!r}')
+        jf = np.concatenate([sens.plates_force, sens.tip_rotation_force[None]], axis=0)
+        cov = cov + np.einsum('kia,ab,kjb->kij', jf, lc, jf)
+        jtf = np.vstack([sens.tip_force, sens.tip_rotation_force])
+        pose = pose + jtf @ lc @ jtf.T
+    ok, nonlin, note = True, 0.0, ''
+    if check and np.any(var > 0):
+        ok, nonlin, note = _first_order_check(state, sens, var)
+    if sens.one_sided:
+        note = (note + '; ' if note else '') + ('an actuator is at the law\'s zero-force '
+                                                'kink: stiffness differs by load direction')
+    return TipCovariance(tip=cov[-2], plates=cov[:-1], tip_rotation=cov[-1], tip_pose=pose,
+                         first_order=ok, nonlinearity=nonlin, note=note)
+
+
+def _first_order_check(state, sens, var):
+    """Solve at +-2 sigma along the pressure direction that moves the tip most."""
+    from .statics import solve
+    w = sens.tip * np.sqrt(var)[None, :]
+    _u, _s, vt = np.linalg.svd(w, full_matrices=False)
+    dp = 2.0 * vt[0] * np.sqrt(var)
+    p0 = np.asarray(state.pressures, float)
+    worst = 0.0
+    for sign in (1.0, -1.0):
+        p = np.maximum(p0 + sign * dp, 0.0)
+        s = solve(sens.arm, p, sens.loads, start=state, steps=sens.steps, tol=sens.tol)
+        if not s.converged or s.snapped:
+            return False, np.inf, (f'near a fold: no equilibrium on this branch 2 sigma '
+                                   f'away ({s.failure or "snapped"}); first order fails')
+        lin = sens.tip @ (p - p0)
+        act = s.tip_position - state.tip_position
+        ref = max(np.linalg.norm(lin), 1e-15)
+        worst = max(worst, float(np.linalg.norm(act - lin)) / ref)
+    if worst > NONLINEAR:
+        return False, worst, (f'near a fold: the shape departs {100 * worst:.0f} % from the '
+                              'linear response within 2 sigma; first order fails')
+    return True, worst, ''

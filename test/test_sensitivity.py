@@ -1,0 +1,197 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Exact sensitivities and tip uncertainty (issue 12).
+
+The variational Jacobians are checked against central differences of ``solve`` (steps of
+10 Pa and 1e-5 N, solved to 1e-12 N; at those steps the finite differences themselves are
+good to ~1e-7 relative where the law is smooth), at every path and arm kind, and the
+first-order covariance against a 2,000-sample Monte Carlo of ``solve``.
+"""
+import dataclasses
+
+import numpy as np
+import pytest
+
+import softarm_model as sm
+from softarm_model.sensitivity import _finite_difference
+
+G = (0.0, 0.0, -9.81)
+STEPS, TOL = sm.DEFAULT_STEPS, sm.DEFAULT_TOL
+
+
+def _rel(a, b):
+    return float(np.abs(np.asarray(a) - b).max() / np.abs(b).max())
+
+
+def _fd(arm, state, loads, steps=STEPS):
+    return _finite_difference(arm, state, loads, steps=steps, tol=1e-12)
+
+
+# Spatial arm, free bend plane: the variational kernel and the finite differences run the
+# same discretization, so they agree to the finite differences' own error (measured
+# 1e-7 to 3e-7; bound 1e-5).
+@pytest.mark.parametrize('loads', [
+    sm.Loads(gravity=G, tip_force=(0.0, 0.0, -0.29)),
+    sm.Loads(gravity=G, cables=(sm.Cable(0.3, (0.3, 0.1, 0.0)),)),
+    sm.Loads(gravity=G, tip_force_local=(0.05, 0.02, 0.0), tip_moment=(0.0, 0.0, 0.003)),
+], ids=['tip_weight', 'cable', 'follower_and_torque'])
+def test_spatial_free_plane_jacobians_match_finite_differences(loads):
+    arm = sm.load_arm('spatial_40mm')
+    st = sm.solve(arm, [60e3, 20e3, 20e3, 20e3, 30e3, 20e3], loads, sensitivities=True)
+    s, fd = st.sensitivities, _fd(arm, st, loads)
+    assert s.method == 'variational' and not s.one_sided and st.bend_plane == 'free'
+    assert st.tip_jacobian.shape == (3, 6) and st.plate_jacobian.shape == (arm.n_plates, 3, 6)
+    assert st.tip_force_jacobian.shape == (3, 3)
+    for got, want in ((s.plates, fd.plates), (s.plates_force, fd.plates_force),
+                      (s.tip_rotation, fd.tip_rotation),
+                      (s.tip_rotation_force, fd.tip_rotation_force)):
+        assert _rel(got, want) < 1e-5
+
+
+def test_planar_jacobians_converge_to_the_planar_kernel_at_rk4_order():
+    """A planar state is linearized by the 3-D kernel, which discretizes the arm
+    differently from the planar one: the two Jacobians differ by a discretization error
+    that must fall at RK4's order as steps double (measured 1.5e-4, 1.3e-5, 2.6e-7 at 9,
+    18, 36 steps; required: at least 8x per doubling and < 1e-4 at the default 18)."""
+    arm = sm.load_arm('planar_30mm')
+    loads = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
+    errs = []
+    for steps in (9, 18, 36):
+        st = sm.solve(arm, [5e3, 80e3], loads, steps=steps, sensitivities=True)
+        s, fd = st.sensitivities, _fd(arm, st, loads, steps)
+        errs.append(max(_rel(s.plates, fd.plates),
+                        _rel(s.plates_force[:, :, [0, 2]], fd.plates_force[:, :, [0, 2]])))
+    assert errs[1] < 1e-4 and errs[0] > 8 * errs[1] and errs[1] > 8 * errs[2], errs
+
+
+def test_planar_out_of_plane_compliance_matches_the_3d_solve():
+    """The y column of a planar arm's tip-force Jacobian is the 3-D compliance: compared
+    with differences of 3-D solves around a state given a 1e-9 N side load (so that the
+    probes warm-start on the same branch; the side load changes the answer by < 1e-9)."""
+    arm = sm.load_arm('planar_30mm')
+    loads = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
+    st = sm.solve(arm, [5e3, 80e3], loads, sensitivities=True)
+    side = dataclasses.replace(loads, tip_force=(-0.67, 1e-9, 0.0))
+    s3 = sm.solve(arm, [5e3, 80e3], side)
+    assert s3.bend_plane == 'free'
+    fd = _fd(arm, s3, side)
+    assert _rel(st.tip_force_jacobian[:, 1], fd.tip_force[:, 1]) < 1e-5
+    assert st.tip_force_jacobian[1, 1] > 0.5          # ~1.15 m/N sideways, not zero
+
+
+@pytest.mark.parametrize('name, p, loads, bound', [
+    # cable (shape-dependent tip force, n_f = 3): measured 1.1e-5
+    ('planar_30mm', [20e3, 60e3], sm.Loads(cables=(sm.Cable(0.67, (-0.3, 0.0, 0.235)),)),
+     1e-4),
+    # follower tip force: measured 1.1e-4 (the force columns; the follower turns with the tip)
+    ('planar_30mm', [5e3, 60e3], sm.Loads(tip_force_local=(0.2, 0.0, 0.0)), 1e-3),
+    # two segments under their own weight: measured 1.7e-6
+    ('planar_two_segment', [50e3, 20e3, 20e3, 20e3], sm.Loads(gravity=G), 1e-4),
+], ids=['cable', 'follower', 'two_segments'])
+def test_planar_paths_match_finite_differences(name, p, loads, bound):
+    arm = sm.load_arm(name)
+    st = sm.solve(arm, p, loads, sensitivities=True)
+    s, fd = st.sensitivities, _fd(arm, st, loads)
+    xz = [0, 2]
+    assert _rel(s.plates, fd.plates) < bound
+    assert _rel(s.plates_force[:, :, xz], fd.plates_force[:, :, xz]) < bound
+    assert _rel(s.tip_rotation, fd.tip_rotation) < bound
+
+
+def test_unloaded_closed_form_states_are_linearized_and_flagged_one_sided():
+    """Unloaded, every actuator sits at zero force: the law's kink between tension and
+    compression.  The pressure columns are smooth (measured 4e-6 against finite
+    differences; bound 1e-4); the load columns are one-sided and flagged."""
+    arm = sm.load_arm('planar_30mm')
+    st = sm.solve(arm, [5e3, 60e3], sm.Loads(), sensitivities=True)
+    assert st.method == 'closed_form' and st.sensitivities.one_sided
+    assert _rel(st.plate_jacobian, _fd(arm, st, sm.Loads()).plates) < 1e-4
+    four = sm.load_arm('four_segment_40mm')
+    p = np.full(8, 20e3)
+    p[0] = 50e3
+    st4 = sm.solve(four, p, sm.Loads(), sensitivities=True)
+    assert _rel(st4.plate_jacobian, _fd(four, st4, sm.Loads()).plates) < 1e-5  # 1.4e-7
+
+
+def test_fixed_bend_plane_uses_finite_differences_and_agrees_with_free_where_they_coincide():
+    """The fixed plane has no variational kernel: its sensitivities are differences of
+    solve.  With one actuator pressurized under gravity, fixed and free describe the same
+    shape (tips 3e-8 m apart), and the free plane's variational Jacobian is an independent
+    computation of the same derivatives (measured 8e-8 and 1e-8 apart; bound 1e-5)."""
+    arm = sm.load_arm('spatial_40mm')
+    loads = sm.Loads(gravity=G)
+    p = [60e3, 5e3, 5e3, 5e3, 5e3, 5e3]
+    fixed = sm.solve(arm, p, loads, bend_plane='fixed', sensitivities=True)
+    free = sm.solve(arm, p, loads, sensitivities=True)
+    assert fixed.sensitivities.method == 'finite_difference'
+    assert free.sensitivities.method == 'variational'
+    assert _rel(fixed.tip_jacobian[:, 0], free.tip_jacobian[:, 0]) < 1e-5
+    assert _rel(fixed.tip_force_jacobian, free.tip_force_jacobian) < 1e-5
+
+
+def test_no_sensitivities_unless_asked_and_typed_errors():
+    arm = sm.load_arm('planar_30mm')
+    st = sm.solve(arm, [0, 50e3])
+    assert st.sensitivities is None
+    with pytest.raises(AttributeError, match='sensitivities=True'):
+        st.tip_jacobian
+    with pytest.raises(sm.InputError, match='sensitivities=True'):
+        sm.tip_covariance(st, 1e4)
+    with pytest.raises(sm.InputError, match='sensitivities must be True or False'):
+        sm.solve(arm, [0, 50e3], sensitivities='yes')
+    good = sm.solve(arm, [0, 50e3], sensitivities=True)
+    for bad in (-1.0, [1.0], [np.nan, 1.0]):
+        with pytest.raises(sm.InputError, match='pressure_variance'):
+            sm.tip_covariance(good, bad)
+
+
+# ------------------------------------------------------------------ covariance vs Monte Carlo
+
+@pytest.mark.parametrize('name, p, loads', [
+    ('planar_30mm', [20e3, 80e3], sm.Loads(tip_force=(-0.67, 0.0, 0.0))),
+    ('spatial_40mm', [60e3, 20e3, 20e3, 20e3, 30e3, 20e3],
+     sm.Loads(gravity=G, tip_force=(0.0, 0.0, -0.29))),
+], ids=['planar', 'spatial'])
+def test_tip_covariance_agrees_with_monte_carlo(name, p, loads):
+    """1 kPa pressure noise per channel: the first-order covariance against 2,000 solves
+    at random pressures.  Sampling error of a covariance from 2,000 samples is ~3 %; the
+    issue allows 10 % (measured 6.6 % planar, 1.1 % spatial, Frobenius norm)."""
+    arm = sm.load_arm(name)
+    st = sm.solve(arm, p, loads, sensitivities=True)
+    cov = sm.tip_covariance(st, 1e3 ** 2)
+    assert cov.first_order and cov.tip.shape == (3, 3) and cov.tip_pose.shape == (6, 6)
+    np.testing.assert_allclose(cov.tip, cov.plates[-1])
+    rng = np.random.default_rng(0)
+    tips = np.array([sm.solve(arm, np.asarray(p) + rng.normal(0, 1e3, len(p)), loads,
+                              start=st).tip_position for _ in range(2000)])
+    mc = np.cov(tips.T)
+    assert np.linalg.norm(mc - cov.tip) / np.linalg.norm(cov.tip) < 0.10
+
+
+def test_load_covariance_adds_the_compliance_term():
+    """A measured tip force with covariance S_F adds J_F S_F J_F^T: with no pressure noise
+    the tip covariance of an isotropic 0.01 N force noise is 1e-4 J_F J_F^T exactly."""
+    arm = sm.load_arm('planar_30mm')
+    st = sm.solve(arm, [20e3, 80e3], sm.Loads(tip_force=(-0.67, 0.0, 0.0)),
+                  sensitivities=True)
+    cov = sm.tip_covariance(st, 0.0, load_covariance=1e-4 * np.eye(3))
+    jf = st.tip_force_jacobian
+    np.testing.assert_allclose(cov.tip, 1e-4 * jf @ jf.T, rtol=1e-12, atol=1e-20)
+
+
+def test_near_a_fold_first_order_is_declared_invalid():
+    """The 20 mm arm pulled left by 0.67 N has a second branch (cold at 60 kPa) that ends
+    at a fold near 52.5 kPa: there 2 sigma of noise leaves the branch, and the covariance
+    says so; 7 kPa away the same branch is linear enough."""
+    arm = sm.load_arm('planar_20mm')
+    loads = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
+    st = sm.solve(arm, [5e3, 60e3], loads)
+    far = sm.solve(arm, [5e3, 60e3], loads, start=st, sensitivities=True)
+    assert sm.tip_covariance(far, 275.0 ** 2).first_order
+    near = far
+    for p in np.arange(59e3, 52.9e3, -1e3):
+        near = sm.solve(arm, [5e3, p], loads, start=near, continuation=False,
+                        sensitivities=True)
+        assert near.converged
+    cov = sm.tip_covariance(near, 600.0 ** 2)
+    assert not cov.first_order and 'near a fold' in cov.note
