@@ -39,15 +39,16 @@ def _stats(strain, dom_lo, dom_hi, bpr, stats):
 
 @njit
 def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, I, G, LI, LF,
-                 OFF, OUT, REG, guess, TG):
+                 OFF, OUT, REG, guess, TG, TGN):
     """Single entry point over packed arrays.
 
     ``mode``: :data:`MODE_SHOOT_FIXED` / :data:`MODE_SHOOT_FREE` (``u``, ``J`` updated in
     place), :data:`MODE_CONSTANT_CURVATURE`, or :data:`MODE_CLOSED_FORM` (then constant
-    curvature).  ``TG``: a :class:`~._layout.Tangent`; with ``TG.nd > 0`` the free-plane
-    shooting integrates the variational equations alongside (exact Newton steps, and the
-    sensitivities of the final state in ``TG.node`` / ``TG.dres``).  Returns (status,
-    iterations, evaluations, residual norm, failed node).
+    curvature).  ``TG``: a :class:`~._layout.Tangent`; with ``TG.nd > 0`` every free-plane
+    evaluation integrates the variational equations alongside (exact Newton steps, and the
+    sensitivities of the final state in ``TG.node`` / ``TG.dres``).  ``TGN``: the
+    unknowns' tangents alone, for fresh Jacobians (``nd = 0``: finite differences).
+    Returns (status, iterations, evaluations, residual norm, failed node).
     """
     law_id, spatial, n_seg, n_g, n_st, n_a, n_lc = I[0], I[1] == 1, I[2], I[3], I[4], I[5], I[6]
     o = 7
@@ -120,7 +121,9 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     A = ShootIn(n_m, n_f, free, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
                 fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, np.empty(n_g), TG)
     O = NodeOut(pos, rot, lam_o, kap_o, curv, mom, nax_o, thb)
-    res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O)
+    An = ShootIn(n_m, n_f, free, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
+                 fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, A.an, TGN)
+    res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An)
     actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, curv,
                   mom, strain, force, region, bpr)
     _stats(strain, dom_lo, dom_hi, bpr, stats)

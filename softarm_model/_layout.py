@@ -105,7 +105,8 @@ Tangent = namedtuple('Tangent', ['nd', 'n_u', 'dP', 'dF', 'dFV', 'Y', 'Yt', 'K',
 
 
 def tangent(nd: int, n_u: int, n_nodes: int, n_groups: int, n_res: int) -> Tangent:
-    """Zeroed :class:`Tangent` arrays (``nd = 0``: the no-sensitivity placeholder)."""
+    """Zeroed :class:`Tangent` arrays (``nd = 0``: the no-sensitivity placeholder;
+    ``n_nodes = 0``: the residual's tangents only, for exact Newton steps)."""
     return Tangent(nd, n_u, np.zeros((n_groups, nd)), np.zeros((3, nd)), np.zeros((3, nd)),
                    np.zeros((NY, nd)), np.zeros((NY, nd)), np.zeros((4, NY, nd)),
                    np.zeros((n_nodes if nd else 0, NY, nd)), np.zeros((n_res, nd)),

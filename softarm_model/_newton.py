@@ -1,10 +1,13 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""Shooting driver: Newton with backtracking.
+"""Shooting driver: Newton with backtracking and Broyden updates.
 
-The Jacobian is exact where the integration carries its variational equations
-(``A.tg.nd > 0``, the free bend plane: a fresh Jacobian with every evaluation, so plain
-Newton with a quadratic final approach), else finite differences with Broyden updates.
+Where the integration has variational equations (the free bend plane, ``An.tg``), a cold
+start runs plain Newton on the exact Jacobian that every evaluation then carries (quadratic
+final approach), and a warm start keeps its Broyden-updated Jacobian (cheaper evaluations)
+and takes a fresh exact one when a step fails.  Elsewhere fresh Jacobians are forward
+differences.  With ``A.tg`` set (sensitivities asked for) every evaluation carries its
+tangents.
 ``A`` is a :class:`~._layout.ShootIn` and ``O`` a :class:`~._layout.NodeOut`; ``A.free``
 picks the integrator (free bend plane or the paper's fixed plane).
 """
@@ -72,12 +75,29 @@ def _exact_jacobian(dres, uscale, rscale, J):
 
 
 @njit
-def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O):
+def _fresh_jacobian(u, r, uscale, rscale, A, An, O, J):
+    """A new Jacobian at ``u``: variational through ``An`` if it carries the unknowns'
+    tangents, else forward differences.  Returns (ok, evaluations)."""
+    n = len(u)
+    if An.tg.nd >= n:
+        rp = np.empty(n)
+        st, _node = _run(u, An, O, rp)
+        if st != ST_OK:
+            return False, 1
+        _exact_jacobian(An.tg.dres, uscale, rscale, J)
+        return True, 1
+    return _fd_jacobian(u, r, uscale, rscale, A, O, J)
+
+
+@njit
+def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An):
     """Drive the shooting residual to ``tol`` (scaled norm); ``u`` and ``J`` update in place.
 
     Returns (status, iterations, evaluations, residual norm, failed node).
     """
     n = len(u)
+    if not have_j and A.tg.nd < n and An.tg.nd >= n:
+        A = An              # cold start: exact Newton (measured 3 iterations, 4 evaluations)
     r = np.empty(n)
     r_new = np.empty(n)
     st, node = _run(u, A, O, r)
@@ -91,7 +111,7 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O):
         _exact_jacobian(A.tg.dres, uscale, rscale, J)
         fresh = True
     elif not have_j:
-        ok, k = _fd_jacobian(u, r, uscale, rscale, A, O, J)
+        ok, k = _fresh_jacobian(u, r, uscale, rscale, A, An, O, J)
         nfev += k
         if not ok:
             return SH_LOCAL_FAIL, 0, nfev, norm, -1
@@ -130,7 +150,7 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O):
         if not accepted:
             if fresh:
                 return SH_STALLED if good else SH_SINGULAR, it, nfev, norm, node
-            ok, k = _fd_jacobian(u, r, uscale, rscale, A, O, J)
+            ok, k = _fresh_jacobian(u, r, uscale, rscale, A, An, O, J)
             nfev += k
             if not ok:
                 return SH_LOCAL_FAIL, it, nfev, norm, -1

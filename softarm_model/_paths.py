@@ -5,6 +5,7 @@ shooting run through the packed kernel entry, and the bounded continuations (loa
 then pressure under the full load) that a cold solve falls back to."""
 from __future__ import annotations
 
+import threading
 from typing import Optional
 
 import numpy as np
@@ -42,7 +43,7 @@ def _unloaded(ca: CompiledArm, p, out, closed_form: bool):
     st, _it, _fe, _norm, node = _entry(ca)(
         en.MODE_CLOSED_FORM if closed_form else en.MODE_CONSTANT_CURVATURE, _EMPTY, _EMPTY2,
         False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I, ca.G, *_NO_LOADS, ca.out_offsets, out[0],
-        out[1], guess, NO_TANGENT)
+        out[1], guess, NO_TANGENT, NO_TANGENT)
     return st, node
 
 
@@ -83,8 +84,24 @@ def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray
     return np.array(u, float)
 
 
+EXACT_NEWTON = True     # free plane: fresh Jacobians from the variational equations
+
+
+def _newton_tangent(ca, n_u):
+    """The residual-only tangent of the free-plane unknowns, scratch cached per arm, size
+    and thread (two threads solving one arm each get their own)."""
+    key = ('_newton_tangent', n_u, threading.get_ident())
+    tg = ca.__dict__.get(key)
+    if tg is None:
+        tg = ca.__dict__[key] = tangent(n_u, n_u, 0, len(ca.group_channel), n_u)
+        for i in range(n_u - 3):
+            tg.dF[i, 3 + i] = tg.dFV[i, 3 + i] = 1.0
+    return tg
+
+
 def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None):
     mode = en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED
+    tgn = _newton_tangent(ca, len(u)) if n_m == 3 and EXACT_NEWTON else NO_TANGENT
     n = len(u)
     fscale = cl.__dict__.get('_fscale')
     if fscale is None:
@@ -97,7 +114,7 @@ def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None):
     rscale[:n_m] /= ca.length
     return _entry(ca)(mode, u, jac, have_j, uscale, rscale, tol, max_iter, float(alpha), p,
                       ca.I, ca.G, cl.LI, cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2,
-                      NO_TANGENT if tg is None else tg)
+                      NO_TANGENT if tg is None else tg, tgn)
 
 
 def _fixed_plane_twist(ca, cl, out, tol) -> Optional[str]:

@@ -111,6 +111,10 @@ def tangent_start(T):
 
 @njit
 def tangent_record(T, j):
+    """Store the state tangents at node ``j`` (skipped when ``T.node`` has no rows: the
+    shooting Jacobian alone is wanted)."""
+    if T.node.shape[0] == 0:
+        return
     for i in range(NY):
         for d in range(T.nd):
             T.node[j, i, d] = T.Y[i, d]
