@@ -18,6 +18,7 @@ from .design import Actuator, Arm, Segment, arm_from_mapping, bundled_arm_path, 
 from .errors import ConfigError, InputError, SoftarmError
 from .loads import Cable, Friction, Loads, PointForce, loads_from_mapping
 from .result import ArmState, Validity
+from .inverse import InverseResult, inverse
 from .sensitivity import Sensitivities
 from .uncertainty import TipCovariance, tip_covariance
 from .statics import (BRANCH_ATOL, DEFAULT_STEPS, DEFAULT_TOL, METHODS, pressure_vector, ramp,
@@ -34,6 +35,6 @@ __all__ = [
     'METHODS',
     'pressure_vector', 'ramp', 'solve', 'solve_sequence', 'BatchResult', 'batch_solve',
     'analysis', 'kinematics', 'special_cases', 'Sensitivities', 'TipCovariance',
-    'tip_covariance',
+    'tip_covariance', 'InverseResult', 'inverse',
 ]
 __version__ = '0.1.0'

@@ -48,7 +48,9 @@ class Sensitivities:
     dF/d(strain) jumps between tension and compression (an unloaded arm: every actuator);
     the derivatives are then those of the tension side, and a load that pushes the other
     way meets a different stiffness (measured on the unloaded 30 mm arm: 0.0222 vs 0.0174
-    m/N).
+    m/N).  ``unavailable``: inputs whose columns are NaN because no equilibrium exists
+    next to the state in that direction (the fixed bend plane cannot carry the tip torque
+    that most off-plane pressure changes cause).
     """
 
     tip: np.ndarray
@@ -61,6 +63,7 @@ class Sensitivities:
     method: str
     tip_offset: float = 0.0
     one_sided: bool = False
+    unavailable: tuple = ()        # inputs whose column is NaN (see the fixed plane)
     arm: object = field(default=None, repr=False)      # what was linearized (for checks)
     loads: object = field(default=None, repr=False)
     steps: int = 0
@@ -167,31 +170,139 @@ def _finite_difference(arm, state, loads, *, steps, tol) -> Sensitivities:
     def probe(p, ld):
         s = solve(arm, p, ld, start=state, steps=steps, tol=tol)
         if not s.converged:
-            raise InputError(f'finite-difference sensitivities: no equilibrium at a probe '
-                             f'({s.failure}); the state is at or near a fold')
+            raise InputError(s.failure)
         return s
+    missing = []
     for k in range(n_ch + 3):
-        if k < n_ch:                   # one-sided where p - h would leave [0, p_max]
-            h = 10.0
-            hi, lo = p0.copy(), p0.copy()
-            hi[k], lo[k] = p0[k] + h, max(p0[k] - h, 0.0)
-            a, b = probe(hi, loads), probe(lo, loads)
-            span = hi[k] - lo[k]
-        else:
-            h, d = 1e-5, k - n_ch
-            f_hi, f_lo = np.array(loads.tip_force, float), np.array(loads.tip_force, float)
-            f_hi[d] += h
-            f_lo[d] -= h
-            a = probe(p0, dataclasses.replace(loads, tip_force=tuple(f_hi)))
-            b = probe(p0, dataclasses.replace(loads, tip_force=tuple(f_lo)))
-            span = 2 * h
+        try:
+            if k < n_ch:               # one-sided where p - h would leave [0, p_max]
+                h = 10.0
+                hi, lo = p0.copy(), p0.copy()
+                hi[k], lo[k] = p0[k] + h, max(p0[k] - h, 0.0)
+                a, b = probe(hi, loads), probe(lo, loads)
+                span = hi[k] - lo[k]
+            else:
+                h, d = 1e-5, k - n_ch
+                f_hi, f_lo = (np.array(loads.tip_force, float) for _ in range(2))
+                f_hi[d] += h
+                f_lo[d] -= h
+                a = probe(p0, dataclasses.replace(loads, tip_force=tuple(f_hi)))
+                b = probe(p0, dataclasses.replace(loads, tip_force=tuple(f_lo)))
+                span = 2 * h
+        except InputError:
+            # The fixed plane cannot carry this perturbation (it twists the tip), or a
+            # fold: that column is unavailable, not invented.
+            missing.append(arm.channels[k] if k < n_ch else f'tip_force[{k - n_ch}]')
+            cols.append(np.full((arm.n_plates, 3), np.nan))
+            rots.append(np.full(3, np.nan))
+            continue
         cols.append((a.plate_positions - b.plate_positions) / span)
         d_frame = (a.rotations[-1] - b.rotations[-1]).T.reshape(9, 1) / span
         rots.append(_rotation_vector_tangent(state.rotations[-1], d_frame)[:, 0])
+    if len(missing) == n_ch + 3:
+        raise InputError(f'finite-difference sensitivities: no equilibrium at any probe '
+                         f'({missing}); the state is at or near a fold')
     plates = np.stack(cols, axis=-1)                                # (n_pl, 3, n_ch + 3)
     omega = np.stack(rots, axis=-1)
     return Sensitivities(tip=plates[-1, :, :n_ch], plates=plates[:, :, :n_ch],
                          tip_force=plates[-1, :, n_ch:], plates_force=plates[:, :, n_ch:],
                          tip_rotation=omega[:, :n_ch], tip_rotation_force=omega[:, n_ch:],
                          condition=float('nan'), method='finite_difference',
-                         one_sided=_at_kink(state))
+                         one_sided=_at_kink(state), unavailable=tuple(missing))
+
+
+class TipModel:
+    """Tip position [m] and its pressure Jacobian [m/Pa] for many pressures, fast.
+
+    For inverse statics: one free-plane shooting run per call, warm from the previous
+    call, with the variational equations carried along (exact Newton, and the Jacobian of
+    the solution at no extra solve).  A call whose warm start fails falls back to a cold
+    :func:`~softarm_model.statics.solve` (continuation included).  Not for arms solved
+    with ``bend_plane: fixed`` (no variational kernel).
+    """
+
+    def __init__(self, arm, loads, *, steps: int, tol: float):
+        self.arm, self.loads, self.steps, self.tol = arm, loads, int(steps), float(tol)
+        self.ca = compile_arm(arm, self.steps, three_d=True)
+        self.cl = compile_loads(self.ca, loads)
+        self.n_ch = len(arm.channels)
+        self.n_u = 3 + self.cl.n_f
+        self.tg = tangent(self.n_u + self.n_ch, self.n_u, self.ca.n_nodes,
+                          len(self.ca.group_channel), self.n_u)
+        for i in range(self.cl.n_f):
+            self.tg.dF[i, 3 + i] = self.tg.dFV[i, 3 + i] = 1.0
+        for g, c in enumerate(self.ca.group_channel):
+            self.tg.dP[g, self.n_u + c] = 1.0
+        self.out = _buffers(self.ca)
+        self.u, self.evaluations, self.seed = None, 0, None
+
+    def _cold(self, p) -> bool:
+        from .statics import solve
+        st = solve(self.arm, p, self.loads, steps=self.steps, tol=self.tol,
+                   bend_plane='free')
+        if not st.converged:
+            return False
+        self.seed = st
+        u = np.asarray(st.internal_moment[0], float).copy()
+        if self.cl.n_f:
+            u = np.concatenate([u, _shape_dependent_tip_force(st, self.cl)])
+        self.u = u
+        return True
+
+    def __call__(self, p):
+        """(converged, tip (3,), d tip / d p (3, n_channels)) at pressures ``p`` [Pa]."""
+        p = np.asarray(p, float)
+        last = self.__dict__.get('_last')
+        if last is not None and last[0] == p.tobytes():
+            self.u = last[3].copy()
+            return True, last[1].copy(), last[2].copy()   # tracking: the previous answer
+        self.evaluations += 1
+        for attempt in range(2):
+            if self.u is None and not self._cold(p):
+                return False, None, None
+            u = self.u.copy()
+            jac = np.zeros((self.n_u, self.n_u))
+            status, _it, _fe, _n, _node = _shoot(self.ca, self.cl, p, self.out, u, jac, False,
+                                                 1.0, 3, self.tol, _POLISH_ITER, self.tg)
+            if status == nw.SH_CONVERGED:
+                break
+            self.u = None                   # lost the branch: cold solve, then once more
+        else:
+            return False, None, None
+        self.u = u
+        ju, jt = self.tg.dres[:, :self.n_u], self.tg.dres[:, self.n_u:]
+        node = self.tg.node[-1, 0:3]
+        jac_tip = node[:, self.n_u:] - node[:, :self.n_u] @ np.linalg.solve(ju, jt)
+        tip = _views(self.ca, self.out)['backbone'][-1].copy()
+        self._last = (p.tobytes(), tip, jac_tip, u.copy())
+        return True, tip.copy(), jac_tip.copy()
+
+    def snapshot(self):
+        """The shooting unknowns of the last call (its branch)."""
+        return None if self.u is None else self.u.copy()
+
+    def restore(self, snap):
+        """Continue from a :meth:`snapshot` (its branch)."""
+        self.u = None if snap is None else np.asarray(snap, float).copy()
+
+    def state(self, p, snap):
+        """The full :class:`~softarm_model.ArmState` at ``p`` on the branch of ``snap``
+        (a warm :func:`~softarm_model.statics.solve` seeded with its unknowns)."""
+        import dataclasses
+
+        from .statics import solve
+        start = None
+        if self.seed is None and snap is not None:
+            u_now = self.u
+            self._cold(p)                       # a template state of this arm and plane
+            self.u = u_now
+        seed = self.seed
+        if snap is not None and seed is not None and seed.shooting_unknowns is not None:
+            if seed.bend_plane == 'free':
+                u = snap
+            else:                                   # the planar kernel's unknowns
+                u = np.concatenate([[snap[1]], snap[[3, 5]] if self.cl.n_f else []])
+            if len(u) == len(seed.shooting_unknowns):
+                start = dataclasses.replace(seed, shooting_unknowns=u)
+        return solve(self.arm, p, self.loads, start=start, steps=self.steps, tol=self.tol,
+                     bend_plane='free' if not self.arm.planar else None)

@@ -137,8 +137,13 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
                    continuation, bend_plane, check_branch)
     if sensitivities and state.converged:
         from .sensitivity import sensitivities as _sens
-        state = dataclasses.replace(state, sensitivities=_sens(arm, state, loads,
-                                                               steps=int(steps), tol=float(tol)))
+        try:
+            sens = _sens(arm, state, loads, steps=int(steps), tol=float(tol))
+        except InputError as err:               # finite differences met a fold
+            state = dataclasses.replace(state, warnings=state.warnings + (
+                f'sensitivities unavailable: {err}',))
+        else:
+            state = dataclasses.replace(state, sensitivities=sens)
     return state
 
 

@@ -1,0 +1,309 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Inverse statics: the pressures that put the tip at a target under given loads.
+
+Bounded Levenberg-Marquardt on the tip error with the exact Jacobian ``d tip / d p``
+(:class:`~softarm_model.sensitivity.TipModel`: each evaluation is one warm free-plane
+shooting run carrying its variational equations).  It stops at the tip tolerance, not at
+a step tolerance: ``scipy.optimize.least_squares`` (trf, same Jacobian) needed 20-60
+forward solves and 37-110 ms per target here.  A cold start begins at the nearest of
+:data:`LIBRARY_SIZE` forward solves at Sobol pressures (built once per arm, loads and
+bounds, and kept with the result for tracking), on that solve's branch; further starts
+are the next nearest entries, then seeded random pressures, and the best is kept.  An unreachable target gives the closest tip
+found, ``reachable=False``; never an exception for a target.
+"""
+from __future__ import annotations
+
+import numbers
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Mapping, Optional, Sequence
+
+import numpy as np
+
+from .design import Arm
+from .errors import InputError
+from .loads import Loads
+from .result import ArmState
+from .sensitivity import TipModel
+from .statics import DEFAULT_STEPS, DEFAULT_TOL, pressure_vector, solve
+
+__all__ = ['InverseResult', 'inverse']
+
+TIP_TOL = 1e-4          # m: a target is reached within this (the issue's 0.1 mm)
+_MISS_M = 1.0           # residual [m] of a trial without an equilibrium: far from anything
+
+
+@dataclass(frozen=True, eq=False)
+class InverseResult:
+    """The pressures found for a target tip.
+
+    ``pressures`` [Pa] in channel order; ``state`` the forward solution there (solved on
+    first access, on the branch that was fitted); ``tip_error`` [m] the fitted tip's
+    distance to the target; ``converged``: the run that produced it ended at the target
+    tolerance; ``reachable``: ``tip_error <= tol``.  ``starts`` tried, ``evaluations``
+    (forward solves), ``time_s`` wall time, ``message`` the optimizer's.
+    """
+
+    pressures: np.ndarray
+    tip_error: float
+    converged: bool
+    reachable: bool
+    starts: int
+    evaluations: int
+    time_s: float
+    message: str
+    model: object = field(default=None, repr=False, compare=False)   # warm for tracking
+    snapshot: object = field(default=None, repr=False, compare=False)
+
+    @cached_property
+    def state(self) -> Optional[ArmState]:
+        """The forward solution at :attr:`pressures` (None if there was none)."""
+        if self.model is None or not np.isfinite(self.tip_error):
+            return None
+        return self.model.state(self.pressures, self.snapshot)
+
+
+class _SolveModel:
+    """(converged, tip, d tip / d p) through :func:`solve`, warm from the last call: for
+    spatial arms on the fixed bend plane, which have no variational kernel."""
+
+    def __init__(self, arm, loads, *, steps, tol, start=None):
+        self.arm, self.loads, self.steps, self.tol = arm, loads, steps, tol
+        self.prev, self.evaluations = start, 0
+
+    library_size = 32                   # each solve carries finite differences: fewer
+
+    def snapshot(self):
+        return self.prev
+
+    def restore(self, snap):
+        self.prev = snap
+
+    def state(self, p, snap):
+        return solve(self.arm, p, self.loads, start=snap, steps=self.steps, tol=self.tol)
+
+    def __call__(self, p):
+        self.evaluations += 1
+        st = solve(self.arm, p, self.loads, start=self.prev, steps=self.steps, tol=self.tol,
+                   sensitivities=True)
+        if not st.converged or st.sensitivities is None:
+            return False, None, None
+        if np.isnan(st.tip_jacobian).any():          # columns the fixed plane cannot give
+            return True, st.tip_position, np.nan_to_num(st.tip_jacobian)
+        self.prev = st
+        return True, st.tip_position, st.tip_jacobian
+
+
+LIBRARY_SIZE = 256      # forward solves at quasi-random pressures that seed cold starts
+
+
+_LIBRARIES: dict = {}   # a few recent libraries, keyed by arm, loads, settings and bounds
+
+
+def _library(model, idx, base, lo, hi):
+    """(pressures, tips, snapshots) of forward solves at Sobol pressures within the bounds,
+    built once per arm, loads, solver settings and bounds (the fixed channels' pressures
+    included): cold starts begin at the entry whose tip is nearest the target, on that
+    entry's branch."""
+    fixed = np.delete(base, idx)
+    key = (id(model.arm), type(model).__name__, model.steps, model.tol, tuple(idx),
+           fixed.tobytes(), lo.tobytes(), hi.tobytes())
+    hit = _LIBRARIES.get(key)
+    if hit is not None and hit[0] is model.arm and hit[1] == model.loads:
+        return hit[2]
+    from scipy.stats import qmc
+    size = getattr(model, 'library_size', LIBRARY_SIZE)
+    xs = lo + (hi - lo) * qmc.Sobol(len(idx), scramble=True, seed=7).random(size)
+    ps, tips, snaps = [], [], []
+    for x in xs[np.argsort(xs.sum(axis=1))]:        # low to high: short warm steps
+        p = base.copy()
+        p[idx] = x
+        ok, tip, _jac = model(p)
+        if ok:
+            ps.append(x)
+            tips.append(tip)
+            snaps.append(model.snapshot())
+    out = (np.array(ps).reshape(-1, len(idx)), np.array(tips).reshape(-1, 3), snaps)
+    if len(_LIBRARIES) >= 8:
+        _LIBRARIES.pop(next(iter(_LIBRARIES)))
+    _LIBRARIES[key] = (model.arm, model.loads, out)
+    return out
+
+
+def _model(arm, loads, steps, tol, start):
+    spatial_fixed = not arm.planar and arm.bend_plane == 'fixed'
+    if spatial_fixed:
+        return _SolveModel(arm, loads, steps=steps, tol=tol, start=start)
+    return TipModel(arm, loads, steps=steps, tol=tol)
+
+
+def _levenberg_marquardt(model, target, idx, base, x0, lo, hi, tol, max_iter=40):
+    """Bounded Levenberg-Marquardt on the tip error, in variables scaled to the bounds,
+    with a trust radius on the step (a full Gauss-Newton step of a strongly nonlinear arm
+    jumps to a corner of the bounds, and into the law's dead zone where a channel has no
+    effect).  Variables at a bound whose gradient points outward are held; steps are
+    clipped to the bounds.  Returns (best error [m], pressures, iterations, message)."""
+    p = base.copy()
+    p[idx] = x = np.clip(x0, lo, hi)
+    ok, tip, jac = model(p)
+    if not ok:
+        return np.inf, p, 0, 'no equilibrium at the start', None
+    snap = model.snapshot()
+    r = tip - target
+    cost = float(r @ r)
+    mu, radius, scale = 1e-6, 0.25, hi - lo
+    for it in range(max_iter):
+        if np.sqrt(cost) <= 0.1 * tol:
+            return np.sqrt(cost), p, it, 'converged', snap
+        j = jac[:, idx] * scale                      # in scaled variables
+        g = j.T @ r
+        xs = (x - lo) / scale
+        free = ~(((xs <= 0.0) & (g > 0)) | ((xs >= 1.0) & (g < 0)))
+        free &= np.abs(j).sum(axis=0) > 0.0          # a channel in the dead zone is held
+        if not free.any():
+            return np.sqrt(cost), p, it, 'stopped at the pressure bounds', snap
+        jf = j[:, free]
+        a = jf.T @ jf
+        improved = False
+        for _ in range(16):
+            step = np.zeros(len(idx))
+            try:
+                step[free] = -np.linalg.solve(a + mu * (np.diag(np.diag(a)) + 1e-12 *
+                                                        np.eye(len(a))), g[free])
+            except np.linalg.LinAlgError:
+                mu *= 10.0
+                continue
+            n = float(np.linalg.norm(step))
+            if n > radius:
+                step *= radius / n
+            x_new = np.clip(x + step * scale, lo, hi)
+            p_new = base.copy()
+            p_new[idx] = x_new
+            ok, tip_new, jac_new = model(p_new)
+            if ok:
+                r_new = tip_new - target
+                c_new = float(r_new @ r_new)
+                if c_new < cost:
+                    # Gain ratio against the linear model decides the next radius.
+                    pred = cost - float(np.sum((r + j @ step) ** 2))
+                    rho = (cost - c_new) / pred if pred > 0 else 0.0
+                    x, p, r, jac, cost, improved = x_new, p_new, r_new, jac_new, c_new, True
+                    snap = model.snapshot()
+                    if rho > 0.75:
+                        radius, mu = min(1.0, 2.0 * radius), max(mu / 5.0, 1e-12)
+                    elif rho < 0.25:
+                        radius *= 0.5
+                    break
+            radius *= 0.25
+            mu *= 4.0
+            if radius < 1e-12:
+                break
+        if not improved:
+            return (np.sqrt(cost), p, it,
+                    'no further descent (closest point or a local minimum)', snap)
+    return np.sqrt(cost), p, max_iter, 'iteration limit', snap
+
+
+def _bounds(arm: Arm, p_bounds, idx) -> tuple[np.ndarray, np.ndarray]:
+    n = len(arm.channels)
+    if p_bounds is None:
+        lo, hi = np.zeros(n), np.full(n, arm.law.p_max)
+    else:
+        try:
+            lo, hi = (np.broadcast_to(np.asarray(b, float), (n,)).copy() for b in p_bounds)
+        except (TypeError, ValueError) as err:
+            raise InputError(f'p_bounds must be (low, high) in Pa, each one number or one per '
+                             f'channel {list(arm.channels)}; got {p_bounds!r}') from err
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo >= 0)
+                and np.all(hi > lo)):
+            raise InputError(f'p_bounds must satisfy 0 <= low < high (finite, Pa); got '
+                             f'{p_bounds!r}')
+    return lo[idx], hi[idx]
+
+
+def inverse(arm: Arm, target_tip, loads: Optional[Loads] = None, *,
+            channels: Optional[Sequence[str]] = None, p_bounds=None, start=None,
+            tol: float = TIP_TOL, max_starts: int = 8, seed: int = 0,
+            steps: int = DEFAULT_STEPS, solve_tol: float = DEFAULT_TOL) -> InverseResult:
+    """Pressures [Pa] that put the tip of ``arm`` at ``target_tip`` [m] (base frame).
+
+    ``channels``: the channels to vary (default all); the others stay at ``start``'s
+    pressures (or 0).  ``p_bounds``: (low, high) [Pa], default (0, p_max).  ``start``: an
+    :class:`InverseResult` (tracking a path: warm start from its state), an
+    :class:`ArmState`, or pressures (mapping or sequence).  ``tol`` [m]: reached when the
+    tip is this close.  See the module docstring for the method.
+    """
+    t0 = time.perf_counter()
+    if not isinstance(arm, Arm):
+        raise InputError(f'arm must be an Arm, got {type(arm).__name__}')
+    target = np.asarray(target_tip, float) if not isinstance(target_tip, (str, bytes)) \
+        else np.array([])
+    if target.shape != (3,) or not np.all(np.isfinite(target)):
+        raise InputError(f'target_tip must be 3 finite coordinates [m], got {target_tip!r}')
+    if not (isinstance(tol, numbers.Real) and tol > 0 and np.isfinite(tol)):
+        raise InputError(f'tol must be a distance > 0 m, got {tol!r}')
+    if not (isinstance(max_starts, numbers.Integral) and 1 <= max_starts <= 100):
+        raise InputError(f'max_starts must be an integer in [1, 100], got {max_starts!r}')
+    loads = Loads() if loads is None else loads
+    names = list(arm.channels)
+    if channels is None:
+        idx = np.arange(len(names))
+    else:
+        bad = [c for c in channels if c not in names]
+        if bad or not channels or len(set(channels)) != len(channels):
+            raise InputError(f'channels must be distinct names of {names}; got {channels!r}')
+        idx = np.array([names.index(c) for c in channels])
+    prev_state = None
+    if isinstance(start, InverseResult):
+        prev_state, base = None, np.asarray(start.pressures, float).copy()
+    elif isinstance(start, ArmState):
+        prev_state, base = start, np.asarray(start.pressures, float).copy()
+    elif start is None:
+        base = np.zeros(len(names))
+    else:
+        base = pressure_vector(arm, start)
+    lo, hi = _bounds(arm, p_bounds, idx)
+    # The law's dF/dP vanishes at exactly 0 Pa in some regions (its kink there): a channel
+    # at 0 would have a zero Jacobian column and never leave it.  1 Pa above the bound
+    # moves the tip by ~3e-6 mm.
+    lo = np.where(lo == 0.0, np.minimum(1.0, 1e-6 * hi), lo)
+    base[idx] = np.clip(base[idx], lo, hi)
+    rng = np.random.default_rng(seed)
+    old = start.model if isinstance(start, InverseResult) else None
+    reuse = (old is not None and old.arm is arm and old.loads == loads and old.steps == steps
+             and old.tol == solve_tol)
+    model = old if reuse else _model(arm, loads, steps, solve_tol, prev_state)
+    ev0 = model.evaluations
+    # Starts: the given one (tracking), then the library entries nearest the target.
+    firsts = [(base[idx].copy(), model.snapshot())] if start is not None else []
+    lib_p, lib_tip, lib_snap = _library(model, idx, base, lo, hi)
+    near = np.argsort(np.linalg.norm(lib_tip - target, axis=1)) if len(lib_tip) else []
+    firsts += [(lib_p[i], lib_snap[i]) for i in near[:max_starts]]
+    best, tries, message = None, 0, ''
+    for k in range(max_starts):
+        if k < len(firsts):
+            x0, snap0 = firsts[k]
+            if snap0 is not None:
+                model.restore(snap0)
+        else:
+            x0 = rng.uniform(lo, hi)
+        err, p, _it, msg, snap = _levenberg_marquardt(model, target, idx, base, x0, lo, hi,
+                                                      tol)
+        tries += 1
+        if best is None or err < best[0]:
+            best, message = (err, p, snap), msg
+        if best[0] <= tol:
+            break
+    if not np.isfinite(best[0]):
+        return InverseResult(pressures=base, tip_error=float('inf'),
+                             converged=False, reachable=False, starts=tries,
+                             evaluations=model.evaluations - ev0,
+                             time_s=time.perf_counter() - t0,
+                             message='no equilibrium at any start')
+    err, p, snap = best
+    return InverseResult(pressures=p, tip_error=float(err), converged=message == 'converged',
+                         reachable=bool(err <= tol), starts=tries,
+                         evaluations=model.evaluations - ev0, time_s=time.perf_counter() - t0,
+                         message=message, model=model, snapshot=snap)

@@ -1,0 +1,107 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Inverse statics (issue 12): targets made by forward solves at random pressures are
+recovered; unreachable targets give the closest tip; every answer is re-checked by an
+independent forward solve of the returned pressures."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+import softarm_model as sm
+
+G = (0.0, 0.0, -9.81)
+SCENES = {
+    'planar': ('planar_30mm', sm.Loads(tip_force=(-0.3, 0.0, 0.0))),
+    'spatial': ('spatial_40mm', sm.Loads(gravity=G, tip_force=(0.0, 0.0, -0.1))),
+}
+
+
+def _targets(arm, loads, n, seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        st = sm.solve(arm, rng.uniform(0, arm.law.p_max, len(arm.channels)), loads)
+        if st.converged:
+            out.append(st.tip_position)
+    return out
+
+
+@pytest.mark.parametrize('scene', sorted(SCENES))
+def test_reachable_random_targets_are_recovered(scene):
+    """>= 99 % of 100 reachable targets to <= 0.1 mm (measured: 100 %, median 3 and 5
+    forward solves, 2.3 and 4.8 ms planar and spatial on this machine)."""
+    name, loads = SCENES[scene]
+    arm = sm.load_arm(name)
+    hits = 0
+    for target in _targets(arm, loads, 100, seed=11):
+        r = sm.inverse(arm, target, loads)
+        st = r.state                                   # forward solve of the answer
+        ok = (r.reachable and st.converged
+              and np.linalg.norm(st.tip_position - target) <= 1e-4
+              and np.all(r.pressures >= 0) and np.all(r.pressures <= arm.law.p_max))
+        hits += ok
+    assert hits >= 99
+
+
+@pytest.mark.parametrize('scene', sorted(SCENES))
+def test_tracking_a_path_warm(scene):
+    name, loads = SCENES[scene]
+    arm = sm.load_arm(name)
+    st = sm.solve(arm, np.full(len(arm.channels), 30e3), loads)
+    r = sm.inverse(arm, st.tip_position, loads)
+    for k in range(60):
+        d = np.array([0.01 * np.sin(k / 20), 0.0 if arm.planar else 0.01 * np.sin(k / 30),
+                      0.005 * (np.cos(k / 25) - 1)])
+        r = sm.inverse(arm, st.tip_position + d, loads, start=r)
+        assert r.reachable and r.tip_error <= 1e-4 and r.evaluations <= 8
+
+
+def test_an_unreachable_target_gives_the_closest_tip_found():
+    """A target 1 m away: no exception, reachable False, and the tip is at least as close
+    as the best of 300 independent forward solves at random pressures (+0.1 mm)."""
+    name, loads = SCENES['planar']
+    arm = sm.load_arm(name)
+    target = np.array([1.0, 0.0, 0.2])
+    r = sm.inverse(arm, target, loads)
+    assert not r.reachable and r.state.converged
+    assert r.tip_error == pytest.approx(np.linalg.norm(r.state.tip_position - target),
+                                        abs=1e-6)
+    brute = min(np.linalg.norm(t - target) for t in _targets(arm, loads, 300, seed=5))
+    assert r.tip_error <= brute + 1e-4
+    # A reachable in-plane tip moved 30 mm out of the plane: a planar arm (in-plane loads)
+    # cannot leave y = 0, so the closest tip is the in-plane one, 30 mm away.
+    inplane = sm.solve(arm, [20e3, 60e3], loads).tip_position
+    off_plane = sm.inverse(arm, inplane + [0.0, 0.03, 0.0], loads)
+    assert not off_plane.reachable and off_plane.tip_error == pytest.approx(0.03, abs=1e-4)
+
+
+def test_channel_subsets_and_bounds():
+    name, loads = SCENES['planar']
+    arm = sm.load_arm(name)
+    target = sm.solve(arm, [20e3, 60e3], loads).tip_position
+    r = sm.inverse(arm, target, loads, channels=['right'], start=[20e3, 0.0])
+    assert r.reachable and r.pressures[0] == 20e3 and r.pressures[1] == pytest.approx(
+        60e3, rel=1e-3)
+    capped = sm.inverse(arm, target, loads, p_bounds=(0.0, 40e3))
+    assert np.all(capped.pressures <= 40e3)
+    for bad in ([np.nan, 0, 0.1], [0.1, 0.2], 'tip'):
+        with pytest.raises(sm.InputError, match='target_tip'):
+            sm.inverse(arm, bad, loads)
+    with pytest.raises(sm.InputError, match='channels'):
+        sm.inverse(arm, target, loads, channels=['middle'])
+    with pytest.raises(sm.InputError, match='p_bounds'):
+        sm.inverse(arm, target, loads, p_bounds=(50e3, 10e3))
+
+
+def test_fixed_bend_plane_arms_invert_through_solve():
+    """bend_plane: fixed has no variational kernel: the inverse runs on solve()'s
+    finite-difference sensitivities, slower but with the same answer quality.  (One
+    channel: with several, most pressures leave a tip torque the fixed plane cannot
+    carry, and those solves fail by design.)"""
+    name, loads = SCENES['spatial']
+    arm = dataclasses.replace(sm.load_arm(name), bend_plane='fixed')
+    target = sm.solve(arm, [50e3, 0, 0, 0, 0, 0], loads).tip_position
+    r = sm.inverse(arm, target, loads, channels=['a1'], start=np.zeros(6), max_starts=2)
+    assert r.reachable and np.linalg.norm(r.state.tip_position - target) <= 1e-4
+    assert r.state.bend_plane == 'fixed'
