@@ -9,8 +9,9 @@ a step tolerance: ``scipy.optimize.least_squares`` (trf, same Jacobian) needed 2
 forward solves and 37-110 ms per target here.  A cold start begins at the nearest of
 :data:`LIBRARY_SIZE` forward solves at Sobol pressures (built once per arm, loads and
 bounds, and kept with the result for tracking), on that solve's branch; further starts
-are the next nearest entries, then seeded random pressures, and the best is kept.  An unreachable target gives the closest tip
-found, ``reachable=False``; never an exception for a target.
+are the next nearest entries, then seeded random pressures, and the best is kept.  An
+unreachable target gives the closest tip found, ``reachable=False``; never an exception
+for a target.
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ import numbers
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Mapping, Optional, Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
