@@ -13,6 +13,7 @@
     ambient_pressure: 101325.0
     pressure_offset: 0.0
     pressure_tolerance: 1000.0
+    pressure_variance: 75625.0
     pressure_resolution: 200.0
     max_rate_hz: 500.0
     load_timeout: 1.0

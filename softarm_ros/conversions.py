@@ -13,7 +13,7 @@ import numpy as np
 import softarm_model as sm
 
 __all__ = ['stamp_to_ns', 'fill_stamp', 'pressure_of', 'pressures_of_array', 'wrench_of',
-           'fill_pose_array', 'fill_point', 'fill_path', 'fill_markers', 'REGION_COLORS']
+           'fill_pose_array', 'fill_pose_covariance', 'fill_point', 'fill_path', 'fill_markers', 'REGION_COLORS']
 
 #: RGBA per force region (Appendix A): compression blue, tension red, passive grey.
 REGION_COLORS = {
@@ -78,6 +78,20 @@ def fill_pose_array(msg, state: sm.ArmState, frame_id: str, stamp_ns: int, pose_
         _set_pose(p, row)
         poses.append(p)
     msg.poses = poses
+    return msg
+
+
+def fill_pose_covariance(msg, state: sm.ArmState, covariance, frame_id: str, stamp_ns: int):
+    """geometry_msgs/PoseWithCovarianceStamped of the tip plate: its pose and the 6 x 6
+    covariance (x, y, z [m^2], then the rotation vector about x, y, z [rad^2], row-major,
+    as robot_localization reads it)."""
+    msg.header.frame_id = frame_id
+    fill_stamp(msg.header.stamp, stamp_ns)
+    _set_pose(msg.pose.pose, state.plate_poses[-1])
+    cov = np.asarray(covariance, float)
+    if cov.shape != (6, 6) or not np.all(np.isfinite(cov)):
+        raise ValueError(f'a pose covariance must be a finite 6 x 6 matrix, got {cov.shape}')
+    msg.pose.covariance = [float(v) for v in cov.ravel()]
     return msg
 
 

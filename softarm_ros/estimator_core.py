@@ -35,15 +35,18 @@ class Settings:
     stale_timeout_s: float = 1.0              # no input this long: diagnostics go STALE
     fault_hold_s: float = 2.0                 # a fault's level stays visible this long
     check_branch: bool = False                # also solve cold: flag multiple equilibria
+    pressure_variance_pa2: float = 275.0 ** 2  # a sensor that reports variance 0 gets this
 
 
 @dataclass(frozen=True)
 class Sample:
-    """One input set to solve: pressures [Pa] in channel order, the loads, the stamp [ns]."""
+    """One input set to solve: pressures [Pa] in channel order, the loads, the stamp [ns],
+    and each channel's pressure variance [Pa^2] (for the tip covariance)."""
 
     stamp_ns: int
     pressures: np.ndarray
     loads: sm.Loads
+    variances: Optional[np.ndarray] = None
 
 
 @dataclass(frozen=True)
@@ -87,6 +90,7 @@ class EstimatorCore:
         self._fresh = np.zeros(self.n, bool)          # updated since the last sample
         self._seen = np.full(self.n, -(2 ** 62))      # receive time per channel [ns]
         self._stamps = np.zeros(self.n, np.int64)     # input stamp per channel [ns]
+        self._var = np.zeros(self.n)                  # reported variance per channel [Pa^2]
         self._faults = {}                             # channel index -> current fault
         self._count = np.zeros(self.n, np.int64)      # messages per channel
         self._rate_mark = None                        # (time, counts) of the last summary
@@ -123,17 +127,22 @@ class EstimatorCore:
             self.stats.last_problem = why
         return why
 
-    def submit_pressures(self, pressures, stamp_ns: int, now_ns: int) -> Optional[str]:
-        """Queue a full pressure vector [Pa]; returns a reason if it was rejected."""
+    def submit_pressures(self, pressures, stamp_ns: int, now_ns: int,
+                         variances=None) -> Optional[str]:
+        """Queue a full pressure vector [Pa]; returns a reason if it was rejected.
+
+        ``variances`` [Pa^2] per channel; 0 or None takes ``pressure_variance_pa2``."""
         self._last_input_ns = now_ns
         p, why = self._check(np.asarray(pressures, float).reshape(-1))
         if why:
             return self.report_bad(why)
-        self._queue(p, stamp_ns, now_ns)
+        var = np.zeros(self.n) if variances is None else np.asarray(variances, float)
+        var = np.where(np.isfinite(var) & (var > 0), var, self.settings.pressure_variance_pa2)
+        self._queue(p, stamp_ns, now_ns, var)
         return None
 
     def submit_channel(self, index: int, pressure: float, stamp_ns: int,
-                       now_ns: int) -> Optional[str]:
+                       now_ns: int, variance: float = 0.0) -> Optional[str]:
         """Update one channel [Pa].  A sample is queued once every channel has a fresh
         reading since the last sample (one per sensor cycle, however many channels).
 
@@ -163,6 +172,7 @@ class EstimatorCore:
                 return why
             self._faults.pop(index, None)
             self._channel[index] = pressure
+            self._var[index] = variance
             self._fresh[index] = True
             self._stamps[index] = stamp_ns
             silent = [i for i in range(self.n) if now_ns - self._seen[i]
@@ -182,8 +192,9 @@ class EstimatorCore:
                 return None                 # waiting for the other channels of this cycle
             self._fresh[:] = False
             vec = self._channel.copy()
+            var = self._var.copy()
             oldest = int(self._stamps.min())
-        return self.submit_pressures(vec, oldest, now_ns)
+        return self.submit_pressures(vec, oldest, now_ns, var)
 
     def submit_wrench(self, force, torque, follower: bool, now_ns: int) -> Optional[str]:
         """Set the measured tip wrench (base frame, or tip frame when ``follower``)."""
@@ -218,7 +229,7 @@ class EstimatorCore:
         return dataclasses.replace(s, tip_force=tuple(np.add(s.tip_force, f)),
                                    tip_moment=tuple(np.add(s.tip_moment, t)))
 
-    def _queue(self, p, stamp_ns, now_ns):
+    def _queue(self, p, stamp_ns, now_ns, var=None):
         with self._lock:
             timeout = self.settings.load_timeout_s
             if (self._wrench is not None and timeout > 0
@@ -228,7 +239,7 @@ class EstimatorCore:
                 self.stats.stale_loads += 1
             if self._pending is not None:
                 self.stats.dropped += 1                  # newest wins, never queued
-            self._pending = Sample(int(stamp_ns), p, self._loads)
+            self._pending = Sample(int(stamp_ns), p, self._loads, var)
             self._latest = (self._pending, int(now_ns))
 
     def latest_input(self) -> Optional[tuple]:
@@ -263,14 +274,17 @@ class EstimatorCore:
 
     # ----------------------------------------------------------------- solving
 
-    def solve_next(self) -> Optional[Outcome]:
-        """Solve the newest pending sample (warm-started); None when nothing is pending."""
+    def solve_next(self, sensitivities: bool = False) -> Optional[Outcome]:
+        """Solve the newest pending sample (warm-started); None when nothing is pending.
+
+        ``sensitivities``: the state also carries its Jacobians (for the tip covariance)."""
         with self._lock:
             sample, self._pending = self._pending, None
         if sample is None:
             return None
         last = self._last_solved
         if (last is not None and self._prev is not None and sample.loads == last.loads
+                and (not sensitivities or self._prev.sensitivities is not None)
                 and np.all(np.abs(sample.pressures - last.pressures)
                            <= self.settings.pressure_resolution_pa)):
             self.stats.reused += 1
@@ -279,7 +293,8 @@ class EstimatorCore:
         try:
             state = sm.solve(self.arm, sample.pressures, sample.loads, start=self._prev,
                              steps=self.settings.steps, tol=self.settings.tolerance,
-                             check_branch=self.settings.check_branch)
+                             check_branch=self.settings.check_branch,
+                             sensitivities=sensitivities)
         except sm.InputError as err:                     # e.g. a point force off the arm
             return Outcome(sample, None, problem=self.report_bad(str(err)))
         dt = time.perf_counter() - t0

@@ -161,7 +161,7 @@ class EstimatorNode(Node):
                                             throttle_duration_sec=2.0)
 
     def _solve_and_publish(self):
-        out = self.core.solve_next()
+        out = self.core.solve_next(sensitivities=self.out.wants_covariance())
         if out is None:
             return
         if self.core.take_stale_warning():
@@ -179,7 +179,7 @@ class EstimatorNode(Node):
             self.get_logger().warn('snap: the followed branch ended at a fold; re-solved '
                                    f'(method {st.method})', throttle_duration_sec=1.0)
         drawn = self.out.estimate(st, self.frame, out.sample.stamp_ns,
-                                  self._p('publish_backbone'))
+                                  self._p('publish_backbone'), out.sample.variances)
         self.core.stats.backbones += 'backbone' in drawn
         self.core.stats.markers += 'markers' in drawn
 

@@ -92,7 +92,8 @@ def _settings(v: Mapping, check_branch: bool) -> Settings:
                     load_timeout_s=float(v['load_timeout']),
                     channel_timeout_s=float(v['channel_timeout']),
                     stale_timeout_s=float(v['stale_timeout']),
-                    fault_hold_s=float(v['fault_hold']), check_branch=check_branch)
+                    fault_hold_s=float(v['fault_hold']), check_branch=check_branch,
+                    pressure_variance_pa2=float(v['pressure_variance']))
 
 
 def _scene(v: Mapping) -> sm.Loads:
@@ -159,8 +160,9 @@ class InputStage:
         """sensor_msgs/FluidPressure of channel ``index`` (stamp 0: the receive time)."""
         c = self.config
         p = cv.pressure_of(msg, c.offset_pa, c.scale)
+        var = float(getattr(msg, 'variance', 0.0)) * c.scale ** 2      # Pa^2
         return self.core.submit_channel(index, p, cv.input_stamp(msg.header.stamp, now_ns),
-                                        now_ns)
+                                        now_ns, var)
 
     def array(self, msg, now_ns: int) -> Optional[str]:
         """Float{32,64}MultiArray of every channel; it has no header: stamped ``now_ns``."""

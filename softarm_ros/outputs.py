@@ -9,11 +9,13 @@ from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (Point, PointStamped, Pose, PoseArray, PoseStamped,
-                               TransformStamped)
+                               PoseWithCovarianceStamped, TransformStamped)
 from nav_msgs.msg import Path
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
+
+import numpy as np
 
 import softarm_model as sm
 
@@ -33,6 +35,8 @@ class Outputs:
                                            qos_overriding_options=qos_override)
         self.tip = node.create_publisher(PointStamped, 'tip', RELIABLE,
                                          qos_overriding_options=qos_override)
+        self.tip_pose = node.create_publisher(PoseWithCovarianceStamped, 'tip_pose', RELIABLE,
+                                              qos_overriding_options=qos_override)
         self.path = node.create_publisher(Path, 'backbone', RELIABLE)
         self.markers = node.create_publisher(MarkerArray, 'markers', RELIABLE)
         self.diag = node.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
@@ -50,14 +54,28 @@ class Outputs:
             return None
         return TransformBroadcaster(self.node)
 
-    def estimate(self, st: sm.ArmState, frame: str, stamp_ns: int, backbone: bool) -> set:
-        """Publish one estimate; returns which optional outputs were computed."""
+    def wants_covariance(self) -> bool:
+        """tip_pose has a subscriber: solve with sensitivities (else skipped)."""
+        return self.tip_pose.get_subscription_count() > 0
+
+    def estimate(self, st: sm.ArmState, frame: str, stamp_ns: int, backbone: bool,
+                 variances=None) -> set:
+        """Publish one estimate; returns which optional outputs were computed.
+
+        ``variances`` [Pa^2] per channel give ``tip_pose``'s covariance (first order,
+        without the +-2 sigma check: the diagnostics report the Jacobian's condition)."""
         self.poses.publish(cv.fill_pose_array(PoseArray(), st, frame, stamp_ns, Pose))
         self.tip.publish(cv.fill_point(PointStamped(), st.tip_position, frame, stamp_ns))
+        drawn = set()
+        if st.sensitivities is not None and variances is not None and self.wants_covariance():
+            cov = sm.tip_covariance(st, variances, check=False).tip_pose
+            if np.all(np.isfinite(cov)):
+                drawn.add('covariance')
+                self.tip_pose.publish(cv.fill_pose_covariance(PoseWithCovarianceStamped(), st,
+                                                              cov, frame, stamp_ns))
         if self.tf is not None:
             self.tf.sendTransform(cv.fill_transforms(st, frame, self.tf_prefix, stamp_ns,
                                                      TransformStamped))
-        drawn = set()
         if not backbone:
             return drawn
         if self.path.get_subscription_count() > 0:          # skip what nobody draws

@@ -48,6 +48,9 @@ SPECS = (
               -1e6, 1e6),
     ParamSpec('pressure_tolerance', 1000.0, 'Pa beyond [0, p_max] still accepted (clamped '
               'below 0, flagged above p_max)', 0.0, 1e6),
+    ParamSpec('pressure_variance', 275.0 ** 2, 'Pa^2 of each pressure reading where the '
+              'sensor reports variance 0 (or sends an array): the tip_pose covariance; '
+              'default (0.275 kPa)^2, TruStability accuracy taken as 2 sigma', 0.0, 1e10),
     ParamSpec('pressure_resolution', 200.0, 'Pa; inputs unchanged within this reuse the last '
               'result', 0.0, 1e6),
     ParamSpec('max_rate_hz', 500.0, 'cap on solves per second', 0.1, 10000.0),

@@ -338,3 +338,30 @@ def test_a_best_effort_wrench_publisher_connects_and_is_applied():
         tip = client.got['tip'][-1].point
         ref = sm.solve(ARM, [0.0, 60e3], sm.Loads(tip_force=(-0.5, 0, 0))).tip_position
         assert np.linalg.norm([tip.x - ref[0], tip.y - ref[1], tip.z - ref[2]]) < EXACT
+
+
+def test_tip_pose_carries_the_first_order_covariance_of_the_reported_variances():
+    """tip_pose (PoseWithCovarianceStamped) while subscribed: the tip plate's pose and the
+    6 x 6 covariance of sm.tip_covariance with each FluidPressure's own variance, or the
+    pressure_variance parameter where a sensor reports 0.  Same numbers as the model
+    computes offline (float rounding only: 1e-9 relative)."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    domain = 72
+    with graph(domain, {'pressure_variance': 4e4}) as (node, client):
+        client.listen(PoseWithCovarianceStamped, 'tip_pose')
+        pubs = {c: client.publisher(FluidPressure, f'pressure/{c}') for c in ARM.channels}
+        assert all(client.wait_matched(p, 30) for p in pubs.values()), node.stop()[2]
+
+        def cycle():
+            pubs['left'].publish(FluidPressure(fluid_pressure=20e3, variance=0.0))
+            pubs['right'].publish(FluidPressure(fluid_pressure=70e3, variance=1e6))
+        assert client.wait_for(lambda: client.got['tip_pose'], 20, poke=cycle), node.stop()[2]
+        msg = client.got['tip_pose'][-1]
+    st = sm.solve(ARM, [20e3, 70e3], sensitivities=True)
+    want = sm.tip_covariance(st, [4e4, 1e6], check=False).tip_pose
+    got = np.array(msg.pose.covariance).reshape(6, 6)
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+    p, o = msg.pose.pose.position, msg.pose.pose.orientation
+    np.testing.assert_allclose([p.x, p.y, p.z, o.x, o.y, o.z, o.w], st.plate_poses[-1],
+                               atol=1e-9)
+    assert got[0, 0] > 1e-8                      # (0.1 mm)^2 and more: not a zero matrix
