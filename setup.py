@@ -38,6 +38,7 @@ setup(
     entry_points={
         'console_scripts': [
             'softarm_estimator = softarm_ros.estimator_node:main',
+            'softarm_inverse = softarm_ros.inverse_node:main',
             'softarm-replay = softarm_ros.replay.cli:main',
             'softarm-synth-log = softarm_ros.synthetic:main',
             'softarm-play = softarm_ros.player:main',

@@ -3,7 +3,8 @@
 """``softarm-design``: Section 5's analyses from the command line (PNG + CSV/JSON).
 
 Sub-commands: ``workspace`` (Fig. 12 regions), ``tip-paths`` (Fig. 11a-c), ``capacity``
-(Fig. 11d for a family of widths), ``compare`` (constant vs tapered, Fig. 12a/b).
+(Fig. 11d for a family of widths), ``compare`` (constant vs tapered, Fig. 12a/b),
+``inverse`` (pressures for a CSV of target tips, tracked in file order).
 """
 from __future__ import annotations
 
@@ -179,6 +180,56 @@ def cmd_compare(args, out: Path) -> dict:
     return res
 
 
+def _targets(path: Path) -> np.ndarray:
+    """(n, 3) target tips [m] from a CSV: columns x_m, y_m, z_m (a header row optional)."""
+    try:
+        text = Path(path).read_text()
+    except OSError as err:
+        raise InputError(f'cannot read targets {path}: {err.strerror or err}') from err
+    rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
+    if rows and not _numeric(rows[0]):
+        rows = rows[1:]                                 # a header
+    bad = [i + 1 for i, r in enumerate(rows) if len(r) != 3 or not _numeric(r)]
+    if not rows or bad:
+        raise InputError(f'{path}: expected rows of 3 numbers x_m, y_m, z_m [m]'
+                         + (f'; bad rows {bad[:5]}' if bad else '; no rows'))
+    out = np.array([[float(c) for c in r] for r in rows])
+    if not np.all(np.isfinite(out)):
+        raise InputError(f'{path}: targets must be finite')
+    return out
+
+
+def _numeric(row) -> bool:
+    try:
+        [float(c) for c in row]
+    except ValueError:
+        return False
+    return True
+
+
+def cmd_inverse(args, out: Path) -> dict:
+    from .inverse import inverse
+    from .yamlio import load_scene
+    arm = load_arm(args.arm)
+    loads = load_scene(args.scene) if args.scene else None
+    targets = _targets(args.targets)
+    rows, prev = [], None
+    for t in targets:
+        r = inverse(arm, t, loads, channels=args.channels, start=prev)
+        prev = r if r.reachable else None              # track while on the path
+        rows.append(dict(x_m=t[0], y_m=t[1], z_m=t[2], tip_error_m=r.tip_error,
+                         reachable=int(r.reachable), time_s=r.time_s, starts=r.starts,
+                         **{f'p_{c}_pa': v for c, v in zip(arm.channels, r.pressures)}))
+    _csv(out / 'inverse.csv', rows)
+    times = np.array([r['time_s'] for r in rows])
+    return dict(arm=arm.name, targets=len(rows),
+                reachable=int(sum(r['reachable'] for r in rows)),
+                max_tip_error_reachable_m=max((r['tip_error_m'] for r in rows
+                                               if r['reachable']), default=float('nan')),
+                median_time_ms=1e3 * float(np.median(times)),
+                first_time_ms=1e3 * float(times[0]), csv=str(out / 'inverse.csv'))
+
+
 def _csv(path, rows):
     keys = sorted({k for r in rows for k in r})
     with open(path, 'w', newline='') as f:
@@ -211,12 +262,17 @@ def main(argv=None) -> int:
     m.add_argument('--n', type=_int_in(10, 10 ** 7), default=10000)
     m.add_argument('--loads', nargs='*', type=_newtons, default=[0.1, 0.3, 0.5])
     m.add_argument('--processes', type=_int_in(1, 1024), default=None)
+    v = sub.add_parser('inverse', help='pressures for target tips (CSV x_m,y_m,z_m)')
+    v.add_argument('--arm', required=True)
+    v.add_argument('--targets', type=Path, required=True, help='CSV of target tips [m]')
+    v.add_argument('--scene', type=Path, help='loads YAML (gravity, cables, tip force)')
+    v.add_argument('--channels', nargs='*', default=None, help='channels to vary')
     return cli.run('softarm-design', _run, ap.parse_args(argv))
 
 
 def _run(args) -> int:
     cmds = {'workspace': cmd_workspace, 'tip-paths': cmd_tip_paths, 'capacity': cmd_capacity,
-            'compare': cmd_compare}
+            'compare': cmd_compare, 'inverse': cmd_inverse}
     res = cmds[args.cmd](args, cli.writable(args.out))
     (args.out / f'{args.cmd}.json').write_text(json.dumps(res, indent=1, default=float))
     print(json.dumps(res, indent=1, default=float))

@@ -13,7 +13,8 @@ import numpy as np
 import softarm_model as sm
 
 __all__ = ['stamp_to_ns', 'fill_stamp', 'pressure_of', 'pressures_of_array', 'wrench_of',
-           'fill_pose_array', 'fill_pose_covariance', 'fill_point', 'fill_path', 'fill_markers', 'REGION_COLORS']
+           'fill_pose_array', 'fill_pose_covariance', 'fill_point', 'fill_path',
+           'fill_markers', 'REGION_COLORS']
 
 #: RGBA per force region (Appendix A): compression blue, tension red, passive grey.
 REGION_COLORS = {

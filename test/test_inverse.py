@@ -105,3 +105,32 @@ def test_fixed_bend_plane_arms_invert_through_solve():
     r = sm.inverse(arm, target, loads, channels=['a1'], start=np.zeros(6), max_starts=2)
     assert r.reachable and np.linalg.norm(r.state.tip_position - target) <= 1e-4
     assert r.state.bend_plane == 'fixed'
+
+
+def test_softarm_design_inverse_writes_pressures_for_a_csv_of_targets(tmp_path):
+    import csv
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+    arm = sm.load_arm('planar_30mm')
+    tips = [sm.solve(arm, [20e3, p]).tip_position for p in (40e3, 50e3, 60e3)]
+    path = tmp_path / 'targets.csv'
+    path.write_text('x_m,y_m,z_m\n' + ''.join(f'{t[0]},{t[1]},{t[2]}\n' for t in tips)
+                    + '2.0,0.0,0.0\n')
+
+    def run(*args):
+        return subprocess.run([sys.executable, '-m', 'softarm_model.cli_design', '--out',
+                               str(tmp_path / 'out'), 'inverse', '--arm', 'planar_30mm',
+                               *map(str, args)], cwd=ROOT, capture_output=True, text=True,
+                              timeout=300)
+    res = run('--targets', path)
+    assert res.returncode == 0, res.stderr
+    rows = list(csv.DictReader(open(tmp_path / 'out' / 'inverse.csv')))
+    assert [int(r['reachable']) for r in rows] == [1, 1, 1, 0]
+    for r, t in zip(rows[:3], tips):
+        p = [float(r['p_left_pa']), float(r['p_right_pa'])]
+        assert np.linalg.norm(sm.solve(arm, p).tip_position - t) <= 1e-4
+    (tmp_path / 'bad.csv').write_text('x,y\n1,2\n')
+    bad = run('--targets', tmp_path / 'bad.csv')
+    assert bad.returncode == 2 and bad.stderr.count('\n') == 1 and 'x_m, y_m, z_m' in bad.stderr

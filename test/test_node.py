@@ -365,3 +365,35 @@ def test_tip_pose_carries_the_first_order_covariance_of_the_reported_variances()
     np.testing.assert_allclose([p.x, p.y, p.z, o.x, o.y, o.z, o.w], st.plate_poses[-1],
                                atol=1e-9)
     assert got[0, 0] > 1e-8                      # (0.1 mm)^2 and more: not a zero matrix
+
+
+def test_the_inverse_node_commands_pressures_for_a_target():
+    """softarm_inverse on a real graph: a target made by a forward solve at (20, 60) kPa
+    gives a pressure_command whose forward solve puts the tip within 0.1 mm of it; a
+    target in another frame is rejected with an ERROR status and no command."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    domain = 73
+    target = sm.solve(ARM, [20e3, 60e3]).tip_position
+    with graph(domain, {}, name='softarm_inverse') as (node, client):
+        client.listen(Float64MultiArray, 'pressure_command')
+        client.listen(DiagnosticStatus, '/softarm_inverse/status')
+        pub = client.publisher(PointStamped, 'target_tip')
+        assert client.wait_matched(pub, 30), node.stop()[2]
+        msg = PointStamped()
+        msg.header.frame_id = 'softarm_base'
+        msg.point.x, msg.point.y, msg.point.z = (float(v) for v in target)
+        assert client.wait_for(lambda: client.got['pressure_command'], 30,
+                               poke=lambda: pub.publish(msg)), node.stop()[2]
+        client.spin(0.5)                        # targets still in flight are answered
+        cmd = np.array(client.got['pressure_command'][-1].data)
+        msg.header.frame_id = 'camera'
+        n = len(client.got['pressure_command'])
+        pub.publish(msg)
+        assert client.wait_for(lambda: any(s.level == b'\x02' for s in
+                                           client.got['/softarm_inverse/status']), 10)
+        client.spin(0.3)
+        assert len(client.got['pressure_command']) == n
+    assert cmd.shape == (2,)
+    assert np.linalg.norm(sm.solve(ARM, cmd).tip_position - target) <= 1e-4
+    ok = [s for s in client.got['/softarm_inverse/status'] if s.level == b'\x00']
+    assert ok and 'reached' in ok[0].message
