@@ -87,6 +87,25 @@ def test_paper_table_averages_inflation_and_deflation_as_the_paper_does(tmp_path
     assert max(g['tip_error_mm'] for g in clean['rows']) < 0.1
 
 
+def test_the_95_percent_ellipsoid_holds_95_percent_when_noise_is_all_there_is(tmp_path):
+    """A log whose only errors are the sensor noises (0.275 kPa pressure, 0.2 kPa
+    quantization, 0.3 mm motion capture): the measured tip must fall inside the 95 %
+    ellipsoid of the predicted covariance (first order, pressure_variance default) plus the
+    measurement's in 95 % of 570 samples.  Binomial sd 0.9 %: bounds 92-97.5 % (measured
+    95.1 % and 94.4 % for two seeds).  A log with the bundled lag and gain errors is far
+    outside: the ellipsoid says when the model, not the sensors, is wrong."""
+    proto = Protocol(('right',), (80e3,), trials=3, ramp_s=1.5, hold_s=0.5, rest_s=0.3)
+    noise = Perturbations(lag_inflate_s=0, lag_deflate_s=0, channel_gain_sigma=0,
+                          actuator_jitter_m=0, seed=3)
+    generate(ARM, SCENE, proto, tmp_path / 'noise', perturbations=noise)
+    _l, res, s = _run(tmp_path / 'noise')
+    assert s['samples'] == 570 and 0.92 <= s['inside_95_fraction'] <= 0.975
+    assert res.tip_sigma.shape == (570, 3) and np.nanmedian(res.tip_sigma[:, 0]) > 1e-4
+    generate(ARM, SCENE, proto, tmp_path / 'lag', perturbations=Perturbations(seed=3))
+    _l, _r, lag = _run(tmp_path / 'lag')
+    assert lag['inside_95_fraction'] < 0.5
+
+
 def test_regression_and_orthogonal_r2_of_the_bend_plane():
     """Points on y = 0.5 x plus a known perpendicular offset pattern: the orthogonal R^2 is
     1 - SS_perp/SS_total and the regression R^2 the squared correlation, both by hand."""

@@ -83,6 +83,11 @@ def main(argv=None) -> int:
     ap.add_argument('--min-bend-mm', type=_nonnegative, default=0.0,
                     help='bend direction only where both tips are this far off the base axis '
                          '(default 0: every sample)')
+    ap.add_argument('--mocap-sigma-mm', type=_nonnegative, default=0.3,
+                    help='motion-capture noise per axis [mm] in the 95 %% ellipsoid test '
+                         '(default 0.3, the bundled logs)')
+    ap.add_argument('--no-covariance', action='store_true',
+                    help='skip the predicted tip covariance per sample (faster)')
     ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--no-mcap', action='store_true')
     ap.add_argument('--quiet', action='store_true', help='no progress bar')
@@ -133,7 +138,8 @@ def _run(args) -> int:
         bar = tqdm(total=len(log.samples), desc='solving', unit='sample', leave=False,
                    file=sys.stderr)
     sm.warm_up(arm)                          # compile (or load) the kernels before timing
-    res = replay(log, arm, inputs.settings, progress=bar.update if bar is not None else None)
+    res = replay(log, arm, inputs.settings, progress=bar.update if bar is not None else None,
+                 covariance=not args.no_covariance, mocap_sigma_m=args.mocap_sigma_mm / 1e3)
     if bar is not None:
         bar.close()
     summary = summarize(res, log, min_bend_m=args.min_bend_mm / 1e3)

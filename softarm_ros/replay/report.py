@@ -68,6 +68,11 @@ def table(summary: dict) -> str:
                      f"{summary['bend_plane_r2_regression_median']:.4f}/"
                      f"{summary['bend_plane_r2_regression_min']:.4f}; max RMSE "
                      f"{summary['bend_plane_rmse_max_mm']:.2f} mm")
+    if 'inside_95_fraction' in summary:
+        lines.append(f"predicted tip sigma (pressure noise) median "
+                     f"{summary['tip_sigma_mm_median']:.2f} mm; measured tip inside the 95 % "
+                     f"ellipsoid in {100 * summary['inside_95_fraction']:.1f} % of samples "
+                     "(95 % if noise explained the error)")
     lines.append(f"throughput {summary['samples_per_s']:.0f} samples/s, "
                  f"{summary['realtime_factor']:.1f}x real time")
     for key in ('truncated',):
@@ -91,7 +96,8 @@ def write_csv(path: Path, r: ReplayResult, channels):
                     'tip_error_m', 'tip_model_x', 'tip_model_y', 'tip_model_z',
                     'tip_meas_x', 'tip_meas_y', 'tip_meas_z', 'direction_model_rad',
                     'direction_measured_rad', 'fit_r2', 'fit_rmse_m', 'steady', 'snapped',
-                    'multiple_equilibria', 'fit_r2_regression'])
+                    'multiple_equilibria', 'fit_r2_regression', 'tip_sigma_x_m',
+                    'tip_sigma_y_m', 'tip_sigma_z_m', 'mahalanobis2'])
         for i in range(len(r.t_s)):
             w.writerow([f'{r.t_s[i]:.4f}', *r.pressures[i], r.load_n[i], r.mean_error[i],
                         r.tip_error[i], *r.model[i, -1], *r.measured[i, -1],
@@ -99,7 +105,9 @@ def write_csv(path: Path, r: ReplayResult, channels):
                         r.fit_rmse[i], int(r.steady[i]),
                         int(r.snapped[i]) if len(r.snapped) else 0,
                         int(r.multiple[i]) if len(r.multiple) else 0,
-                        r.fit_r2_regression[i] if len(r.fit_r2_regression) else ''])
+                        r.fit_r2_regression[i] if len(r.fit_r2_regression) else '',
+                        *(r.tip_sigma[i] if len(r.tip_sigma) else ('', '', '')),
+                        r.mahalanobis2[i] if len(r.mahalanobis2) else ''])
 
 
 def write_plots(folder: Path, r: ReplayResult, spatial: bool, levels_kpa=(0, 40, 80)):
@@ -135,6 +143,9 @@ def write_plots(folder: Path, r: ReplayResult, spatial: bool, levels_kpa=(0, 40,
     fig, ax = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True)
     ax[0].plot(r.t_s, 1e3 * r.tip_error, lw=0.8, label='tip')
     ax[0].plot(r.t_s, 1e3 * r.mean_error, lw=0.8, label='whole-length average')
+    if len(r.tip_sigma) and np.isfinite(r.tip_sigma).any():
+        ax[0].plot(r.t_s, 2e3 * np.linalg.norm(r.tip_sigma, axis=1), lw=0.8, ls='--',
+                   label='predicted 2 sigma (pressure noise)')
     ax[0].set(ylabel='error [mm]')
     ax[0].legend(fontsize=7)
     ax[1].plot(r.t_s, r.pressures / 1e3, lw=0.8)

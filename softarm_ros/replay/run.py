@@ -46,17 +46,26 @@ class ReplayResult:
     multiple: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # warm != cold
     input_ns: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # sample stamp
     fit_r2_regression: np.ndarray = field(default_factory=lambda: np.zeros(0))   # y on x
+    tip_sigma: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # model, [m]
+    mahalanobis2: np.ndarray = field(default_factory=lambda: np.zeros(0))    # tip error
+
+
+CHI2_3_95 = 7.814727903251178     # 95 % quantile of chi-square with 3 degrees of freedom
 
 
 def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
-           progress=None) -> ReplayResult:
+           progress=None, covariance: bool = True,
+           mocap_sigma_m: float = 0.3e-3) -> ReplayResult:
     """Solve every aligned sample (warm-started) and compute the paper's metrics.
 
     The samples carry their pressures and loads from the node's input stage (see
     :func:`~softarm_ros.replay.logread.read_log`); ``settings`` default to the ones the log
     was read with, branch check on.  With ``settings.check_branch`` each sample is also
     solved cold, so samples where the model has more than one equilibrium are counted and
-    summarized apart.
+    summarized apart.  With ``covariance`` each sample also gets the model's first-order
+    tip covariance from its pressure variances (``pressure_variance``, or the sensors'),
+    and the measured tip is tested against the 95 % ellipsoid of that covariance plus the
+    measurement's (``mocap_sigma_m`` per axis on the tip and on the base plate).
     """
     if settings is None:                 # as read, plus the branch check
         settings = dataclasses.replace(log.config.settings if log.config is not None
@@ -69,11 +78,13 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
     poses = np.full((n, n_pl, 7), np.nan)
     meas = np.full((n, n_pl, 3), np.nan)
     snapped, multiple = np.zeros(n, bool), np.zeros(n, bool)
+    sigma, d2 = np.full((n, 3), np.nan), np.full(n, np.nan)
+    meas_cov = 2.0 * mocap_sigma_m ** 2 * np.eye(3)
     input_ns = np.array([s.sample.stamp_ns for s in log.samples], np.int64)
     t0, failures = time.perf_counter(), 0
     for i, s in enumerate(log.samples):
         core.submit_sample(s.sample)
-        res = core.solve_next()
+        res = core.solve_next(sensitivities=covariance)
         meas[i] = metrics.to_base_frame(s.plates_world)
         load = s.loads
         out['load'][i] = float(np.linalg.norm(np.add(load.tip_force, load.tip_force_local))
@@ -85,6 +96,11 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
             snapped[i], multiple[i] = st.snapped, st.branch == 'multiple'
             model[i], poses[i] = st.plate_positions, st.plate_poses
             out['mean'][i], out['tip'][i], _d = metrics.distance_errors(model[i], meas[i])
+            if st.sensitivities is not None and s.sample.variances is not None:
+                cov = sm.tip_covariance(st, s.sample.variances, check=False).tip
+                sigma[i] = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+                e = meas[i, -1] - model[i, -1]
+                d2[i] = float(e @ np.linalg.solve(cov + meas_cov, e))
             if not arm.planar:
                 out['dm'][i] = st.bend_direction[0]
         if not arm.planar:
@@ -100,7 +116,8 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
                         out['dm'], out['dmeas'], out['r2'], out['rmse'],
                         rate < STEADY_RATE_PA_S, wall_s=time.perf_counter() - t0,
                         failures=failures, snapped=snapped, multiple=multiple,
-                        input_ns=input_ns, fit_r2_regression=out['r2reg'])
+                        input_ns=input_ns, fit_r2_regression=out['r2reg'],
+                        tip_sigma=sigma, mahalanobis2=d2)
 
 
 def summarize(r: ReplayResult, log: LogData, min_bend_m: float = 0.0) -> dict:
@@ -136,6 +153,13 @@ def summarize(r: ReplayResult, log: LogData, min_bend_m: float = 0.0) -> dict:
                realtime_factor=dur / r.wall_s if r.wall_s else float('nan'),
                mean_error_mm=_mm(r.mean_error), tip_error_mm=_mm(r.tip_error), groups=groups,
                branch_snaps=int(r.snapped.sum()), multiple_equilibria=int(r.multiple.sum()))
+    ok = np.isfinite(r.mahalanobis2) if len(r.mahalanobis2) else np.zeros(0, bool)
+    if ok.any():
+        # How often the measured tip lies inside the 95 % ellipsoid of the predicted
+        # (pressure noise) plus measurement covariance: 0.95 if noise were all there is.
+        out.update(inside_95_fraction=float(np.mean(r.mahalanobis2[ok] <= CHI2_3_95)),
+                   tip_sigma_mm_median=1e3 * float(np.median(np.linalg.norm(
+                       r.tip_sigma[ok], axis=1))))
     if r.multiple.any():
         # Where the model has two equilibria the error depends on the branch: apart.
         one = ~r.multiple
