@@ -28,6 +28,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/bench_solver.py
+	$(PY) bench/bench_release.py
 
 stress: $(STAMP)
 	$(PY) bench/stress.py
