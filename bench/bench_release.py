@@ -23,6 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / 'bench' / 'out'
 TAG = '0.1.0'
+RELEASE_COMMIT = '70bdf44'      # what 0.1.0 tags, for a clone without the tag
 
 PROBE = r'''
 import json, sys, time
@@ -78,8 +79,11 @@ def _worktree() -> Path:
     tree = OUT / 'release'
     if not (tree / 'softarm_model').is_dir():
         OUT.mkdir(parents=True, exist_ok=True)
+        has_tag = subprocess.run(['git', '-C', str(ROOT), 'rev-parse', '-q', '--verify',
+                                  f'refs/tags/{TAG}'], capture_output=True).returncode == 0
         subprocess.run(['git', '-C', str(ROOT), 'worktree', 'add', '--detach', '--force',
-                        str(tree), TAG], check=True, capture_output=True)
+                        str(tree), TAG if has_tag else RELEASE_COMMIT], check=True,
+                       capture_output=True)
     return tree
 
 
