@@ -40,6 +40,7 @@ setup(
             'softarm_estimator = softarm_ros.estimator_node:main',
             'softarm_inverse = softarm_ros.inverse_node:main',
             'softarm-replay = softarm_ros.replay.cli:main',
+            'softarm-calibrate = softarm_ros.calibrate:main',
             'softarm-synth-log = softarm_ros.synthetic:main',
             'softarm-play = softarm_ros.player:main',
             'softarm-demo = softarm_ros.demo:main',

@@ -3,8 +3,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """This tree against the previous release, side by side in one run (issue 12's targets).
 
-The previous release (git tag ``0.1.0``, checked out as a git worktree under
-``bench/out/release``) and this tree each time the same scenes in their own process, with
+The previous release (git tag ``0.1.0``, checked out as a git worktree in the temporary
+directory) and this tree each time the same scenes in their own process, with
 the same virtual environment, interleaved twice (old, new, old, new) so that the shared
 machine's drift hits both.  Per scene: median cold solve, median warm solve (inputs nudged
 by +-50 Pa), the tip error of the default settings against each version's own converged
@@ -76,9 +76,10 @@ print(json.dumps(out))
 
 
 def _worktree() -> Path:
-    tree = OUT / 'release'
+    import tempfile
+    # Outside the source tree: the linters and the licence check scan bench/.
+    tree = Path(tempfile.gettempdir()) / f'softarm-release-{TAG}'
     if not (tree / 'softarm_model').is_dir():
-        OUT.mkdir(parents=True, exist_ok=True)
         has_tag = subprocess.run(['git', '-C', str(ROOT), 'rev-parse', '-q', '--verify',
                                   f'refs/tags/{TAG}'], capture_output=True).returncode == 0
         subprocess.run(['git', '-C', str(ROOT), 'worktree', 'add', '--detach', '--force',

@@ -111,6 +111,9 @@ class Arm:
     section equations (Eqs. 13-15) at every section, so the bend direction may turn along s;
     ``'fixed'`` is the paper's single bend plane per segment (assumption 4), which neglects
     the Eq. 15 residual along s.  ``channels`` fixes the order of pressure arrays.
+    ``calibration``: a :class:`~softarm_model.calibration.Calibration` of the pressure
+    channels (measured -> model pressure) that the node and the replay apply to their
+    inputs; :func:`~softarm_model.statics.solve` takes model pressures and ignores it.
     """
 
     name: str
@@ -120,6 +123,7 @@ class Arm:
     channels: tuple = ()
     bend_plane: str = 'free'
     planar_only: bool = False
+    calibration: Any = None
 
     def __post_init__(self):
         if self.bend_plane not in BEND_PLANES:
@@ -189,7 +193,8 @@ class Arm:
 
 # --------------------------------------------------------------------------- YAML loading
 
-_ARM_KEYS = {'name', 'actuator_law', 'planar', 'segments', 'channels', 'notes', 'bend_plane'}
+_ARM_KEYS = {'name', 'actuator_law', 'planar', 'segments', 'channels', 'notes', 'bend_plane',
+             'calibration'}
 _SEG_KEYS = {'length', 'mass', 'plates', 'plate_mass', 'actuators', 'ring', 'pair', 'notes'}
 
 
@@ -395,8 +400,15 @@ def arm_from_mapping(data: Mapping[str, Any], *, source: str = '<mapping>') -> A
     channels = tuple(_channels(data['channels'], source, 'channels')) if 'channels' in data \
         else ()
     try:
-        return Arm(name=name, segments=segments, law=law,
-                   planar=planar, channels=channels, bend_plane=bend_plane,
-                   planar_only=planar_only)
+        arm = Arm(name=name, segments=segments, law=law,
+                  planar=planar, channels=channels, bend_plane=bend_plane,
+                  planar_only=planar_only)
     except ConfigError as err:
         raise ConfigError(err.detail, source=source, key=err.key) from err
+    if data.get('calibration') is not None:
+        from dataclasses import replace
+
+        from .calibration import Calibration
+        arm = replace(arm, calibration=Calibration.from_mapping(data['calibration'],
+                                                                arm.channels, source))
+    return arm

@@ -148,27 +148,44 @@ class InputConfig:
 
 
 class InputStage:
-    """Messages -> :class:`EstimatorCore` by the rules of an :class:`InputConfig`.
+    """Messages -> :class:`EstimatorCore` by the rules of an :class:`InputConfig`, then the
+    arm's channel calibration (``arm.calibration``: gain, offset and the lag filter, per
+    channel, at the input's stamp).
 
-    Each method returns why the input was not used, or None.
+    Each method returns why the input was not used, or None.  ``measured`` holds the
+    latest reading per channel [Pa] before the calibration (what a calibration is fitted
+    to).
     """
 
-    def __init__(self, core: EstimatorCore, config: InputConfig):
+    def __init__(self, core: EstimatorCore, config: InputConfig, calibration=None):
+        from softarm_model.calibration import LagFilter
         self.core, self.config = core, config
+        cal = calibration if calibration is not None else getattr(core.arm, 'calibration',
+                                                                  None)
+        self.calibrate = LagFilter(cal, core.arm.channels) if cal is not None else None
+        self.measured = np.full(core.n, np.nan)
 
     def channel(self, index: int, msg, now_ns: int) -> Optional[str]:
         """sensor_msgs/FluidPressure of channel ``index`` (stamp 0: the receive time)."""
         c = self.config
         p = cv.pressure_of(msg, c.offset_pa, c.scale)
         var = float(getattr(msg, 'variance', 0.0)) * c.scale ** 2      # Pa^2
-        return self.core.submit_channel(index, p, cv.input_stamp(msg.header.stamp, now_ns),
-                                        now_ns, var)
+        stamp = cv.input_stamp(msg.header.stamp, now_ns)
+        self.measured[index] = p
+        if self.calibrate is not None:
+            gain = self.calibrate.cal[index].gain
+            p, var = self.calibrate(index, stamp / 1e9, p), var * gain ** 2
+        return self.core.submit_channel(index, p, stamp, now_ns, var)
 
     def array(self, msg, now_ns: int) -> Optional[str]:
         """Float{32,64}MultiArray of every channel; it has no header: stamped ``now_ns``."""
         c = self.config
-        return self.core.submit_pressures(cv.pressures_of_array(msg, c.scale, c.offset_pa),
-                                          now_ns, now_ns)
+        p = cv.pressures_of_array(msg, c.scale, c.offset_pa)
+        if p.shape == self.measured.shape:
+            self.measured[:] = p
+            if self.calibrate is not None:
+                p = np.array([self.calibrate(k, now_ns / 1e9, v) for k, v in enumerate(p)])
+        return self.core.submit_pressures(p, now_ns, now_ns)
 
     def wrench(self, msg, now_ns: int) -> Optional[str]:
         """geometry_msgs/WrenchStamped in the base or the tip frame."""

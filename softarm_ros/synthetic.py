@@ -57,6 +57,8 @@ class Perturbations:
     channel_gain_sigma: float = 0.03       # actuator-to-actuator variance (pressure gain)
     actuator_jitter_m: float = 0.0003      # actuator position variance in the true arm
     seed: int = 1
+    channel_offsets_pa: tuple = ()         # sensor offset per channel, added to the record
+    channel_gains: tuple = ()              # true/recorded gain per channel (replaces sigma)
 
 
 def pressure_schedule(protocol: Protocol) -> tuple[np.ndarray, np.ndarray]:
@@ -121,12 +123,24 @@ def generate(arm: sm.Arm, scene: sm.Loads, protocol: Protocol, out: Path, *,
     full = np.zeros((len(t), len(arm.channels)))
     full[:, idx] = cmd
     gain = 1.0 + rng.normal(0.0, pert.channel_gain_sigma, len(arm.channels))
+    n_ch = len(arm.channels)
+    if pert.channel_gains:
+        if len(pert.channel_gains) != n_ch:
+            raise sm.InputError(f'channel_gains needs {n_ch} values, got '
+                                f'{pert.channel_gains}')
+        gain = np.asarray(pert.channel_gains, float)
+    offsets = np.zeros(n_ch)
+    if pert.channel_offsets_pa:
+        if len(pert.channel_offsets_pa) != n_ch:
+            raise sm.InputError(f'channel_offsets_pa needs {n_ch} values, got '
+                                f'{pert.channel_offsets_pa}')
+        offsets = np.asarray(pert.channel_offsets_pa, float)
     effective = lagged(t, full, pert.lag_inflate_s, pert.lag_deflate_s) * gain
     truth_arm = _true_arm(arm, pert, rng)
     mocap_every = max(1, int(round(protocol.pressure_rate_hz / protocol.mocap_rate_hz)))
     wrench_every = max(1, int(round(protocol.pressure_rate_hz / protocol.wrench_rate_hz)))
     states = sm.solve_sequence(truth_arm, list(effective[::mocap_every]), scene)
-    measured = full + rng.normal(0.0, pert.pressure_noise_pa, full.shape)
+    measured = full + offsets + rng.normal(0.0, pert.pressure_noise_pa, full.shape)
     if pert.pressure_resolution_pa > 0:
         measured = np.round(measured / pert.pressure_resolution_pa) * pert.pressure_resolution_pa
     measured = np.maximum(measured, 0.0)
@@ -188,6 +202,14 @@ def main(argv=None) -> int:
     ap.add_argument('--tip-force', nargs=3, type=float, metavar=('X', 'Y', 'Z'),
                     help='N, base frame: a tip load acting and recorded on /tip_wrench')
     ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--offsets-kpa', nargs='+', type=float, default=None,
+                    help='sensor offset per arm channel [kPa], added to the recorded pressure')
+    ap.add_argument('--gains', nargs='+', type=float, default=None,
+                    help='true pressure / recorded pressure per arm channel (replaces the '
+                         'random 3 %% gain errors)')
+    ap.add_argument('--lag-s', nargs=2, type=float, default=None, metavar=('RISE', 'FALL'),
+                    help='first-order lag of the arm behind the pressure [s] (default 0.25 '
+                         '0.6)')
     ap.add_argument('--no-perturbations', action='store_true')
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     return cli.run('softarm-synth-log', _main, ap.parse_args(argv))
@@ -209,6 +231,20 @@ def _main(args) -> int:
     proto = Protocol(tuple(args.channels), tuple(1e3 * p for p in peaks), trials=args.trials)
     pert = Perturbations(seed=args.seed) if not args.no_perturbations else Perturbations(
         0, 0, 0, 0, 0, 0, 0, args.seed)
+    n_ch = len(arm.channels)
+    for flag, vals in (('--offsets-kpa', args.offsets_kpa), ('--gains', args.gains)):
+        if vals is not None and (len(vals) != n_ch or not all(math.isfinite(v) for v in vals)):
+            raise sm.InputError(f'{flag} needs {n_ch} finite values (channels '
+                                f'{list(arm.channels)}), got {vals}')
+    if args.gains is not None and not all(0.5 <= g <= 2.0 for g in args.gains):
+        raise sm.InputError(f'--gains must lie in [0.5, 2], got {args.gains}')
+    if args.lag_s is not None and not all(0.0 <= v <= 10.0 for v in args.lag_s):
+        raise sm.InputError(f'--lag-s needs two time constants in [0, 10] s, got {args.lag_s}')
+    pert = dataclasses.replace(
+        pert, channel_offsets_pa=tuple(1e3 * v for v in args.offsets_kpa or ()),
+        channel_gains=tuple(args.gains or ()),
+        **({} if args.lag_s is None else dict(lag_inflate_s=args.lag_s[0],
+                                              lag_deflate_s=args.lag_s[1])))
     meta = generate(arm, scene, proto, args.out, perturbations=pert, storage=args.storage,
                     layout=args.layout, arm_file=args.arm,
                     tip_wrench=None if args.tip_force is None else (args.tip_force, (0, 0, 0)))

@@ -135,17 +135,28 @@ def test_a_silent_channel_in_a_log_is_a_fault_as_on_the_node(log, tmp_path):
 
 # ----------------------------------------------------------------- node vs replay
 
-def test_the_node_live_and_the_replay_offline_give_the_same_states(log, tmp_path):
+@pytest.mark.parametrize('calibrated', [False, True], ids=['bundled_arm', 'calibrated_arm'])
+def test_the_node_live_and_the_replay_offline_give_the_same_states(log, tmp_path, calibrated):
     """The log is played into a real node (softarm-play, recorded timing and stamps) and
     replayed offline with the node's parameter file.  Every estimate the node published
     matches the replay's state for the sample of the same input stamp.  Both solve to the
     residual tolerance 1e-8 N from different warm starts; the tip compliance of this arm is
-    below 1 m/N, so the two differ by < 1e-8 m; the bound is 1e-7 m."""
+    below 1 m/N, so the two differ by < 1e-8 m; the bound is 1e-7 m.  With a calibrated
+    arm file (offset, gain and lag filter per channel) the node's input stage applies the
+    same calibration as the replay's."""
     from geometry_msgs.msg import PointStamped
     from rosgraph import graph
+    arm, extra = ARM, {}
+    if calibrated:
+        data = yaml.safe_load(open(sm.bundled_arm_path('planar_30mm')))
+        data['calibration'] = {'channels': {'right': {'offset_pa': -800.0, 'gain': 1.04,
+                                                      'lag_rise_s': 0.2, 'lag_fall_s': 0.5}}}
+        path = tmp_path / 'calibrated.yaml'
+        path.write_text(yaml.safe_dump(data))
+        arm, extra = sm.load_arm(path), {'arm_config': str(path)}
     params = _params(tmp_path, cable_tension=0.67, cable_anchor=[-0.3, 0.0, 0.235],
-                     pressure_resolution=0.0)
-    domain = 71
+                     pressure_resolution=0.0, **extra)
+    domain = 74 if calibrated else 71
     with graph(domain, {}, ros_args=('--params-file', str(params))) as (node, client):
         client.listen(PointStamped, 'tip')
         assert client.wait_for(lambda: client.node.count_publishers('tip') > 0, 60)
@@ -160,17 +171,21 @@ def test_the_node_live_and_the_replay_offline_give_the_same_states(log, tmp_path
         assert player.returncode == 0, out
     live = {m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec:
             (m.point.x, m.point.y, m.point.z) for m in client.got['tip']}
-    data = read_log(log, ARM, inputs=InputConfig.from_file(params))
-    res = replay(data, ARM)
+    data = read_log(log, arm, inputs=InputConfig.from_file(params))
+    res = replay(data, arm, covariance=False)
     offline = {int(ns): tip for ns, tip in zip(res.input_ns, res.model[:, -1])}
     common = sorted(set(live) & set(offline))
     assert len(common) >= 0.8 * len(offline) and len(offline) > 50, (len(common), len(live))
     diff = max(np.linalg.norm(np.subtract(live[k], offline[k])) for k in common)
     worst = max(common, key=lambda k: np.linalg.norm(np.subtract(live[k], offline[k])))
     assert diff < 1e-7, (diff, common.index(worst), len(common))
-    # And the loads mattered: without the cable the tips differ by centimetres.
-    bare = replay(read_log(log, ARM), ARM)
+    # And the loads (and the calibration) mattered: without them the tips differ by cm.
+    bare = replay(read_log(log, ARM), ARM, covariance=False)
     assert np.nanmax(np.linalg.norm(bare.model[:, -1] - res.model[:, -1], axis=1)) > 0.01
+    if calibrated:
+        plain = replay(read_log(log, ARM, inputs=InputConfig.from_file(params)), ARM,
+                       covariance=False)
+        assert np.nanmax(np.linalg.norm(plain.model[:, -1] - res.model[:, -1], axis=1)) > 1e-3
 
 
 def test_replay_cli_takes_the_node_parameter_file(log, tmp_path):

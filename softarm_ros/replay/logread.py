@@ -113,6 +113,9 @@ class LogData:
     rejected_pressures: int = 0   # outside [0, p_max] beyond the tolerance, skipped
     channel_faults: int = 0       # a silent (channel_timeout) or non-finite channel
     config: Optional[InputConfig] = None
+    series_t_ns: list = field(default_factory=list)   # every pressure message: log time
+    series_pa: list = field(default_factory=list)     # and the measured vector [Pa] then
+    sample_series: list = field(default_factory=list)  # per sample: its series row
     truncated: Optional[str] = None
     metadata: dict = field(default_factory=dict)
     pressure_mode: str = 'per_channel'
@@ -170,7 +173,9 @@ def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
     """Read and align a log; see the module docstring.
 
     ``inputs`` is the node's configuration (:meth:`InputConfig.from_file` of its parameter
-    file); the default is the node's defaults with no configured loads.
+    file); the default is the node's defaults with no configured loads.  The arm's
+    ``calibration`` applies as on the node; the measured series before it is kept
+    (``series_t_ns``, ``series_pa``) for fitting one.
     """
     inputs = inputs or InputConfig()
     if topics.base_frame or topics.tip_frame:
@@ -265,6 +270,8 @@ def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> Log
                 data.bad_pressures += 1
             elif core.stats.bad_inputs > bad_before:
                 data.rejected_pressures += 1
+            data.series_t_ns.append(t)
+            data.series_pa.append(stage.measured.copy())
         elif topic == tm.wrench:
             if stage.wrench(msg, t):
                 data.bad_wrenches += 1
@@ -294,5 +301,6 @@ def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> Log
                 data.unaligned += 1
                 continue
             data.samples.append(Aligned(t, latest[0], ready))
+            data.sample_series.append(len(data.series_t_ns) - 1)
     data.channel_faults = core.stats.channel_faults
     return data

@@ -28,10 +28,9 @@ BAND_PA = 2.5e3                     # a sample belongs to a level within this [P
 
 
 def trials(pmax_pa: np.ndarray, rest_pa: float = 2 * BAND_PA) -> np.ndarray:
-    """Trial index of every sample: it increments where the pressure leaves rest."""
-    up = np.asarray(pmax_pa) > rest_pa
-    start = up & ~np.concatenate([[False], up[:-1]])
-    return np.cumsum(start)
+    """Trial index of every sample (:func:`softarm_model.calibration.trial_index`)."""
+    from softarm_model.calibration import trial_index
+    return trial_index(pmax_pa, rest_pa)
 
 
 def paper_table(r: ReplayResult, log: LogData, arm: sm.Arm, *,

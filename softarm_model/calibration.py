@@ -1,0 +1,395 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Pressure-channel calibration: the map from measured to model pressure, and its fit.
+
+Per channel, ``p_model = max(0, gain * lag(p_measured) + offset_pa)`` where ``lag`` is a
+first-order filter with a rise and a fall time constant (the inflation lag behind the
+paper's mid-pressure errors, Fig. 7), applied to the measured series before solving.
+:class:`Calibration` is the immutable block an arm file carries (``calibration:``);
+:class:`LagFilter` is its streaming form for a live input stage; :func:`fit` fits it to
+measured plate positions by bounded least squares (``scipy.optimize.least_squares``) with
+the residual Jacobian from the model's own sensitivities, warm-started along the log.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Mapping, Optional, Sequence
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .errors import ConfigError, InputError
+
+__all__ = ['ChannelCalibration', 'Calibration', 'LagFilter', 'lag_filter', 'CalibrationFit',
+           'fit', 'FIT_CHOICES', 'split_by_trial', 'trial_index']
+
+FIT_CHOICES = ('offsets', 'gains', 'lag')
+BOUNDS = {'offset_pa': (-30e3, 30e3), 'gain': (0.5, 2.0), 'lag_rise_s': (0.0, 10.0),
+          'lag_fall_s': (0.0, 10.0)}
+MIN_EXCITATION_PA = 5e3     # a channel never above this in the fit data is not identified
+
+
+@dataclass(frozen=True)
+class ChannelCalibration:
+    """One channel: ``p_model = max(0, gain * lag(p) + offset_pa)`` [Pa, s]."""
+
+    offset_pa: float = 0.0
+    gain: float = 1.0
+    lag_rise_s: float = 0.0
+    lag_fall_s: float = 0.0
+
+    def __post_init__(self):
+        for name, (lo, hi) in BOUNDS.items():
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (
+                    math.isfinite(v) and lo <= v <= hi):
+                raise InputError(f'{name}={v!r} must be a number in [{lo:g}, {hi:g}]')
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Per-channel calibrations, by channel name (absent channels: identity)."""
+
+    channels: tuple = ()          # ((name, ChannelCalibration), ...)
+
+    def channel(self, name: str) -> ChannelCalibration:
+        return dict(self.channels).get(name, ChannelCalibration())
+
+    @property
+    def has_lag(self) -> bool:
+        return any(c.lag_rise_s > 0 or c.lag_fall_s > 0 for _n, c in self.channels)
+
+    def to_mapping(self) -> dict:
+        """The ``calibration:`` block of an arm file."""
+        out = {}
+        for name, c in self.channels:
+            d = {'offset_pa': float(c.offset_pa), 'gain': float(c.gain)}
+            if c.lag_rise_s or c.lag_fall_s:
+                d.update(lag_rise_s=float(c.lag_rise_s), lag_fall_s=float(c.lag_fall_s))
+            out[name] = d
+        return {'channels': out}
+
+    @classmethod
+    def from_mapping(cls, data, channels: Sequence[str], source: str = '<mapping>'):
+        """Validated ``calibration:`` block; errors name the source and the key."""
+        if not isinstance(data, Mapping) or set(data) - {'channels'}:
+            raise ConfigError(f'calibration must be a mapping with one key channels, got '
+                              f'{data!r}', source=source, key='calibration')
+        chans = data.get('channels') or {}
+        if not isinstance(chans, Mapping):
+            raise ConfigError('calibration.channels must map channel -> {offset_pa, gain, '
+                              'lag_rise_s, lag_fall_s}', source=source,
+                              key='calibration.channels')
+        out = []
+        for name, block in chans.items():
+            key = f'calibration.channels.{name}'
+            if name not in channels:
+                raise ConfigError(f'unknown channel {name!r}; allowed: {list(channels)}',
+                                  source=source, key=key)
+            if not isinstance(block, Mapping) or set(block) - set(BOUNDS):
+                raise ConfigError(f'allowed keys: {sorted(BOUNDS)}; got {block!r}',
+                                  source=source, key=key)
+            try:
+                out.append((name, ChannelCalibration(**dict(block))))
+            except InputError as err:
+                raise ConfigError(str(err), source=source, key=key) from err
+        return cls(tuple(out))
+
+    def apply(self, t_s: np.ndarray, series: np.ndarray, names: Sequence[str]) -> np.ndarray:
+        """Model pressures [Pa] of a measured series (n, n_channels) at times ``t_s``."""
+        series = np.asarray(series, float)
+        out = np.empty_like(series)
+        for k, name in enumerate(names):
+            c = self.channel(name)
+            x = lag_filter(t_s, series[:, k], c.lag_rise_s, c.lag_fall_s)
+            out[:, k] = np.maximum(c.gain * x + c.offset_pa, 0.0)
+        return out
+
+
+def lag_filter(t_s, x, tau_rise: float, tau_fall: float) -> np.ndarray:
+    """First-order lag of ``x`` (exact for inputs held between samples), faster time
+    constant ``tau_rise`` [s] while the input is above the output.  0: no lag."""
+    x = np.asarray(x, float)
+    if tau_rise <= 0 and tau_fall <= 0:
+        return x.copy()
+    t = np.asarray(t_s, float)
+    y = np.empty_like(x)
+    y[0] = x[0]
+    dt = np.diff(t, prepend=t[0])
+    a_up = 1.0 - np.exp(-dt / tau_rise) if tau_rise > 0 else np.ones_like(dt)
+    a_dn = 1.0 - np.exp(-dt / tau_fall) if tau_fall > 0 else np.ones_like(dt)
+    for k in range(1, len(x)):
+        prev = y[k - 1]
+        a = a_up[k] if x[k] > prev else a_dn[k]
+        y[k] = prev + a * (x[k] - prev)
+    return y
+
+
+class LagFilter:
+    """Streaming :class:`Calibration` for a live input: one state per channel."""
+
+    def __init__(self, calibration: Calibration, names: Sequence[str]):
+        self.cal = [calibration.channel(n) for n in names]
+        self.t = [None] * len(names)
+        self.y = [0.0] * len(names)
+
+    def __call__(self, index: int, t_s: float, p: float) -> float:
+        """Model pressure [Pa] of channel ``index`` for reading ``p`` at ``t_s``."""
+        c = self.cal[index]
+        if not math.isfinite(p):
+            return p
+        last = self.t[index]
+        if last is None or t_s <= last:
+            y = p if last is None else self.y[index]
+        else:
+            tau = c.lag_rise_s if p > self.y[index] else c.lag_fall_s
+            y = self.y[index] + ((1.0 - math.exp(-(t_s - last) / tau)) if tau > 0 else 1.0) \
+                * (p - self.y[index])
+        self.t[index], self.y[index] = t_s if last is None or t_s > last else last, y
+        return max(c.gain * y + c.offset_pa, 0.0)
+
+
+def trial_index(pmax_pa, rest_pa: float = 5e3) -> np.ndarray:
+    """Trial number of every sample: it increments where the highest channel pressure
+    leaves rest (above ``rest_pa``, after having fallen below half of it: sensor noise at
+    the threshold does not start a new trial)."""
+    trial, k, up = np.zeros(len(pmax_pa), int), 0, False
+    for i, v in enumerate(np.asarray(pmax_pa, float)):
+        if not up and v > rest_pa:
+            up, k = True, k + 1
+        elif up and v < 0.5 * rest_pa:
+            up = False
+        trial[i] = k
+    return trial
+
+
+def split_by_trial(pmax_pa: np.ndarray, rest_pa: float = 5e3,
+                   fraction: float = 0.6) -> tuple[np.ndarray, str]:
+    """(mask of the fitting samples, how): whole trials (:func:`trial_index`) when there
+    are two or more, the rest held out; else the first ``fraction`` of the samples."""
+    trial = trial_index(pmax_pa, rest_pa)
+    n_trials = int(trial.max()) if trial.size else 0
+    if n_trials >= 2:
+        keep = max(1, int(math.floor(fraction * n_trials + 0.5)))
+        keep = min(keep, n_trials - 1)
+        return trial <= keep, f'by trial: {keep} of {n_trials} fitted'
+    n = len(pmax_pa)
+    return np.arange(n) < int(fraction * n), f'by time: first {100 * fraction:.0f} % fitted'
+
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationFit:
+    """What :func:`fit` found.
+
+    ``calibration``; per channel ``std`` (standard errors, same keys) and ``identified``
+    (False: the data cannot fix it, left at the prior); ``before`` / ``after``: held-out
+    whole-length and tip errors [m] with the prior and the fitted calibration; ``fit_mask``
+    and ``held_out`` sample masks; optimizer ``cost``, ``nfev``, ``message``.
+    """
+
+    calibration: Calibration
+    std: dict
+    identified: dict
+    before: dict
+    after: dict
+    fit_mask: np.ndarray
+    held_out: np.ndarray
+    cost: float
+    nfev: int
+    message: str
+    parameters: tuple = field(default=())
+    split: str = ''
+
+
+def _held(p: np.ndarray) -> np.ndarray:
+    """Each channel's last reading held over gaps (NaN before its first: its first)."""
+    p = p.copy()
+    for k in range(p.shape[1]):
+        col = p[:, k]
+        ok = np.isfinite(col)
+        if not ok.any():
+            col[:] = 0.0
+            continue
+        last = np.maximum.accumulate(np.where(ok, np.arange(len(col)), -1))
+        first = np.flatnonzero(ok)[0]
+        col[:] = col[np.where(last < 0, first, last)]
+    return p
+
+
+def _errors(model: np.ndarray, measured: np.ndarray) -> dict:
+    d = np.linalg.norm(model - measured, axis=2)         # (n, n_plates)
+    ok = np.all(np.isfinite(d), axis=1)
+    if not ok.any():
+        return dict(mean_error_m=float('nan'), tip_error_m=float('nan'), samples=0)
+    return dict(mean_error_m=float(d[ok, 1:].mean()), tip_error_m=float(d[ok, -1].mean()),
+                samples=int(ok.sum()))
+
+
+class _Problem:
+    """Residual and Jacobian of the fit; one warm solve sweep per parameter vector."""
+
+    def __init__(self, arm, series_t, series_p, idx, loads, measured, params, prior,
+                 steps, tol):
+        self.arm, self.t, self.p, self.idx = arm, series_t, series_p, idx
+        self.loads, self.measured, self.params, self.prior = loads, measured, params, prior
+        self.steps, self.tol, self.cache, self.nfev = steps, tol, None, 0
+        self.names = list(arm.channels)
+
+    def calibration(self, x) -> Calibration:
+        fields = {n: dict(vars(self.prior.channel(n))) for n in self.names}
+        for (ch, key), v in zip(self.params, x):
+            fields[ch][key] = float(v)
+        return Calibration(tuple((n, ChannelCalibration(**fields[n])) for n in self.names))
+
+    def _model_p(self, cal: Calibration) -> np.ndarray:
+        return cal.apply(self.t, self.p, self.names)[self.idx]
+
+    def _solve(self, x):
+        from .statics import solve
+        if self.cache is not None and np.array_equal(self.cache[0], x):
+            return self.cache[1]
+        self.nfev += 1
+        pm = self._model_p(self.calibration(x))
+        plates = np.full(self.measured.shape, np.nan)
+        jac = np.zeros(self.measured.shape + (len(self.names),))
+        prev = None
+        for i, (p, ld) in enumerate(zip(pm, self.loads)):
+            st = solve(self.arm, p, ld, start=prev, steps=self.steps, tol=self.tol,
+                       sensitivities=True)
+            if st.converged and st.sensitivities is not None:
+                prev = st
+                plates[i] = st.plate_positions
+                jac[i] = np.nan_to_num(st.plate_jacobian)
+        self.cache = (x.copy(), (pm, plates, jac))
+        return self.cache[1]
+
+    def residual(self, x):
+        _pm, plates, _j = self._solve(x)
+        r = (plates - self.measured)[:, 1:]
+        return np.nan_to_num(r, nan=0.05).ravel()      # an unsolved sample: 5 cm misfit
+
+    def jacobian(self, x):
+        pm, _plates, jac = self._solve(x)
+        cols = []
+        for j, (ch, key) in enumerate(self.params):
+            k = self.names.index(ch)
+            dp = self._dp(x, j, k, key, pm)
+            cols.append((jac[:, 1:, :, k] * dp[:, None, None]).ravel())
+        return np.column_stack(cols)
+
+    def _dp(self, x, j, k, key, pm):
+        """d(model pressure of channel k at the fit samples)/d(parameter j)."""
+        on = pm[:, k] > 0.0                               # clamped at 0: no derivative
+        cal = self.calibration(x).channel(self.names[k])
+        if key == 'offset_pa':
+            return on * 1.0
+        lagged = lag_filter(self.t, self.p[:, k], cal.lag_rise_s, cal.lag_fall_s)[self.idx]
+        if key == 'gain':
+            return on * lagged
+        h = 1e-4 + 1e-3 * x[j]
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] = max(x[j] - h, 0.0)
+        cp, cm = (self.calibration(v).channel(self.names[k]) for v in (xp, xm))
+        fp = lag_filter(self.t, self.p[:, k], cp.lag_rise_s, cp.lag_fall_s)[self.idx]
+        fm = lag_filter(self.t, self.p[:, k], cm.lag_rise_s, cm.lag_fall_s)[self.idx]
+        return on * cal.gain * (fp - fm) / (xp[j] - xm[j])
+
+
+def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.ndarray,
+        loads: Sequence, measured_plates: np.ndarray, *, what: Sequence[str] = ('offsets',
+                                                                               'gains'),
+        fit_mask: Optional[np.ndarray] = None, prior: Optional[Calibration] = None,
+        steps: int = 18, tol: float = 1e-8, max_samples: int = 240) -> CalibrationFit:
+    """Fit the channel calibration of ``arm`` to measured plate positions.
+
+    ``series_t_s`` (m,) and ``series_p_pa`` (m, n_channels): the measured pressure series
+    at its own rate (the lag acts on it); ``sample_index`` (n,): for each measurement, the
+    series row in force; ``loads`` (n,) the loads of each sample; ``measured_plates`` (n,
+    n_plates, 3) [m] in the base frame.  ``what``: any of :data:`FIT_CHOICES`.
+    ``fit_mask``: samples to fit on (default :func:`split_by_trial`), the rest held out.
+    At most ``max_samples`` evenly spaced fit samples are solved per evaluation.
+    """
+    bad = [w for w in what if w not in FIT_CHOICES]
+    if bad or not what:
+        raise InputError(f'fit must name some of {list(FIT_CHOICES)}; got {list(what)}')
+    names = list(arm.channels)
+    t = np.asarray(series_t_s, float)
+    p = _held(np.asarray(series_p_pa, float))
+    idx = np.asarray(sample_index, int)
+    meas = np.asarray(measured_plates, float)
+    if p.shape != (len(t), len(names)) or len(idx) != len(meas) or len(loads) != len(meas):
+        raise InputError('fit: series, samples, loads and measurements disagree in size')
+    prior = prior or Calibration()
+    split = 'given'
+    if fit_mask is None:
+        fit_mask, split = split_by_trial(p[idx].max(axis=1))
+    fit_mask = np.asarray(fit_mask, bool)
+    held = ~fit_mask
+    rows = np.flatnonzero(fit_mask)
+    if len(rows) > max_samples:
+        rows = rows[np.linspace(0, len(rows) - 1, max_samples).round().astype(int)]
+    excited = {n: bool(p[idx[fit_mask], k].max(initial=0.0) >= MIN_EXCITATION_PA)
+               for k, n in enumerate(names)}
+    keys = {'offsets': ('offset_pa',), 'gains': ('gain',), 'lag': ('lag_rise_s',
+                                                                   'lag_fall_s')}
+    params = tuple((n, key) for n in names if excited[n] for w in what for key in keys[w])
+    x0 = np.array([getattr(prior.channel(n), key) for n, key in params], float)
+    if 'lag' in what:                          # from zero the lag's derivative vanishes
+        x0 = np.array([max(v, 0.1) if key.startswith('lag') else v
+                       for v, (_n, key) in zip(x0, params)])
+    lo = np.array([BOUNDS[key][0] for _n, key in params])
+    hi = np.array([BOUNDS[key][1] for _n, key in params])
+    sub = [loads[i] for i in rows]
+    prob = _Problem(arm, t, p, idx[rows], sub, meas[rows], params, prior, steps, tol)
+    if params:
+        scale = np.array([{'offset_pa': 1e3, 'gain': 0.05}.get(key, 0.1)
+                          for _n, key in params])
+        res = least_squares(prob.residual, x0, jac=prob.jacobian, bounds=(lo, hi),
+                            x_scale=scale, max_nfev=40, xtol=1e-8, ftol=1e-10)
+        x, cost, message = res.x, float(res.cost), res.message
+        jac = prob.jacobian(x)
+        dof = max(1, jac.shape[0] - jac.shape[1])
+        s2 = 2.0 * cost / dof
+        try:
+            cov = s2 * np.linalg.inv(jac.T @ jac)
+            std_x = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        except np.linalg.LinAlgError:
+            std_x = np.full(len(x), np.inf)
+    else:
+        x, cost, message, std_x = x0, 0.0, 'nothing to fit: no channel was pressurized', []
+    cal = prob.calibration(x)
+    std = {n: {} for n in names}
+    identified = {n: excited[n] for n in names}
+    for (n, key), s in zip(params, std_x):
+        std[n][key] = float(s)
+        span = BOUNDS[key][1] - BOUNDS[key][0]
+        if not np.isfinite(s) or s > 0.25 * span:
+            identified[n] = False                       # the data cannot fix it
+    cal = Calibration(tuple((n, cal.channel(n) if identified[n] else prior.channel(n))
+                            for n in names))
+    before, after = (_evaluate(arm, c, t, p, idx, loads, meas, held, steps, tol)
+                     for c in (prior, cal))
+    return CalibrationFit(calibration=cal, std=std, identified=identified, before=before,
+                          after=after, fit_mask=fit_mask, held_out=held, cost=cost,
+                          nfev=prob.nfev, message=message, parameters=params, split=split)
+
+
+def _evaluate(arm, cal, t, p, idx, loads, meas, mask, steps, tol) -> dict:
+    """Whole-length and tip errors on the masked samples with calibration ``cal``."""
+    from .statics import solve
+    rows = np.flatnonzero(mask)
+    if not len(rows):
+        return _errors(np.zeros((0,) + meas.shape[1:]), np.zeros((0,) + meas.shape[1:]))
+    pm = cal.apply(t, p, list(arm.channels))[idx[rows]]
+    model = np.full((len(rows),) + meas.shape[1:], np.nan)
+    prev = None
+    for i, (q, r) in enumerate(zip(pm, rows)):
+        st = solve(arm, q, loads[r], start=prev, steps=steps, tol=tol)
+        if st.converged:
+            prev = st
+            model[i] = st.plate_positions
+    return _errors(model, meas[rows])

@@ -1,0 +1,168 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""``softarm-calibrate BAG --arm ARM --fit offsets,gains[,lag] --out DIR``: fit the pressure
+channels of an arm to a recorded log, and say what it bought on held-out data.
+
+The log is read by the replay's reader (the node's input stage, ``--params`` / ``--scene``
+as for ``softarm-replay``), with any calibration already in the arm file removed, so the
+fit sees the measured pressures.  The fit (:func:`softarm_model.calibration.fit`) uses the
+first trials (or the first 60 % of a single-trial log) and reports the errors on the rest.
+Writes ``DIR/calibration.json``, ``DIR/calibrated_arm.yaml`` (the arm file plus a
+``calibration:`` block that ``load_arm``, the node and the replay apply) and
+``DIR/calibration.png``.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+import softarm_model as sm
+from softarm_model import _cli as cli
+from softarm_model.calibration import FIT_CHOICES, Calibration, fit
+from softarm_model.yamlio import load_yaml
+
+from .replay.cli import _inputs, _positive_time
+from .replay.logread import LogError, TopicMap, read_log
+from .replay.metrics import to_base_frame
+
+
+def _fit_list(text: str) -> tuple:
+    items = tuple(x.strip() for x in text.split(',') if x.strip())
+    if 'law' in items:
+        raise argparse.ArgumentTypeError(
+            'law (a scale on the actuator force) is not implemented yet; fit any of '
+            f'{", ".join(FIT_CHOICES)}')
+    bad = [x for x in items if x not in FIT_CHOICES]
+    if bad or not items:
+        raise argparse.ArgumentTypeError(f'must be a comma-separated list of '
+                                         f'{", ".join(FIT_CHOICES)}; got {text!r}')
+    return items
+
+
+def _arm_mapping(spec: str) -> tuple[dict, str]:
+    """The arm file's YAML mapping (a bundled name or a path) and its path."""
+    path = Path(spec)
+    if not path.is_file():
+        path = sm.bundled_arm_path(spec)
+    return load_yaml(path, what='arm file'), str(path)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='softarm-calibrate', description=__doc__.split('\n')[0])
+    ap.add_argument('bag', type=Path, help='rosbag2 directory (mcap or sqlite3) or .mcap file')
+    ap.add_argument('--arm', help='arm YAML file or bundled arm name (default: the '
+                    "parameter file's arm_config)")
+    ap.add_argument('--params', type=Path, help="the node's parameter file")
+    ap.add_argument('--scene', type=Path, help="scene loads YAML (replaces the parameter "
+                    "file's loads)")
+    ap.add_argument('--topics', type=Path, help='YAML mapping of topic names (bags/README.md)')
+    ap.add_argument('--fit', type=_fit_list, default=('offsets', 'gains'),
+                    help=f'what to fit, comma-separated: {", ".join(FIT_CHOICES)}')
+    ap.add_argument('--out', type=Path, required=True, help='output folder')
+    ap.add_argument('--tolerance', type=_positive_time, default=0.05,
+                    help='s: a measurement pairs with pressures at most this old')
+    ap.add_argument('--max-samples', type=int, default=240,
+                    help='fit samples solved per evaluation (evenly spaced)')
+    ap.add_argument('--no-plots', action='store_true')
+    ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
+    args = ap.parse_args(argv)
+    args.steps, args.no_branch_check = None, True
+    return cli.run('softarm-calibrate', _run, args)
+
+
+def _run(args) -> int:
+    inputs = _inputs(args)
+    out = cli.writable(args.out, 'output folder')
+    mapping, arm_path = _arm_mapping(args.arm)
+    arm = sm.load_arm(args.arm)
+    prior = arm.calibration or Calibration()
+    raw = dataclasses.replace(arm, calibration=None)       # fit to the measured pressures
+    topics = TopicMap.from_mapping(load_yaml(args.topics, what='topics file') or {},
+                                   str(args.topics)) if args.topics else TopicMap()
+    log = read_log(args.bag, raw, topics, inputs=inputs, tolerance_s=args.tolerance)
+    if len(log.samples) < 20:
+        raise LogError(f'{args.bag}: {len(log.samples)} aligned samples; a calibration needs '
+                       'at least 20')
+    sm.warm_up(arm)
+    t = (np.asarray(log.series_t_ns, np.int64) - log.start_ns) / 1e9
+    series = np.asarray(log.series_pa, float)
+    idx = np.asarray(log.sample_series, int)
+    loads = [s.loads for s in log.samples]
+    meas = np.array([to_base_frame(s.plates_world) for s in log.samples])
+    res = fit(arm, t, series, idx, loads, meas, what=args.fit, prior=prior,
+              steps=inputs.settings.steps, tol=inputs.settings.tolerance,
+              max_samples=args.max_samples)
+    channels = {}
+    for name in arm.channels:
+        c = res.calibration.channel(name)
+        d = dict(offset_pa=c.offset_pa, gain=c.gain, identified=res.identified[name],
+                 std=res.std[name])
+        if 'lag' in args.fit:
+            d.update(lag_rise_s=c.lag_rise_s, lag_fall_s=c.lag_fall_s)
+        if not res.identified[name]:
+            d['note'] = ('not identified by this log (never pressurized, or the fit cannot '
+                         'fix it): left at the prior')
+        channels[name] = d
+    report = dict(arm=arm.name, arm_file=arm_path, log=str(args.bag), fit=list(args.fit),
+                  channels=channels, law=None, before=res.before, after=res.after,
+                  fit_range=dict(split=res.split, fit_samples=int(res.fit_mask.sum()),
+                                 held_out_samples=int(res.held_out.sum()),
+                                 fit_until_s=float((log.samples[int(np.flatnonzero(
+                                     res.fit_mask)[-1])].stamp_ns - log.start_ns) / 1e9)),
+                  evaluations=res.nfev, message=res.message,
+                  synthetic=bool(log.metadata.get('synthetic')))
+    (out / 'calibration.json').write_text(json.dumps(report, indent=1, default=float))
+    mapping = dict(mapping)
+    mapping['calibration'] = res.calibration.to_mapping()
+    (out / 'calibrated_arm.yaml').write_text(
+        f'# {arm.name} calibrated by softarm-calibrate on {args.bag}\n'
+        + yaml.safe_dump(mapping, sort_keys=False))
+    sm.load_arm(out / 'calibrated_arm.yaml')            # the file must load as it is used
+    if not args.no_plots:
+        _plot(out / 'calibration.png', arm, res, t, series, idx, loads, meas, log)
+    b, a = res.before, res.after
+    print(f"held out ({res.held_out.sum()} samples): whole-length {1e3 * b['mean_error_m']:.2f}"
+          f" -> {1e3 * a['mean_error_m']:.2f} mm, tip {1e3 * b['tip_error_m']:.2f} -> "
+          f"{1e3 * a['tip_error_m']:.2f} mm")
+    for name, d in channels.items():
+        extra = (f", lag {d['lag_rise_s']:.3f} / {d['lag_fall_s']:.3f} s"
+                 if 'lag_rise_s' in d else '')
+        print(f"  {name}: offset {d['offset_pa']:.0f} Pa, gain {d['gain']:.4f}{extra}"
+              + ('' if d['identified'] else '  (not identified)'))
+    print(f'wrote {out}/calibration.json, calibrated_arm.yaml'
+          + ('' if args.no_plots else ', calibration.png'))
+    return 0
+
+
+def _plot(path, arm, res, t, series, idx, loads, meas, log):
+    """Held-out tip error over time, before and after."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    rows = np.flatnonzero(res.held_out)
+    ts = np.array([(log.samples[i].stamp_ns - log.start_ns) / 1e9 for i in rows])
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    for cal, label in ((Calibration(), 'before'), (res.calibration, 'after')):
+        pm = cal.apply(t, np.nan_to_num(series), list(arm.channels))[idx[rows]]
+        err, prev = [], None
+        for q, r in zip(pm, rows):
+            st = sm.solve(arm, q, loads[r], start=prev)
+            prev = st if st.converged else prev
+            err.append(np.linalg.norm(st.tip_position - meas[r, -1]) if st.converged
+                       else np.nan)
+        ax.plot(ts, 1e3 * np.array(err), lw=0.8, label=label)
+    ax.set(xlabel='t [s]', ylabel='held-out tip error [mm]', title='calibration')
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

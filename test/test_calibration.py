@@ -1,0 +1,172 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Calibration from logs (issue 13): synthetic logs with known offsets, gains and lag are
+calibrated back; a log with nothing to calibrate is left alone; the calibrated arm file
+loads, validates and is applied by the replay (and the node: test_one_input_path)."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+import softarm_model as sm
+from softarm_model.calibration import (Calibration, ChannelCalibration, LagFilter, fit,
+                                       lag_filter)
+from softarm_ros.inputs import InputConfig
+from softarm_ros.replay import read_log, replay, summarize
+from softarm_ros.replay.metrics import to_base_frame
+from softarm_ros.synthetic import Perturbations, Protocol, generate
+
+from conftest import ROOT
+
+ARM = sm.load_arm('planar_30mm')
+SCENE = sm.Loads(cables=(sm.Cable(0.67, (-0.3, 0.0, 0.235)),))
+PROTOCOL = Protocol(('right',), (90e3,), trials=3)
+# The bundled noise levels (pressure 0.275 kPa, 0.2 kPa quantization, mocap 0.3 mm), no
+# actuator jitter (a model mismatch a channel calibration would absorb), seed fixed.
+NOISE = dict(actuator_jitter_m=0.0, channel_gain_sigma=0.0, seed=4)
+
+
+def _data(tmp_path, name, **pert):
+    generate(ARM, SCENE, PROTOCOL, tmp_path / name,
+             perturbations=Perturbations(**(NOISE | pert)))
+    log = read_log(tmp_path / name, ARM, inputs=InputConfig(scene=SCENE))
+    t = (np.array(log.series_t_ns) - log.start_ns) / 1e9
+    return (t, np.array(log.series_pa), np.array(log.sample_series),
+            [s.loads for s in log.samples],
+            np.array([to_base_frame(s.plates_world) for s in log.samples]))
+
+
+@pytest.fixture(scope='module')
+def floor(tmp_path_factory):
+    """Held-out errors of a log whose only errors are the sensor noises: the floor."""
+    d = _data(tmp_path_factory.mktemp('floor'), 'noise', lag_inflate_s=0, lag_deflate_s=0)
+    res = fit(ARM, *d, what=('offsets', 'gains'))
+    return d, res
+
+
+def test_offsets_and_gains_are_recovered(tmp_path, floor):
+    """+1.5 kPa sensor offset and a 1.05 true/recorded gain on 'right': the model offset
+    is -gain x 1.5 kPa (measured: within 5 Pa, gain within 0.05 %; required 0.3 kPa, 1 %),
+    and the held-out error falls from 2.4 mm to the noise floor (0.8 mm)."""
+    d = _data(tmp_path, 'og', lag_inflate_s=0, lag_deflate_s=0,
+              channel_offsets_pa=(0.0, 1500.0), channel_gains=(1.0, 1.05))
+    res = fit(ARM, *d, what=('offsets', 'gains'))
+    c = res.calibration.channel('right')
+    assert abs(c.offset_pa - (-1.05 * 1500.0)) < 300.0
+    assert abs(c.gain - 1.05) < 0.01 * 1.05
+    assert res.identified == {'left': False, 'right': True}
+    assert res.calibration.channel('left') == ChannelCalibration()      # left at the prior
+    base = floor[1].before['tip_error_m']
+    assert res.before['tip_error_m'] > 2.5 * base
+    assert res.after['tip_error_m'] < 1.1 * base
+    assert res.std['right']['offset_pa'] < 300.0 and res.std['right']['gain'] < 0.01
+
+
+def test_lag_time_constants_are_recovered(tmp_path, floor):
+    """The bundled lag (0.25 s rising, 0.6 s falling) plus offset and gain: time constants
+    within 20 % (measured 5 % and 1.5 %), offset and gain as above, held-out tip error
+    from 14.8 mm to the floor."""
+    d = _data(tmp_path, 'lag', channel_offsets_pa=(0.0, 1500.0), channel_gains=(1.0, 1.05))
+    res = fit(ARM, *d, what=('offsets', 'gains', 'lag'))
+    c = res.calibration.channel('right')
+    assert abs(c.lag_rise_s - 0.25) < 0.2 * 0.25 and abs(c.lag_fall_s - 0.6) < 0.2 * 0.6
+    assert abs(c.offset_pa - (-1.05 * 1500.0)) < 300.0 and abs(c.gain - 1.05) < 0.0105
+    base = floor[1].before['tip_error_m']
+    assert res.before['tip_error_m'] > 10 * base and res.after['tip_error_m'] < 1.1 * base
+    assert 'by trial: 2 of 3' in res.split
+
+
+def test_a_log_with_nothing_to_calibrate_is_left_alone(floor):
+    """Noise only: offset within 0.3 kPa of 0, gain within 1 % of 1 (measured -61 Pa,
+    1.0012) and the held-out error unchanged to 1 %."""
+    _d, res = floor
+    c = res.calibration.channel('right')
+    assert abs(c.offset_pa) < 300.0 and abs(c.gain - 1.0) < 0.01
+    assert res.after['tip_error_m'] == pytest.approx(res.before['tip_error_m'], rel=0.01)
+
+
+def test_the_streaming_filter_matches_the_series_filter():
+    """The node's per-message LagFilter and the fit's series filter: the same numbers."""
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(0.005, 0.02, 400))
+    x = np.clip(np.cumsum(rng.normal(0, 2e3, 400)), 0, None)
+    cal = Calibration((('right', ChannelCalibration(offset_pa=-300.0, gain=1.1,
+                                                    lag_rise_s=0.2, lag_fall_s=0.5)),))
+    f = LagFilter(cal, ['left', 'right'])
+    live = np.array([f(1, tk, xk) for tk, xk in zip(t, x)])
+    want = np.maximum(1.1 * lag_filter(t, x, 0.2, 0.5) - 300.0, 0.0)
+    np.testing.assert_allclose(live, want, rtol=1e-12, atol=1e-9)
+    # First-order lag of a step: 1 - exp(-t / tau) (rising), independently.
+    step = lag_filter(np.array([0.0, 0.1, 0.3]), np.array([0.0, 1.0, 1.0]), 0.2, 1.0)
+    np.testing.assert_allclose(step, [0.0, 1 - np.exp(-0.5), 1 - np.exp(-1.5)])
+
+
+def test_the_calibration_block_is_validated_on_load(tmp_path):
+    data = yaml.safe_load(open(sm.bundled_arm_path('planar_30mm')))
+    for block, match in (({'channels': {'middle': {'gain': 1.0}}}, "unknown channel"),
+                         ({'channels': {'right': {'gain': 3.0}}}, r'gain=3.0.*\[0.5, 2\]'),
+                         ({'channels': {'right': {'lag': 1.0}}}, 'allowed keys'),
+                         ({'chanels': {}}, 'one key channels')):
+        path = tmp_path / 'arm.yaml'
+        path.write_text(yaml.safe_dump(data | {'calibration': block}))
+        with pytest.raises(sm.ConfigError, match=f'arm.yaml.*calibration.*{match}'):
+            sm.load_arm(path)
+
+
+def test_softarm_calibrate_writes_a_calibrated_arm_that_the_replay_uses(tmp_path):
+    """End to end: a synthetic log with offset, gain and lag; softarm-calibrate writes the
+    report and the arm file; the replay with that arm file meets the log with a third of
+    the uncalibrated error or less (all samples; measured 14.8 -> 0.7 mm held out)."""
+    generate(ARM, SCENE, PROTOCOL, tmp_path / 'log', perturbations=Perturbations(
+        **(NOISE | dict(channel_offsets_pa=(0.0, 1500.0), channel_gains=(1.0, 1.05)))))
+    scene = tmp_path / 'scene.yaml'
+    scene.write_text('cables: [{tension: 0.67, anchor: [-0.3, 0.0, 0.235]}]\n')
+    out = tmp_path / 'cal'
+    res = subprocess.run([sys.executable, '-m', 'softarm_ros.calibrate', str(tmp_path / 'log'),
+                          '--arm', 'planar_30mm', '--scene', str(scene), '--fit',
+                          'offsets,gains,lag', '--out', str(out)], cwd=ROOT,
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    report = json.loads((out / 'calibration.json').read_text())
+    assert report['channels']['left']['identified'] is False
+    assert report['after']['tip_error_m'] < report['before']['tip_error_m'] / 5
+    assert (out / 'calibration.png').stat().st_size > 1000
+    calibrated = sm.load_arm(out / 'calibrated_arm.yaml')
+    assert calibrated.calibration.channel('right').lag_fall_s > 0.4
+    err = {}
+    for name, arm in (('raw', ARM), ('calibrated', calibrated)):
+        log = read_log(tmp_path / 'log', arm, inputs=InputConfig(scene=SCENE))
+        err[name] = summarize(replay(log, arm, covariance=False), log)['tip_error_mm']
+    assert err['calibrated'] < err['raw'] / 3, err
+    bad = subprocess.run([sys.executable, '-m', 'softarm_ros.calibrate', str(tmp_path / 'log'),
+                          '--arm', 'planar_30mm', '--fit', 'law', '--out', str(out)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and 'not implemented yet' in bad.stderr
+
+
+def test_the_bundled_planar_log_calibrates_and_the_replay_uses_the_result(tmp_path):
+    """Issue 13's 'done': softarm-calibrate on a bundled log writes the report and the
+    calibrated arm; softarm-replay with that arm meets the whole log better (measured:
+    held-out tip 11.9 -> 0.8 mm; all samples 11.6 -> 0.83 mm)."""
+    out = tmp_path / 'cal'
+    res = subprocess.run([sys.executable, '-m', 'softarm_ros.calibrate',
+                          str(ROOT / 'bags' / 'planar_30mm_cable'), '--arm', 'planar_30mm',
+                          '--scene', str(ROOT / 'bags' / 'planar_30mm_cable.scene.yaml'),
+                          '--fit', 'offsets,gains,lag', '--out', str(out), '--no-plots'],
+                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    report = json.loads((out / 'calibration.json').read_text())
+    assert report['synthetic'] and report['after']['tip_error_m'] < 2e-3
+    rep = subprocess.run([sys.executable, '-m', 'softarm_ros.replay.cli',
+                          str(ROOT / 'bags' / 'planar_30mm_cable'), '--arm',
+                          str(out / 'calibrated_arm.yaml'), '--scene',
+                          str(ROOT / 'bags' / 'planar_30mm_cable.scene.yaml'), '--out',
+                          str(tmp_path / 'rep'), '--quiet', '--no-plots', '--no-mcap',
+                          '--no-branch-check', '--no-covariance'], cwd=ROOT,
+                         capture_output=True, text=True, timeout=600)
+    assert rep.returncode == 0, rep.stderr
+    s = json.loads((tmp_path / 'rep' / 'summary.json').read_text())
+    assert s['tip_error_mm'] < 2.5                    # 11.6 mm with the bundled arm
