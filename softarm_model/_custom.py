@@ -10,7 +10,7 @@ import types
 
 from . import _entry, _jit, _law_kernels  # noqa: F401 - importing fills the registry
 
-_SKIP = ('law_eval', 'mckibben_eval', 'linear_eval', 'evaluate_many')
+_SKIP = ('law_eval', 'mckibben_eval', 'mckibben_unscaled', 'linear_eval', 'evaluate_many')
 _CACHE = {}
 
 

@@ -37,7 +37,8 @@ MK_EPS_CRIT = 20
 MK_PE_B = 21      # derived: k_PE,B from continuity with AR at zero strain (corrected A.6)
 MK_PCB_B = 22     # derived: k_PC-B,B (A.13)
 MK_PCRIT_B = 23   # derived: P_crit of PC-B, the PC-A critical pressure at eps_limit (kPa)
-MK_SIZE = 24
+MK_SCALE = 24     # force scale (a lab's calibration of its actuators): F -> s F
+MK_SIZE = 25
 
 
 @njit
@@ -66,6 +67,15 @@ def poly_fc(c, e):
 
 @njit
 def mckibben_eval(c, eps, p_pa):
+    """McKibben characterization of Appendix A (Eqs. A.1-A.13), times the force scale
+    ``c[MK_SCALE]`` (1 for Table A.5 as published)."""
+    f, dfde, dfdp, region = mckibben_unscaled(c, eps, p_pa)
+    s = c[MK_SCALE]
+    return s * f, s * dfde, s * dfdp, region
+
+
+@njit
+def mckibben_unscaled(c, eps, p_pa):
     """McKibben characterization of Appendix A (Eqs. A.1-A.13), continuous across regions."""
     p = p_pa * 1e-3  # kPa inside the characterization only
     if eps > 0.0:

@@ -109,6 +109,8 @@ class McKibbenLaw(ActuatorLaw):
     than taken as printed: ``k_PE,B = sqrt(k_AR,1 k_AR,2^2 / k_PE,1)`` (Eq. A.6 as printed
     misses the division under the root) and PC-B's ``P_crit`` is the PC-A critical pressure
     (A.9) at ``eps_limit``, a constant.  The law is C0 at every region boundary.
+    ``force_scale`` multiplies the force (a lab's actuators against the published batch:
+    fitted by ``softarm-calibrate --fit law``); it leaves the free-contraction strain as is.
     """
 
     k_c: tuple = _tuple_field((265.0, 321.0, 126.0, 21.9))
@@ -123,6 +125,7 @@ class McKibbenLaw(ActuatorLaw):
     p_max: float = 100e3
     strain_domain: tuple = (-0.44, 0.05)
     name: str = 'mckibben_table_a5'
+    force_scale: float = 1.0
     law_id: int = field(default=lk.LAW_MCKIBBEN, init=False)
 
     def __post_init__(self):
@@ -146,6 +149,11 @@ class McKibbenLaw(ActuatorLaw):
         c[lk.MK_PE:lk.MK_PE + 3] = self.k_pe
         c[lk.MK_PCA:lk.MK_PCA + 2] = self.k_pc_a
         c[lk.MK_PCB1] = self.k_pc_b
+        if not (isinstance(self.force_scale, (int, float)) and not isinstance(
+                self.force_scale, bool) and 0.2 <= self.force_scale <= 5.0):
+            raise ConfigError(f'must be a number in [0.2, 5] (a scale on the actuator force),'
+                              f' got {self.force_scale!r}', key='actuator_law.force_scale')
+        c[lk.MK_SCALE] = float(self.force_scale)
         c[lk.MK_EPS_LIMIT] = self.eps_limit
         c[lk.MK_EPS_CRIT] = self.eps_crit
         k_ar1, k_ar2 = self.k_ar
@@ -190,6 +198,7 @@ class LinearElasticLaw(ActuatorLaw):
     free_strain_per_pa: float = 0.0
     p_max: float = math.inf
     name: str = 'linear_elastic'
+    force_scale: float = 1.0
     law_id: int = field(default=lk.LAW_LINEAR, init=False)
 
     def __post_init__(self):
@@ -199,7 +208,11 @@ class LinearElasticLaw(ActuatorLaw):
         if not math.isfinite(self.free_strain_per_pa):
             raise ConfigError(f'must be finite, got {self.free_strain_per_pa!r}',
                               key='actuator_law.free_strain_per_pa')
-        c = np.array([self.stiffness, self.free_strain_per_pa])
+        if not (isinstance(self.force_scale, (int, float)) and not isinstance(
+                self.force_scale, bool) and 0.2 <= self.force_scale <= 5.0):
+            raise ConfigError(f'must be a number in [0.2, 5] (a scale on the actuator force),'
+                              f' got {self.force_scale!r}', key='actuator_law.force_scale')
+        c = np.array([self.stiffness * self.force_scale, self.free_strain_per_pa])
         c.setflags(write=False)
         object.__setattr__(self, '_c', c)
 

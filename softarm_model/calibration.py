@@ -25,9 +25,10 @@ from .errors import ConfigError, InputError
 __all__ = ['ChannelCalibration', 'Calibration', 'LagFilter', 'lag_filter', 'CalibrationFit',
            'fit', 'FIT_CHOICES', 'split_by_trial', 'trial_index']
 
-FIT_CHOICES = ('offsets', 'gains', 'lag')
+FIT_CHOICES = ('offsets', 'gains', 'lag', 'law')
 BOUNDS = {'offset_pa': (-30e3, 30e3), 'gain': (0.5, 2.0), 'lag_rise_s': (0.0, 10.0),
           'lag_fall_s': (0.0, 10.0)}
+LAW_BOUNDS = (0.5, 2.0)     # the actuator law's force_scale
 MIN_EXCITATION_PA = 5e3     # a channel never above this in the fit data is not identified
 
 
@@ -202,6 +203,8 @@ class CalibrationFit:
     message: str
     parameters: tuple = field(default=())
     split: str = ''
+    force_scale: Optional[float] = None      # the law's fitted force scale ('law')
+    force_scale_std: Optional[float] = None
 
 
 def _held(p: np.ndarray) -> np.ndarray:
@@ -241,28 +244,49 @@ class _Problem:
     def calibration(self, x) -> Calibration:
         fields = {n: dict(vars(self.prior.channel(n))) for n in self.names}
         for (ch, key), v in zip(self.params, x):
-            fields[ch][key] = float(v)
+            if ch != 'law':
+                fields[ch][key] = float(v)
         return Calibration(tuple((n, ChannelCalibration(**fields[n])) for n in self.names))
+
+    def arm_at(self, x):
+        """The arm with the law's force scale of ``x`` (cached: compiled arrays kept)."""
+        import dataclasses
+        scale = [float(v) for (ch, _k), v in zip(self.params, x) if ch == 'law']
+        if not scale:
+            return self.arm
+        arms = self.__dict__.setdefault('_arms', {})
+        if scale[0] not in arms:
+            if len(arms) > 16:
+                arms.clear()
+            arms[scale[0]] = dataclasses.replace(self.arm, law=dataclasses.replace(
+                self.arm.law, force_scale=scale[0]))
+        return arms[scale[0]]
 
     def _model_p(self, cal: Calibration) -> np.ndarray:
         return cal.apply(self.t, self.p, self.names)[self.idx]
 
-    def _solve(self, x):
+    def _solve(self, x, sensitivities=True):
         from .statics import solve
-        if self.cache is not None and np.array_equal(self.cache[0], x):
+        if sensitivities and self.cache is not None and np.array_equal(self.cache[0], x):
             return self.cache[1]
         self.nfev += 1
         pm = self._model_p(self.calibration(x))
         plates = np.full(self.measured.shape, np.nan)
         jac = np.zeros(self.measured.shape + (len(self.names),))
-        prev = None
+        prev, arm = None, self.arm_at(x)
         for i, (p, ld) in enumerate(zip(pm, self.loads)):
-            st = solve(self.arm, p, ld, start=prev, steps=self.steps, tol=self.tol,
-                       sensitivities=True)
+            st = solve(arm, p, ld, start=prev, steps=self.steps, tol=self.tol,
+                       sensitivities=sensitivities)
+            if st.converged and not sensitivities:
+                prev = st
+                plates[i] = st.plate_positions
+                continue
             if st.converged and st.sensitivities is not None:
                 prev = st
                 plates[i] = st.plate_positions
                 jac[i] = np.nan_to_num(st.plate_jacobian)
+        if not sensitivities:
+            return pm, plates, jac
         self.cache = (x.copy(), (pm, plates, jac))
         return self.cache[1]
 
@@ -272,9 +296,16 @@ class _Problem:
         return np.nan_to_num(r, nan=0.05).ravel()      # an unsolved sample: 5 cm misfit
 
     def jacobian(self, x):
-        pm, _plates, jac = self._solve(x)
+        pm, plates, jac = self._solve(x)
         cols = []
         for j, (ch, key) in enumerate(self.params):
+            if ch == 'law':         # no variational column for the law: finite differences
+                h = 1e-3
+                xp = x.copy()
+                xp[j] += h
+                _p, up, _j = self._solve(xp, sensitivities=False)
+                cols.append(np.nan_to_num(((up - plates) / h)[:, 1:]).ravel())
+                continue
             k = self.names.index(ch)
             dp = self._dp(x, j, k, key, pm)
             cols.append((jac[:, 1:, :, k] * dp[:, None, None]).ravel())
@@ -336,17 +367,22 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
                for k, n in enumerate(names)}
     keys = {'offsets': ('offset_pa',), 'gains': ('gain',), 'lag': ('lag_rise_s',
                                                                    'lag_fall_s')}
-    params = tuple((n, key) for n in names if excited[n] for w in what for key in keys[w])
-    x0 = np.array([getattr(prior.channel(n), key) for n, key in params], float)
+    params = tuple((n, key) for n in names if excited[n] for w in what if w != 'law'
+                   for key in keys[w])
+    if 'law' in what and any(excited.values()):
+        params += (('law', 'force_scale'),)
+    x0 = np.array([getattr(prior.channel(n), key) if n != 'law'
+                   else float(getattr(arm.law, 'force_scale', 1.0)) for n, key in params],
+                  float)
     if 'lag' in what:                          # from zero the lag's derivative vanishes
         x0 = np.array([max(v, 0.1) if key.startswith('lag') else v
                        for v, (_n, key) in zip(x0, params)])
-    lo = np.array([BOUNDS[key][0] for _n, key in params])
-    hi = np.array([BOUNDS[key][1] for _n, key in params])
+    lo = np.array([BOUNDS.get(key, LAW_BOUNDS)[0] for _n, key in params])
+    hi = np.array([BOUNDS.get(key, LAW_BOUNDS)[1] for _n, key in params])
     sub = [loads[i] for i in rows]
     prob = _Problem(arm, t, p, idx[rows], sub, meas[rows], params, prior, steps, tol)
     if params:
-        scale = np.array([{'offset_pa': 1e3, 'gain': 0.05}.get(key, 0.1)
+        scale = np.array([{'offset_pa': 1e3, 'gain': 0.05, 'force_scale': 0.05}.get(key, 0.1)
                           for _n, key in params])
         res = least_squares(prob.residual, x0, jac=prob.jacobian, bounds=(lo, hi),
                             x_scale=scale, max_nfev=40, xtol=1e-8, ftol=1e-10)
@@ -364,18 +400,26 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
     cal = prob.calibration(x)
     std = {n: {} for n in names}
     identified = {n: excited[n] for n in names}
-    for (n, key), s in zip(params, std_x):
+    scale, scale_std = None, None
+    for (n, key), v, s in zip(params, x, std_x):
+        span = (BOUNDS.get(key, LAW_BOUNDS)[1] - BOUNDS.get(key, LAW_BOUNDS)[0])
+        if n == 'law':
+            if np.isfinite(s) and s <= 0.25 * span:
+                scale, scale_std = float(v), float(s)
+            continue
         std[n][key] = float(s)
-        span = BOUNDS[key][1] - BOUNDS[key][0]
         if not np.isfinite(s) or s > 0.25 * span:
             identified[n] = False                       # the data cannot fix it
     cal = Calibration(tuple((n, cal.channel(n) if identified[n] else prior.channel(n))
                             for n in names))
-    before, after = (_evaluate(arm, c, t, p, idx, loads, meas, held, steps, tol)
-                     for c in (prior, cal))
+    fitted_arm = arm if scale is None else prob.arm_at(np.array(
+        [scale if n == 'law' else v for (n, _k), v in zip(params, x)]))
+    before = _evaluate(arm, prior, t, p, idx, loads, meas, held, steps, tol)
+    after = _evaluate(fitted_arm, cal, t, p, idx, loads, meas, held, steps, tol)
     return CalibrationFit(calibration=cal, std=std, identified=identified, before=before,
                           after=after, fit_mask=fit_mask, held_out=held, cost=cost,
-                          nfev=prob.nfev, message=message, parameters=params, split=split)
+                          nfev=prob.nfev, message=message, parameters=params, split=split,
+                          force_scale=scale, force_scale_std=scale_std)
 
 
 def _evaluate(arm, cal, t, p, idx, loads, meas, mask, steps, tol) -> dict:

@@ -1,7 +1,8 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""``softarm-calibrate BAG --arm ARM --fit offsets,gains[,lag] --out DIR``: fit the pressure
-channels of an arm to a recorded log, and say what it bought on held-out data.
+"""``softarm-calibrate BAG --arm ARM --fit offsets,gains[,lag][,law] --out DIR``: fit the
+pressure channels (and the law) of an arm to a recorded log, and say what it bought on
+held-out data.
 
 The log is read by the replay's reader (the node's input stage, ``--params`` / ``--scene``
 as for ``softarm-replay``), with any calibration already in the arm file removed, so the
@@ -9,7 +10,8 @@ fit sees the measured pressures.  The fit (:func:`softarm_model.calibration.fit`
 first trials (or the first 60 % of a single-trial log) and reports the errors on the rest.
 Writes ``DIR/calibration.json``, ``DIR/calibrated_arm.yaml`` (the arm file plus a
 ``calibration:`` block that ``load_arm``, the node and the replay apply) and
-``DIR/calibration.png``.
+``DIR/calibration.png``.  ``law`` fits the actuator law's ``force_scale`` (finite
+differences: one more solve sweep per Jacobian).
 """
 from __future__ import annotations
 
@@ -34,10 +36,6 @@ from .replay.metrics import to_base_frame
 
 def _fit_list(text: str) -> tuple:
     items = tuple(x.strip() for x in text.split(',') if x.strip())
-    if 'law' in items:
-        raise argparse.ArgumentTypeError(
-            'law (a scale on the actuator force) is not implemented yet; fit any of '
-            f'{", ".join(FIT_CHOICES)}')
     bad = [x for x in items if x not in FIT_CHOICES]
     if bad or not items:
         raise argparse.ArgumentTypeError(f'must be a comma-separated list of '
@@ -109,8 +107,14 @@ def _run(args) -> int:
             d['note'] = ('not identified by this log (never pressurized, or the fit cannot '
                          'fix it): left at the prior')
         channels[name] = d
+    law = None
+    if 'law' in args.fit:
+        law = (dict(type=type(arm.law).__name__, force_scale=res.force_scale,
+                    std=res.force_scale_std) if res.force_scale is not None else
+               dict(note='force_scale not identified by this log: left at the prior',
+                    force_scale=float(getattr(arm.law, 'force_scale', 1.0))))
     report = dict(arm=arm.name, arm_file=arm_path, log=str(args.bag), fit=list(args.fit),
-                  channels=channels, law=None, before=res.before, after=res.after,
+                  channels=channels, law=law, before=res.before, after=res.after,
                   fit_range=dict(split=res.split, fit_samples=int(res.fit_mask.sum()),
                                  held_out_samples=int(res.held_out.sum()),
                                  fit_until_s=float((log.samples[int(np.flatnonzero(
@@ -120,6 +124,10 @@ def _run(args) -> int:
     (out / 'calibration.json').write_text(json.dumps(report, indent=1, default=float))
     mapping = dict(mapping)
     mapping['calibration'] = res.calibration.to_mapping()
+    if res.force_scale is not None:
+        law_spec = dict(mapping.get('actuator_law') or {'type': 'mckibben'})
+        law_spec['force_scale'] = float(res.force_scale)
+        mapping['actuator_law'] = law_spec
     (out / 'calibrated_arm.yaml').write_text(
         f'# {arm.name} calibrated by softarm-calibrate on {args.bag}\n'
         + yaml.safe_dump(mapping, sort_keys=False))
@@ -130,6 +138,9 @@ def _run(args) -> int:
     print(f"held out ({res.held_out.sum()} samples): whole-length {1e3 * b['mean_error_m']:.2f}"
           f" -> {1e3 * a['mean_error_m']:.2f} mm, tip {1e3 * b['tip_error_m']:.2f} -> "
           f"{1e3 * a['tip_error_m']:.2f} mm")
+    if law is not None:
+        print(f"  law: force_scale {law['force_scale']:.4f}"
+              + ('' if res.force_scale is not None else '  (not identified)'))
     for name, d in channels.items():
         extra = (f", lag {d['lag_rise_s']:.3f} / {d['lag_fall_s']:.3f} s"
                  if 'lag_rise_s' in d else '')

@@ -210,6 +210,8 @@ def main(argv=None) -> int:
     ap.add_argument('--lag-s', nargs=2, type=float, default=None, metavar=('RISE', 'FALL'),
                     help='first-order lag of the arm behind the pressure [s] (default 0.25 '
                          '0.6)')
+    ap.add_argument('--force-scale', type=float, default=None,
+                    help="the true arm's actuator force / the arm file's (a lab's batch)")
     ap.add_argument('--no-perturbations', action='store_true')
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     return cli.run('softarm-synth-log', _main, ap.parse_args(argv))
@@ -240,12 +242,19 @@ def _main(args) -> int:
         raise sm.InputError(f'--gains must lie in [0.5, 2], got {args.gains}')
     if args.lag_s is not None and not all(0.0 <= v <= 10.0 for v in args.lag_s):
         raise sm.InputError(f'--lag-s needs two time constants in [0, 10] s, got {args.lag_s}')
+    if args.force_scale is not None:
+        if not 0.5 <= args.force_scale <= 2.0:
+            raise sm.InputError(f'--force-scale must lie in [0.5, 2], got {args.force_scale}')
+        truth = dataclasses.replace(arm, law=dataclasses.replace(
+            arm.law, force_scale=args.force_scale))
+    else:
+        truth = arm
     pert = dataclasses.replace(
         pert, channel_offsets_pa=tuple(1e3 * v for v in args.offsets_kpa or ()),
         channel_gains=tuple(args.gains or ()),
         **({} if args.lag_s is None else dict(lag_inflate_s=args.lag_s[0],
                                               lag_deflate_s=args.lag_s[1])))
-    meta = generate(arm, scene, proto, args.out, perturbations=pert, storage=args.storage,
+    meta = generate(truth, scene, proto, args.out, perturbations=pert, storage=args.storage,
                     layout=args.layout, arm_file=args.arm,
                     tip_wrench=None if args.tip_force is None else (args.tip_force, (0, 0, 0)))
     print(json.dumps({k: meta[k] for k in ('path', 'samples', 'truth_failures')}))

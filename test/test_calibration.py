@@ -79,6 +79,24 @@ def test_lag_time_constants_are_recovered(tmp_path, floor):
     assert 'by trial: 2 of 3' in res.split
 
 
+def test_the_law_force_scale_is_recovered(tmp_path, floor):
+    """The true actuators 10 % stronger than the arm file's law (with the bundled lag):
+    fitting lag and law recovers force_scale within 1 % (measured 1.09995) and the
+    held-out tip error falls from 27.6 mm to the floor."""
+    import dataclasses
+    true = dataclasses.replace(ARM, law=dataclasses.replace(ARM.law, force_scale=1.1))
+    generate(true, SCENE, PROTOCOL, tmp_path / 'law', perturbations=Perturbations(**NOISE))
+    log = read_log(tmp_path / 'law', ARM, inputs=InputConfig(scene=SCENE))
+    t = (np.array(log.series_t_ns) - log.start_ns) / 1e9
+    res = fit(ARM, t, np.array(log.series_pa), np.array(log.sample_series),
+              [s.loads for s in log.samples],
+              np.array([to_base_frame(s.plates_world) for s in log.samples]),
+              what=('lag', 'law'))
+    assert abs(res.force_scale - 1.1) < 0.011 and res.force_scale_std < 0.01
+    base = floor[1].before['tip_error_m']
+    assert res.before['tip_error_m'] > 10 * base and res.after['tip_error_m'] < 1.1 * base
+
+
 def test_a_log_with_nothing_to_calibrate_is_left_alone(floor):
     """Noise only: offset within 0.3 kPa of 0, gain within 1 % of 1 (measured -61 Pa,
     1.0012) and the held-out error unchanged to 1 %."""
@@ -127,7 +145,7 @@ def test_softarm_calibrate_writes_a_calibrated_arm_that_the_replay_uses(tmp_path
     out = tmp_path / 'cal'
     res = subprocess.run([sys.executable, '-m', 'softarm_ros.calibrate', str(tmp_path / 'log'),
                           '--arm', 'planar_30mm', '--scene', str(scene), '--fit',
-                          'offsets,gains,lag', '--out', str(out)], cwd=ROOT,
+                          'offsets,gains,lag,law', '--out', str(out)], cwd=ROOT,
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     report = json.loads((out / 'calibration.json').read_text())
@@ -136,15 +154,19 @@ def test_softarm_calibrate_writes_a_calibrated_arm_that_the_replay_uses(tmp_path
     assert (out / 'calibration.png').stat().st_size > 1000
     calibrated = sm.load_arm(out / 'calibrated_arm.yaml')
     assert calibrated.calibration.channel('right').lag_fall_s > 0.4
+    # The log's law is the arm file's: the fitted force scale stays near 1 (the gain and
+    # the scale trade off a little: 2 %).
+    assert abs(calibrated.law.force_scale - 1.0) < 0.02
+    assert report['law']['force_scale'] == calibrated.law.force_scale
     err = {}
     for name, arm in (('raw', ARM), ('calibrated', calibrated)):
         log = read_log(tmp_path / 'log', arm, inputs=InputConfig(scene=SCENE))
         err[name] = summarize(replay(log, arm, covariance=False), log)['tip_error_mm']
     assert err['calibrated'] < err['raw'] / 3, err
     bad = subprocess.run([sys.executable, '-m', 'softarm_ros.calibrate', str(tmp_path / 'log'),
-                          '--arm', 'planar_30mm', '--fit', 'law', '--out', str(out)],
+                          '--arm', 'planar_30mm', '--fit', 'gains,shear', '--out', str(out)],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and 'not implemented yet' in bad.stderr
+    assert bad.returncode == 2 and 'offsets, gains, lag, law' in bad.stderr
 
 
 def test_the_bundled_planar_log_calibrates_and_the_replay_uses_the_result(tmp_path):
