@@ -35,3 +35,24 @@ def writable(folder: Path, what: str = 'output folder') -> Path:
     except OSError as err:
         raise InputError(f'cannot write the {what} {folder}: {err.strerror or err}') from err
     return folder
+
+
+def json_safe(value):
+    """``value`` with non-finite floats as None (strict JSON has no NaN or Infinity) and
+    numpy scalars and arrays as plain Python."""
+    import math
+
+    import numpy as np
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value

@@ -13,7 +13,8 @@ and then ``p' = lam e_z`` etc. are differentiated by the product rule.  Each RK4
 tangent is taken at that stage's state and section solution, so the result is the exact
 derivative of the discrete RK4 map, except for the re-projection of the frame onto SO(3)
 (it moves the frame by O(h^5) and its derivative is taken as the identity; measured effect
-on the Jacobians below 1e-9 relative).
+on the Jacobians below 1e-9 relative).  At a channel at exactly 0 Pa the pressure
+derivative is the right-hand one (:data:`P_RIGHT`).
 """
 import math
 
@@ -21,6 +22,12 @@ from ._jit import njit
 from ._kernels import unit
 from ._law_kernels import law_eval
 from ._layout import NY
+
+#: Pa: where a channel sits at exactly 0 Pa its pressure derivative is taken here.  The
+#: McKibben law returns dF/dP = 0 at P = 0 in its elastic region while dF/dP is finite for
+#: any P > 0 (F ~ P^x with x ~ 1): pressures cannot go below 0, so the derivative that
+#: matters is the right one (at 1 Pa it matches a +50 Pa difference to ~1 %).
+P_RIGHT = 1.0
 
 
 @njit
@@ -42,6 +49,8 @@ def tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, Yin, c, Kin, Kout
     for i in range(a0, a1):
         e = lam - 1.0 - ax[i] * kx - ay[i] * ky
         _f, dfe, dfdp, _r = law_eval(law_id, lc, e, p[i])
+        if p[i] <= 0.0:
+            dfdp = law_eval(law_id, lc, e, P_RIGHT)[2]
         wd = w[i] * dfe
         j00 += wd
         j01 -= wd * ax[i]

@@ -78,7 +78,8 @@ class Calibration:
         if not isinstance(data, Mapping) or set(data) - {'channels'}:
             raise ConfigError(f'calibration must be a mapping with one key channels, got '
                               f'{data!r}', source=source, key='calibration')
-        chans = data.get('channels') or {}
+        chans = data.get('channels')
+        chans = {} if chans is None else chans
         if not isinstance(chans, Mapping):
             raise ConfigError('calibration.channels must map channel -> {offset_pa, gain, '
                               'lag_rise_s, lag_fall_s}', source=source,
@@ -92,10 +93,13 @@ class Calibration:
             if not isinstance(block, Mapping) or set(block) - set(BOUNDS):
                 raise ConfigError(f'allowed keys: {sorted(BOUNDS)}; got {block!r}',
                                   source=source, key=key)
-            try:
-                out.append((name, ChannelCalibration(**dict(block))))
-            except InputError as err:
-                raise ConfigError(str(err), source=source, key=key) from err
+            for field_name, value in block.items():        # name the field that is wrong
+                try:
+                    ChannelCalibration(**{field_name: value})
+                except InputError as err:
+                    raise ConfigError(str(err), source=source,
+                                      key=f'{key}.{field_name}') from err
+            out.append((name, ChannelCalibration(**dict(block))))
         return cls(tuple(out))
 
     def apply(self, t_s: np.ndarray, series: np.ndarray, names: Sequence[str]) -> np.ndarray:
@@ -205,6 +209,7 @@ class CalibrationFit:
     split: str = ''
     force_scale: Optional[float] = None      # the law's fitted force scale ('law')
     force_scale_std: Optional[float] = None
+    warnings: tuple = ()
 
 
 def _held(p: np.ndarray) -> np.ndarray:
@@ -400,15 +405,22 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
     cal = prob.calibration(x)
     std = {n: {} for n in names}
     identified = {n: excited[n] for n in names}
-    scale, scale_std = None, None
-    for (n, key), v, s in zip(params, x, std_x):
-        span = (BOUNDS.get(key, LAW_BOUNDS)[1] - BOUNDS.get(key, LAW_BOUNDS)[0])
+    scale, scale_std, warnings = None, None, []
+    for (n, key), v, s, a, b in zip(params, x, std_x, lo, hi):
+        span = b - a
+        at_bound = min(v - a, b - v) <= 1e-6 * span and not key.startswith('lag')
+        if at_bound:
+            # A fit that ends on its bound has not found the parameter: the model cannot
+            # match the log that way (loads missing from --params / --scene, say).
+            warnings.append(f'{n}.{key} = {v:g} ended at its bound [{a:g}, {b:g}]: not '
+                            'identified (are the loads in the parameter or scene file the '
+                            "log's?)")
         if n == 'law':
-            if np.isfinite(s) and s <= 0.25 * span:
+            if np.isfinite(s) and s <= 0.25 * span and not at_bound:
                 scale, scale_std = float(v), float(s)
             continue
         std[n][key] = float(s)
-        if not np.isfinite(s) or s > 0.25 * span:
+        if not np.isfinite(s) or s > 0.25 * span or at_bound:
             identified[n] = False                       # the data cannot fix it
     cal = Calibration(tuple((n, cal.channel(n) if identified[n] else prior.channel(n))
                             for n in names))
@@ -416,10 +428,15 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
         [scale if n == 'law' else v for (n, _k), v in zip(params, x)]))
     before = _evaluate(arm, prior, t, p, idx, loads, meas, held, steps, tol)
     after = _evaluate(fitted_arm, cal, t, p, idx, loads, meas, held, steps, tol)
+    if after['tip_error_m'] > before['tip_error_m']:
+        warnings.append(f"held-out tip error rose {1e3 * before['tip_error_m']:.2f} -> "
+                        f"{1e3 * after['tip_error_m']:.2f} mm: the calibration does not "
+                        "generalize (overfit, or the trials differ)")
     return CalibrationFit(calibration=cal, std=std, identified=identified, before=before,
                           after=after, fit_mask=fit_mask, held_out=held, cost=cost,
                           nfev=prob.nfev, message=message, parameters=params, split=split,
-                          force_scale=scale, force_scale_std=scale_std)
+                          force_scale=scale, force_scale_std=scale_std,
+                          warnings=tuple(warnings))
 
 
 def _evaluate(arm, cal, t, p, idx, loads, meas, mask, steps, tol) -> dict:

@@ -186,6 +186,8 @@ def _targets(path: Path) -> np.ndarray:
         text = Path(path).read_text()
     except OSError as err:
         raise InputError(f'cannot read targets {path}: {err.strerror or err}') from err
+    except UnicodeDecodeError as err:
+        raise InputError(f'{path}: not a text CSV ({err.reason} at byte {err.start})') from err
     rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
     if rows and not _numeric(rows[0]):
         rows = rows[1:]                                 # a header
@@ -274,8 +276,9 @@ def _run(args) -> int:
     cmds = {'workspace': cmd_workspace, 'tip-paths': cmd_tip_paths, 'capacity': cmd_capacity,
             'compare': cmd_compare, 'inverse': cmd_inverse}
     res = cmds[args.cmd](args, cli.writable(args.out))
-    (args.out / f'{args.cmd}.json').write_text(json.dumps(res, indent=1, default=float))
-    print(json.dumps(res, indent=1, default=float))
+    res = cli.json_safe(res)
+    (args.out / f'{args.cmd}.json').write_text(json.dumps(res, indent=1))
+    print(json.dumps(res, indent=1))
     return 0
 
 

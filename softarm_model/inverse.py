@@ -15,6 +15,7 @@ for a target.
 """
 from __future__ import annotations
 
+import math
 import numbers
 import time
 from dataclasses import dataclass, field
@@ -224,6 +225,73 @@ def _bounds(arm: Arm, p_bounds, idx) -> tuple[np.ndarray, np.ndarray]:
     return lo[idx], hi[idx]
 
 
+def _real(name, value, lo, hi, integer=False):
+    ok = (isinstance(value, numbers.Integral if integer else numbers.Real)
+          and not isinstance(value, (bool, np.bool_)) and math.isfinite(value)
+          and lo <= value <= hi)
+    if not ok:
+        kind = 'an integer' if integer else 'a number'
+        raise InputError(f'{name} must be {kind} in [{lo:g}, {hi:g}], got {value!r}')
+
+
+def _checked(arm, target_tip, loads, channels, p_bounds, start, tol, max_starts, seed,
+             steps, solve_tol):
+    """Validate :func:`inverse`'s arguments (typed errors, as solve's)."""
+    from .statics import TOL_RANGE
+    if not isinstance(arm, Arm):
+        raise InputError(f'arm must be an Arm, got {type(arm).__name__}')
+    try:
+        target = np.asarray(target_tip)
+        good = target.dtype.kind in 'iuf' and target.shape == (3,)
+        target = target.astype(float) if good else None
+    except (TypeError, ValueError):
+        good = False
+    if not good or not np.all(np.isfinite(target)):
+        raise InputError(f'target_tip must be 3 finite coordinates [m], got {target_tip!r}')
+    reach = 1e3 * arm.length
+    if np.abs(target).max() > reach:
+        raise InputError(f'target_tip {target.tolist()} m lies more than {reach:g} m from the '
+                         f'base (1000 arm lengths; the arm is {arm.length:g} m long)')
+    _real('tol', tol, 1e-12, 1.0)
+    _real('max_starts', max_starts, 1, 100, integer=True)
+    _real('seed', seed, 0, 2 ** 63 - 1, integer=True)
+    _real('steps', steps, 1, 2000, integer=True)
+    _real('solve_tol', solve_tol, *TOL_RANGE)
+    loads = Loads() if loads is None else loads
+    if not isinstance(loads, Loads):
+        raise InputError(f'loads must be a softarm_model.Loads, got {type(loads).__name__}')
+    names = list(arm.channels)
+    if channels is None:
+        idx = np.arange(len(names))
+    else:
+        if isinstance(channels, (str, bytes)) or not isinstance(channels, (Sequence,
+                                                                           np.ndarray)):
+            raise InputError(f'channels must be a list of names of {names}; got '
+                             f'{channels!r}')
+        chans = [str(c) if isinstance(c, (str, np.str_)) else c for c in list(channels)]
+        if (not chans or any(c not in names for c in chans)
+                or len(set(map(repr, chans))) != len(chans)):
+            raise InputError(f'channels must be distinct names of {names}; got {channels!r}')
+        idx = np.array([names.index(c) for c in chans])
+    prev_state = None
+    if isinstance(start, InverseResult):
+        base = np.asarray(start.pressures, float).copy()
+    elif isinstance(start, ArmState):
+        prev_state, base = start, np.asarray(start.pressures, float).copy()
+    elif start is None:
+        base = np.zeros(len(names))
+    else:
+        base = pressure_vector(arm, start)
+    if base.shape != (len(names),) or np.any(base < 0) or np.any(base > arm.law.p_max):
+        raise InputError(f'start pressures must be {len(names)} values in [0, p_max = '
+                         f'{arm.law.p_max:g}] Pa, got {base.tolist()}')
+    lo, hi = _bounds(arm, p_bounds, idx)
+    if np.any(hi > arm.law.p_max):
+        raise InputError(f'p_bounds high {hi.tolist()} Pa exceeds the law\'s p_max = '
+                         f'{arm.law.p_max:g} Pa (its characterized range)')
+    return target, loads, idx, base, prev_state, lo, hi
+
+
 def inverse(arm: Arm, target_tip, loads: Optional[Loads] = None, *,
             channels: Optional[Sequence[str]] = None, p_bounds=None, start=None,
             tol: float = TIP_TOL, max_starts: int = 8, seed: int = 0,
@@ -237,39 +305,13 @@ def inverse(arm: Arm, target_tip, loads: Optional[Loads] = None, *,
     tip is this close.  See the module docstring for the method.
     """
     t0 = time.perf_counter()
-    if not isinstance(arm, Arm):
-        raise InputError(f'arm must be an Arm, got {type(arm).__name__}')
-    target = np.asarray(target_tip, float) if not isinstance(target_tip, (str, bytes)) \
-        else np.array([])
-    if target.shape != (3,) or not np.all(np.isfinite(target)):
-        raise InputError(f'target_tip must be 3 finite coordinates [m], got {target_tip!r}')
-    if not (isinstance(tol, numbers.Real) and tol > 0 and np.isfinite(tol)):
-        raise InputError(f'tol must be a distance > 0 m, got {tol!r}')
-    if not (isinstance(max_starts, numbers.Integral) and 1 <= max_starts <= 100):
-        raise InputError(f'max_starts must be an integer in [1, 100], got {max_starts!r}')
-    loads = Loads() if loads is None else loads
-    names = list(arm.channels)
-    if channels is None:
-        idx = np.arange(len(names))
-    else:
-        bad = [c for c in channels if c not in names]
-        if bad or not channels or len(set(channels)) != len(channels):
-            raise InputError(f'channels must be distinct names of {names}; got {channels!r}')
-        idx = np.array([names.index(c) for c in channels])
-    prev_state = None
-    if isinstance(start, InverseResult):
-        prev_state, base = None, np.asarray(start.pressures, float).copy()
-    elif isinstance(start, ArmState):
-        prev_state, base = start, np.asarray(start.pressures, float).copy()
-    elif start is None:
-        base = np.zeros(len(names))
-    else:
-        base = pressure_vector(arm, start)
-    lo, hi = _bounds(arm, p_bounds, idx)
+    target, loads, idx, base, prev_state, lo_user, hi = _checked(
+        arm, target_tip, loads, channels, p_bounds, start, tol, max_starts, seed, steps,
+        solve_tol)
     # The law's dF/dP vanishes at exactly 0 Pa in some regions (its kink there): a channel
     # at 0 would have a zero Jacobian column and never leave it.  1 Pa above the bound
-    # moves the tip by ~3e-6 mm.
-    lo = np.where(lo == 0.0, np.minimum(1.0, 1e-6 * hi), lo)
+    # moves the tip by about 1 um (the answer is reported at 0 Pa).
+    lo = np.where(lo_user == 0.0, np.minimum(1.0, 1e-6 * hi), lo_user)
     base[idx] = np.clip(base[idx], lo, hi)
     rng = np.random.default_rng(seed)
     old = start.model if isinstance(start, InverseResult) else None
@@ -297,13 +339,19 @@ def inverse(arm: Arm, target_tip, loads: Optional[Loads] = None, *,
             best, message = (err, p, snap), msg
         if best[0] <= tol:
             break
+    def at_zero(p):
+        """Varied channels at the 1 Pa working bound of a 0 Pa bound are 0 Pa."""
+        p = p.copy()
+        p[idx] = np.where((lo_user == 0.0) & (p[idx] <= lo), 0.0, p[idx])
+        return p
     if not np.isfinite(best[0]):
-        return InverseResult(pressures=base, tip_error=float('inf'),
+        return InverseResult(pressures=at_zero(base), tip_error=float('inf'),
                              converged=False, reachable=False, starts=tries,
                              evaluations=model.evaluations - ev0,
                              time_s=time.perf_counter() - t0,
                              message='no equilibrium at any start')
     err, p, snap = best
+    p = at_zero(p)                         # tip moves ~1 um
     return InverseResult(pressures=p, tip_error=float(err), converged=message == 'converged',
                          reachable=bool(err <= tol), starts=tries,
                          evaluations=model.evaluations - ev0, time_s=time.perf_counter() - t0,

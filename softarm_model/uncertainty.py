@@ -52,8 +52,16 @@ class TipCovariance:
 
 
 def _variances(value, n: int) -> np.ndarray:
-    v = np.asarray(value, float) if not isinstance(value, numbers.Real) else np.full(n, value)
-    if v.shape != (n,) or not np.all(np.isfinite(v)) or np.any(v < 0):
+    try:
+        if isinstance(value, (bool, np.bool_)):
+            raise TypeError
+        v = np.full(n, float(value)) if isinstance(value, numbers.Real) else np.asarray(value)
+        if v.dtype.kind not in 'iuf':
+            raise TypeError
+        v = v.astype(float)
+    except (TypeError, ValueError):
+        v = None
+    if v is None or v.shape != (n,) or not np.all(np.isfinite(v)) or np.any(v < 0):
         raise InputError(f'pressure_variance must be one finite number >= 0 or {n} of them '
                          f'[Pa^2], got {value!r}')
     return v
@@ -68,21 +76,47 @@ def tip_covariance(state, pressure_variance, load_covariance: Optional[np.ndarra
     ``load_covariance`` (3, 3) [N^2]: of the tip force, when it is measured.  ``check``:
     verify first order by two solves (see the module docstring).
     """
+    from .sensitivity import Sensitivities
+    if not isinstance(check, (bool, np.bool_)):
+        raise InputError(f'check must be True or False, got {check!r}')
+    if getattr(state, 'converged', None) is False:
+        raise InputError(f'tip_covariance of a state without equilibrium ({state.failure})')
     sens = getattr(state, 'sensitivities', None)
     if sens is None:
         raise InputError('tip_covariance needs solve(..., sensitivities=True)')
+    if not isinstance(sens, Sensitivities):
+        raise InputError(f'state.sensitivities must be Sensitivities, got '
+                         f'{type(sens).__name__}')
     n = sens.tip.shape[1]
     var = _variances(pressure_variance, n)
+    missing = [c for c, v, col in zip(getattr(sens.arm, 'channels', range(n)), var,
+                                      sens.tip.T) if v > 0 and not np.all(np.isfinite(col))]
+    if missing:
+        raise InputError(f'no sensitivity for channels {missing} (the fixed bend plane '
+                         f'cannot carry their perturbation): give them variance 0 or use '
+                         f"bend_plane='free'")
     jp = np.concatenate([sens.plates, sens.tip_rotation[None]], axis=0)   # (n_pl + 1, 3, n)
-    cov = np.einsum('kin,n,kjn->kij', jp, var, jp)
     # Tip position and rotation jointly, for the 6 x 6 pose covariance.
     jt = np.vstack([sens.tip, sens.tip_rotation])                         # (6, n)
+    var_pos = var > 0
+    jp = np.where(var_pos[None, None, :], jp, 0.0)          # unused NaN columns drop out
+    cov = np.einsum('kin,n,kjn->kij', jp, var, jp)
+    jt = np.where(var_pos[None, :], jt, 0.0)
     pose = jt @ np.diag(var) @ jt.T
     if load_covariance is not None:
-        lc = np.asarray(load_covariance, float)
-        if lc.shape != (3, 3) or not np.all(np.isfinite(lc)) or not np.allclose(lc, lc.T):
-            raise InputError(f'load_covariance must be a symmetric finite 3 x 3 matrix [N^2], '
-                             f'got {load_covariance!r}')
+        try:
+            lc = np.asarray(load_covariance, float)
+        except (TypeError, ValueError):
+            lc = np.full((0,), np.nan)
+        if (lc.shape != (3, 3) or not np.all(np.isfinite(lc)) or not np.allclose(lc, lc.T)
+                or np.linalg.eigvalsh(lc).min() < -1e-12 * max(1.0, np.abs(lc).max())):
+            raise InputError(f'load_covariance must be a symmetric positive semi-definite '
+                             f'finite 3 x 3 matrix [N^2], got {load_covariance!r}')
+        if not (np.all(np.isfinite(sens.plates_force))
+                and np.all(np.isfinite(sens.tip_rotation_force))):
+            raise InputError(f'no tip-force sensitivity ({", ".join(sens.unavailable)}): '
+                             "the fixed bend plane cannot carry those loads; use "
+                             "bend_plane='free'")
         jf = np.concatenate([sens.plates_force, sens.tip_rotation_force[None]], axis=0)
         cov = cov + np.einsum('kia,ab,kjb->kij', jf, lc, jf)
         jtf = np.vstack([sens.tip_force, sens.tip_rotation_force])

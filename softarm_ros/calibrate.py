@@ -1,8 +1,8 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""``softarm-calibrate BAG --arm ARM --fit offsets,gains[,lag][,law] --out DIR``: fit the
-pressure channels (and the law) of an arm to a recorded log, and say what it bought on
-held-out data.
+"""Fit an arm's pressure channels (and its law) to a recorded log, with held-out errors.
+
+``softarm-calibrate BAG --arm ARM --fit offsets,gains[,lag][,law] --out DIR``.
 
 The log is read by the replay's reader (the node's input stage, ``--params`` / ``--scene``
 as for ``softarm-replay``), with any calibration already in the arm file removed, so the
@@ -43,6 +43,16 @@ def _fit_list(text: str) -> tuple:
     return items
 
 
+def _samples(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if not 20 <= v <= 100000:
+        raise argparse.ArgumentTypeError(f'must be an integer in [20, 100000], got {text!r}')
+    return v
+
+
 def _arm_mapping(spec: str) -> tuple[dict, str]:
     """The arm file's YAML mapping (a bundled name or a path) and its path."""
     path = Path(spec)
@@ -65,8 +75,8 @@ def main(argv=None) -> int:
     ap.add_argument('--out', type=Path, required=True, help='output folder')
     ap.add_argument('--tolerance', type=_positive_time, default=0.05,
                     help='s: a measurement pairs with pressures at most this old')
-    ap.add_argument('--max-samples', type=int, default=240,
-                    help='fit samples solved per evaluation (evenly spaced)')
+    ap.add_argument('--max-samples', type=_samples, default=240,
+                    help='fit samples solved per evaluation (evenly spaced), 20-100000')
     ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     args = ap.parse_args(argv)
@@ -119,9 +129,11 @@ def _run(args) -> int:
                                  held_out_samples=int(res.held_out.sum()),
                                  fit_until_s=float((log.samples[int(np.flatnonzero(
                                      res.fit_mask)[-1])].stamp_ns - log.start_ns) / 1e9)),
-                  evaluations=res.nfev, message=res.message,
+                  evaluations=res.nfev, message=res.message, warnings=list(res.warnings),
+                  std_note=('standard errors assume independent residuals and the model '
+                            'right; model mismatch biases the estimates beyond them'),
                   synthetic=bool(log.metadata.get('synthetic')))
-    (out / 'calibration.json').write_text(json.dumps(report, indent=1, default=float))
+    (out / 'calibration.json').write_text(json.dumps(cli.json_safe(report), indent=1))
     mapping = dict(mapping)
     mapping['calibration'] = res.calibration.to_mapping()
     if res.force_scale is not None:
@@ -146,9 +158,11 @@ def _run(args) -> int:
                  if 'lag_rise_s' in d else '')
         print(f"  {name}: offset {d['offset_pa']:.0f} Pa, gain {d['gain']:.4f}{extra}"
               + ('' if d['identified'] else '  (not identified)'))
+    for w in res.warnings:
+        print(f'WARNING: {w}')
     print(f'wrote {out}/calibration.json, calibrated_arm.yaml'
           + ('' if args.no_plots else ', calibration.png'))
-    return 0
+    return 1 if res.warnings else 0          # written, but not a calibration to trust
 
 
 def _plot(path, arm, res, t, series, idx, loads, meas, log):

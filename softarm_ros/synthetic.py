@@ -210,6 +210,9 @@ def main(argv=None) -> int:
     ap.add_argument('--lag-s', nargs=2, type=float, default=None, metavar=('RISE', 'FALL'),
                     help='first-order lag of the arm behind the pressure [s] (default 0.25 '
                          '0.6)')
+    ap.add_argument('--jitter-mm', type=float, default=None,
+                    help='actuator position jitter of the true arm [mm] (default 0.3; 0 for '
+                         'a calibration known answer without model mismatch)')
     ap.add_argument('--force-scale', type=float, default=None,
                     help="the true arm's actuator force / the arm file's (a lab's batch)")
     ap.add_argument('--no-perturbations', action='store_true')
@@ -218,6 +221,11 @@ def main(argv=None) -> int:
 
 
 def _main(args) -> int:
+    if args.out.exists():
+        raise sm.InputError(f'{args.out} exists already: choose a new folder or remove it')
+    cli.writable(args.out.parent if str(args.out.parent) else Path('.'), 'output folder')
+    if not 0 <= args.seed < 2 ** 63:
+        raise sm.InputError(f'--seed must be an integer >= 0, got {args.seed}')
     arm = sm.load_arm(args.arm)
     scene = sm.load_scene(args.scene) if args.scene else sm.Loads()
     bad = [c for c in args.channels if c not in arm.channels]
@@ -238,6 +246,8 @@ def _main(args) -> int:
         if vals is not None and (len(vals) != n_ch or not all(math.isfinite(v) for v in vals)):
             raise sm.InputError(f'{flag} needs {n_ch} finite values (channels '
                                 f'{list(arm.channels)}), got {vals}')
+    if args.offsets_kpa is not None and not all(-100.0 <= v <= 100.0 for v in args.offsets_kpa):
+        raise sm.InputError(f'--offsets-kpa must lie in [-100, 100] kPa, got {args.offsets_kpa}')
     if args.gains is not None and not all(0.5 <= g <= 2.0 for g in args.gains):
         raise sm.InputError(f'--gains must lie in [0.5, 2], got {args.gains}')
     if args.lag_s is not None and not all(0.0 <= v <= 10.0 for v in args.lag_s):
@@ -249,6 +259,10 @@ def _main(args) -> int:
             arm.law, force_scale=args.force_scale))
     else:
         truth = arm
+    if args.jitter_mm is not None:
+        if not 0.0 <= args.jitter_mm <= 5.0:
+            raise sm.InputError(f'--jitter-mm must lie in [0, 5] mm, got {args.jitter_mm}')
+        pert = dataclasses.replace(pert, actuator_jitter_m=args.jitter_mm / 1e3)
     pert = dataclasses.replace(
         pert, channel_offsets_pa=tuple(1e3 * v for v in args.offsets_kpa or ()),
         channel_gains=tuple(args.gains or ()),

@@ -138,3 +138,69 @@ def test_the_other_clis_fail_in_one_line(cmd):
                          text=True, timeout=120)
     assert res.returncode == 2 and 'Traceback' not in res.stderr, res.stderr
     assert res.stderr.strip().count('\n') == 0 and 'error' in res.stderr
+
+
+# ------------------------------------------------------------ issue 12/13 APIs (hostile pass)
+
+@pytest.mark.parametrize('kw, match', [
+    (dict(target_tip=['a', 'b', 'c']), 'target_tip'),
+    (dict(target_tip=['0', '0', '0.2']), 'target_tip'),
+    (dict(target_tip=[1e200, 0.0, 0.2]), '1000 arm lengths'),
+    (dict(channels=5), 'channels'),
+    (dict(seed=-1), 'seed'),
+    (dict(steps=1.7), 'steps'),
+    (dict(tol=True), 'tol'),
+    (dict(max_starts=True), 'max_starts'),
+    (dict(loads='x'), 'loads'),
+    (dict(p_bounds=(0.0, 2e5)), 'p_max'),
+    (dict(channels=['right'], start=[1e6, 0.0]), 'start pressures'),
+])
+def test_inverse_rejects_bad_arguments_with_typed_errors(kw, match):
+    arm = sm.load_arm('planar_30mm')
+    kw = {'target_tip': [0.1, 0.0, 0.1]} | kw
+    with pytest.raises(sm.InputError, match=match):
+        sm.inverse(arm, **kw)
+
+
+def test_inverse_keeps_the_callers_bounds_and_fixed_channels():
+    arm = sm.load_arm('planar_30mm')
+    target = sm.solve(arm, [0.0, 60e3]).tip_position
+    assert sm.inverse(arm, target, p_bounds=(1.0, 1e5)).pressures.min() >= 1.0
+    r = sm.inverse(arm, target, channels=['right'], start=[0.7, 0.0])
+    assert r.pressures[0] == 0.7
+    assert sm.inverse(arm, target).pressures[0] == 0.0       # at the 0 Pa bound: exactly 0
+
+
+def test_tip_covariance_rejects_what_it_cannot_compute():
+    import dataclasses
+    arm = sm.load_arm('planar_30mm')
+    st = sm.solve(arm, [0.0, 60e3], sensitivities=True)
+    for bad in ('abc', True, {'a': 1}, [1.0, -1.0]):
+        with pytest.raises(sm.InputError, match='pressure_variance'):
+            sm.tip_covariance(st, bad)
+    for bad in ('abc', -np.eye(3), np.diag([1.0, -1.0, 1.0])):
+        with pytest.raises(sm.InputError, match='positive semi-definite'):
+            sm.tip_covariance(st, 0.0, bad)
+    with pytest.raises(sm.InputError, match='check'):
+        sm.tip_covariance(st, 1.0, check='no')
+    failed = sm.solve(arm, [0.0, 60e3], sm.Loads(tip_force=(0.0, 0.0, -1e6)),
+                      sensitivities=True)
+    with pytest.raises(sm.InputError, match='without equilibrium'):
+        sm.tip_covariance(failed, 1.0)
+    fixed = dataclasses.replace(sm.load_arm('spatial_40mm'), bend_plane='fixed')
+    fs = sm.solve(fixed, [0, 0, 5e4, 0, 0, 0], sensitivities=True)
+    with pytest.raises(sm.InputError, match='no tip-force sensitivity'):
+        sm.tip_covariance(fs, 1e6, 0.01 * np.eye(3))
+
+
+def test_calibration_block_errors_name_the_field(tmp_path):
+    import yaml
+    data = yaml.safe_load(open(sm.bundled_arm_path('planar_30mm')))
+    for block, key in (({'channels': {'left': {'gain': float('nan')}}},
+                        'calibration.channels.left.gain'),
+                       ({'channels': False}, 'calibration.channels'),
+                       ({'channels': []}, 'calibration.channels')):
+        path = tmp_path / 'arm.yaml'
+        path.write_text(yaml.safe_dump(data | {'calibration': block}))
+        with pytest.raises(sm.ConfigError, match=key.replace('.', r'\.')):
+            sm.load_arm(path)

@@ -106,6 +106,16 @@ def test_a_log_with_nothing_to_calibrate_is_left_alone(floor):
     assert res.after['tip_error_m'] == pytest.approx(res.before['tip_error_m'], rel=0.01)
 
 
+def test_a_fit_against_the_wrong_loads_is_flagged_not_written_as_found(floor):
+    """The user forgot the loads (the log's cable): no calibration can match, the fit runs
+    into its bounds, and it says so instead of reporting a calibration."""
+    (t, p, idx, loads, meas), _res = floor
+    res = fit(ARM, t, p, idx, [sm.Loads()] * len(loads), meas, what=('offsets', 'gains'))
+    assert any('ended at its bound' in w for w in res.warnings), res.warnings
+    assert not res.identified['right']
+    assert res.calibration.channel('right') == ChannelCalibration()
+
+
 def test_the_streaming_filter_matches_the_series_filter():
     """The node's per-message LagFilter and the fit's series filter: the same numbers."""
     rng = np.random.default_rng(0)

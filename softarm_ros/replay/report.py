@@ -86,7 +86,8 @@ def table(summary: dict) -> str:
 
 
 def write_json(path: Path, summary: dict):
-    Path(path).write_text(json.dumps(summary, indent=1, default=float))
+    from softarm_model._cli import json_safe
+    Path(path).write_text(json.dumps(json_safe(summary), indent=1))
 
 
 def write_csv(path: Path, r: ReplayResult, channels):

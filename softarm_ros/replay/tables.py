@@ -25,6 +25,7 @@ __all__ = ['LEVELS_KPA', 'BAND_PA', 'trials', 'paper_table']
 
 LEVELS_KPA = (0.0, 40.0, 80.0)      # the paper's compared pressures
 BAND_PA = 2.5e3                     # a sample belongs to a level within this [Pa]
+MIN_SAMPLES = 5                     # a (load, level) row needs this many samples
 
 
 def trials(pmax_pa: np.ndarray, rest_pa: float = 2 * BAND_PA) -> np.ndarray:
@@ -39,7 +40,8 @@ def paper_table(r: ReplayResult, log: LogData, arm: sm.Arm, *,
     """Rows (load, level) with the model-vs-averaged-shape errors, and the per-load means.
 
     Returns ``{'rows': [...], 'loads': [...]}``; lengths in mm, pressures in kPa.  A level
-    with no sample in its band is left out (and named in ``missing_levels_kpa``).
+    with fewer than :data:`MIN_SAMPLES` samples in its band is left out (and named in
+    ``missing_levels_kpa`` when no load has it).
     """
     n = len(r.t_s)
     if not n:
@@ -52,7 +54,7 @@ def paper_table(r: ReplayResult, log: LogData, arm: sm.Arm, *,
     for load in np.unique(loads_round):
         for level in levels_kpa:
             sel = ok & (loads_round == load) & (np.abs(pmax - 1e3 * level) <= band_pa)
-            if not sel.any():
+            if sel.sum() < MIN_SAMPLES:        # e.g. the one sample before a first wrench
                 continue
             missing.discard(level)
             ids = np.unique(trial[sel])
