@@ -10,7 +10,7 @@ Pure numpy/scipy (numba optional, extra ``[fast]``); knows nothing of ROS.
 >>> state.converged
 True
 """
-from . import analysis, kinematics, special_cases, yamlio
+from . import analysis, calibration, kinematics, special_cases, yamlio
 from .actuators import (REGION_NAMES, ActuatorLaw, CustomLaw, LawEvaluation,
                         LinearElasticLaw, McKibbenLaw, law_from_mapping)
 from .batch import BatchResult, batch_solve
@@ -34,7 +34,7 @@ __all__ = [
     'PointForce', 'loads_from_mapping', 'ArmState', 'Validity', 'DEFAULT_STEPS', 'DEFAULT_TOL',
     'METHODS',
     'pressure_vector', 'ramp', 'solve', 'solve_sequence', 'BatchResult', 'batch_solve',
-    'analysis', 'kinematics', 'special_cases', 'Sensitivities', 'TipCovariance',
+    'analysis', 'calibration', 'kinematics', 'special_cases', 'Sensitivities', 'TipCovariance',
     'tip_covariance', 'InverseResult', 'inverse',
 ]
 __version__ = '0.1.0'
