@@ -282,8 +282,12 @@ class TipModel:
         return None if self.u is None else self.u.copy()
 
     def restore(self, snap):
-        """Continue from a :meth:`snapshot` (its branch)."""
+        """Continue from a :meth:`snapshot` (its branch; the cached last answer may be on
+        another, so it is dropped)."""
+        same = snap is not None and self.u is not None and np.array_equal(snap, self.u)
         self.u = None if snap is None else np.asarray(snap, float).copy()
+        if not same:
+            self.__dict__.pop('_last', None)
 
     def state(self, p, snap):
         """The full :class:`~softarm_model.ArmState` at ``p`` on the branch of ``snap``
