@@ -70,6 +70,26 @@ class Sensitivities:
     tol: float = 0.0
 
 
+def _tangent_for(ca, n_f: int, n_ch: int):
+    """The directions (unknowns, channel pressures, tip force) as a Tangent; scratch cached
+    per compiled arm, size and thread (outputs are copied out before the next call)."""
+    import threading
+    key = ('_sens_tangent', n_f, n_ch, threading.get_ident())
+    tg = ca.__dict__.get(key)
+    if tg is not None:
+        return tg
+    n_u = 3 + n_f
+    tg = tangent(n_u + n_ch + 3, n_u, ca.n_nodes, len(ca.group_channel), n_u)
+    for i in range(n_f):
+        tg.dF[i, 3 + i] = tg.dFV[i, 3 + i] = 1.0
+    for g, c in enumerate(ca.group_channel):
+        tg.dP[g, n_u + c] = 1.0
+    for d in range(3):
+        tg.dF[d, n_u + n_ch + d] = 1.0
+    ca.__dict__[key] = tg
+    return tg
+
+
 def _shape_dependent_tip_force(state, cl) -> np.ndarray:
     """The cable and follower tip force [N] (base frame) on the solved shape."""
     rt, pt = state.rotations[-1], state.backbone[-1]
@@ -87,7 +107,10 @@ def _rotation_vector_tangent(rot: np.ndarray, d_frame: np.ndarray) -> np.ndarray
     (9, k: e_x, e_y, e_z stacked): omega = 1/2 sum_i e_i x de_i."""
     out = np.zeros((3, d_frame.shape[1]))
     for i in range(3):
-        out += 0.5 * np.cross(rot[:, i][:, None], d_frame[3 * i:3 * i + 3], axis=0)
+        e, d = rot[:, i], d_frame[3 * i:3 * i + 3]
+        out[0] += 0.5 * (e[1] * d[2] - e[2] * d[1])        # e x d, column by column
+        out[1] += 0.5 * (e[2] * d[0] - e[0] * d[2])
+        out[2] += 0.5 * (e[0] * d[1] - e[1] * d[0])
     return out
 
 
@@ -106,14 +129,7 @@ def _sensitivities(arm, state, loads, steps, tol) -> Sensitivities:
     cl = compile_loads(ca, loads)
     n_ch = len(arm.channels)
     n_u = 3 + cl.n_f
-    nd = n_u + n_ch + 3
-    tg = tangent(nd, n_u, ca.n_nodes, len(ca.group_channel), n_u)
-    for i in range(cl.n_f):
-        tg.dF[i, 3 + i] = tg.dFV[i, 3 + i] = 1.0
-    for g, c in enumerate(ca.group_channel):
-        tg.dP[g, n_u + c] = 1.0
-    for d in range(3):
-        tg.dF[d, n_u + n_ch + d] = 1.0
+    tg = _tangent_for(ca, cl.n_f, n_ch)
     u = np.asarray(state.internal_moment[0], float).copy()
     if cl.n_f:
         u = np.concatenate([u, _shape_dependent_tip_force(state, cl)])
