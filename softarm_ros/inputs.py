@@ -29,6 +29,9 @@ from .parameters import BY_NAME, SPECS, check
 __all__ = ['defaults', 'coerce', 'load_params', 'InputConfig', 'InputStage']
 
 NODE_NAME = 'softarm_estimator'
+#: Parameters that rclpy handles for every node (QoS overrides, sim time): accepted in a
+#: parameter file and left to ROS.
+ROS_LEVEL = ('qos_overrides', 'use_sim_time')
 
 
 def defaults() -> dict:
@@ -68,6 +71,8 @@ def load_params(path, node: str = NODE_NAME) -> dict:
                                  source=str(path), key=str(key))
         used = True
         for k, v in block['ros__parameters'].items():
+            if k in ROS_LEVEL:
+                continue                     # read by rclpy itself, not by this node's code
             if k not in BY_NAME:
                 raise sm.ConfigError(f'unknown parameter {k!r}; allowed: {sorted(BY_NAME)}',
                                      source=str(path), key=f'{key}.ros__parameters.{k}')

@@ -46,8 +46,13 @@ def _convert(msg, cls):
     return out
 
 
-def play(path: Path, topics, rate: float = 1.0, start_delay: float = 1.0, log=print) -> int:
-    """Publish ``topics`` of the log at ``rate`` times real time; returns messages sent."""
+def play(path: Path, topics, rate: float = 1.0, start_delay: float = 1.0, log=print,
+         reliable: bool = False) -> int:
+    """Publish ``topics`` of the log at ``rate`` times real time; returns messages sent.
+
+    Pressures go out with the sensor-data QoS (best effort) as a sensor would, or with
+    ``reliable`` as reliable, depth 1000 (with a subscriber overridden to match, nothing
+    is dropped on a busy machine)."""
     node = rclpy.create_node('softarm_player')
     reader = bagio.open_reader(path)
     reader.open()
@@ -60,8 +65,9 @@ def play(path: Path, topics, rate: float = 1.0, start_delay: float = 1.0, log=pr
         pubs, classes = {}, {}
         for c in conns:
             classes[c.topic] = _rclpy_class(c.msgtype)
-            qos = qos_profile_sensor_data if 'pressure' in c.topic else QoSProfile(
-                depth=10, reliability=ReliabilityPolicy.RELIABLE)
+            qos = qos_profile_sensor_data if 'pressure' in c.topic and not reliable else \
+                QoSProfile(depth=1000 if reliable else 10,
+                           reliability=ReliabilityPolicy.RELIABLE)
             pubs[c.topic] = node.create_publisher(classes[c.topic], c.topic, qos)
         end = time.monotonic() + start_delay           # let subscribers match: every topic
         while time.monotonic() < end or (time.monotonic() < end + 10.0 and not all(
@@ -90,6 +96,8 @@ def main(argv=None) -> int:
     ap.add_argument('--topics', nargs='*', default=None,
                     help='topics to publish (default: every pressure and wrench topic)')
     ap.add_argument('--rate', type=float, default=1.0, help='playback speed factor')
+    ap.add_argument('--reliable', action='store_true',
+                    help='publish pressures reliable (depth 1000) instead of best effort')
     args, ros_args = ap.parse_known_args(argv)
     if not (args.rate > 0 and args.rate < float('inf')):
         print(f'softarm-play: error: --rate must be a finite factor > 0, got {args.rate}',
@@ -105,7 +113,7 @@ def main(argv=None) -> int:
         return 2
     rclpy.init(args=ros_args)
     try:
-        play(args.bag, set(names), args.rate)
+        play(args.bag, set(names), args.rate, reliable=args.reliable)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
