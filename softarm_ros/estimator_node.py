@@ -16,10 +16,8 @@ import sys
 import threading
 import time
 
-import rclpy
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -30,6 +28,7 @@ import softarm_model as sm
 
 from .estimator_core import EstimatorCore
 from .inputs import InputConfig, InputStage, coerce
+from .noderun import run_node
 from .outputs import Outputs
 from .parameters import SPECS, check, descriptor
 
@@ -199,21 +198,7 @@ def main(args=None):
     # The solver thread must get the GIL promptly after a callback queues an input: the
     # default 5 ms switch interval showed up as ~2 ms median latency.
     sys.setswitchinterval(2e-4)
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = EstimatorNode()
-        rclpy.spin(node)
-    except sm.SoftarmError as err:
-        print(f'softarm_estimator: configuration error: {err}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(EstimatorNode, 'softarm_estimator', args)
 
 
 if __name__ == '__main__':

@@ -16,16 +16,15 @@ import math
 import sys
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 import softarm_model as sm
 
 from .inputs import InputConfig, coerce
+from .noderun import run_node
 from .outputs import RELIABLE
 from .parameters import BY_NAME, ParamSpec, check, descriptor
 
@@ -99,21 +98,7 @@ class InverseNode(Node):
 
 def main(args=None) -> int:
     """Entry point of ``softarm_inverse`` (``ros2 run softarm_ros softarm_inverse``)."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = InverseNode()
-        rclpy.spin(node)
-    except sm.SoftarmError as err:
-        print(f'softarm_inverse: configuration error: {err}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(InverseNode, 'softarm_inverse', args)
 
 
 if __name__ == '__main__':
