@@ -56,3 +56,18 @@ def json_safe(value):
     if isinstance(value, np.bool_):
         return bool(value)
     return value
+
+
+def int_in(lo: int, hi: int):
+    """An argparse ``type``: an integer in [lo, hi], else a one-line usage error."""
+    import argparse
+
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            v = None
+        if v is None or not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f'must be an integer in [{lo}, {hi}], got {text!r}')
+        return v
+    return parse

@@ -24,18 +24,6 @@ from .errors import InputError
 from .statics import solve
 
 
-def _int_in(lo, hi):
-    def parse(text):
-        try:
-            v = int(text)
-        except ValueError:
-            v = None
-        if v is None or not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f'must be an integer in [{lo}, {hi}], got {text!r}')
-        return v
-    return parse
-
-
 def _newtons(text):
     try:
         v = float(text)
@@ -247,10 +235,10 @@ def main(argv=None) -> int:
     sub = ap.add_subparsers(dest='cmd', required=True)
     w = sub.add_parser('workspace', help='unloaded workspace by random pressures (Fig. 12)')
     w.add_argument('--arm', default='four_segment_tapered')
-    w.add_argument('--n', type=_int_in(10, 10 ** 7), default=10000,
+    w.add_argument('--n', type=cli.int_in(10, 10 ** 7), default=10000,
                    help='random pressure sets (>= 10: the region needs points)')
-    w.add_argument('--seed', type=_int_in(0, 2 ** 63 - 1), default=0)
-    w.add_argument('--processes', type=_int_in(1, 1024), default=None,
+    w.add_argument('--seed', type=cli.int_in(0, 2 ** 63 - 1), default=0)
+    w.add_argument('--processes', type=cli.int_in(1, 1024), default=None,
                    help='default: all cores')
     t = sub.add_parser('tip-paths', help='pressure sweeps, assisting/opposing loads (Fig. 11a-c)')
     t.add_argument('--arm', default='planar_30mm')
@@ -261,9 +249,9 @@ def main(argv=None) -> int:
     c.add_argument('--at', nargs='*', type=_newtons, default=[0.5])
     m = sub.add_parser('compare', help='constant vs tapered arms (Fig. 12a/b)')
     m.add_argument('--arms', nargs='*', default=['four_segment_40mm', 'four_segment_tapered'])
-    m.add_argument('--n', type=_int_in(10, 10 ** 7), default=10000)
+    m.add_argument('--n', type=cli.int_in(10, 10 ** 7), default=10000)
     m.add_argument('--loads', nargs='*', type=_newtons, default=[0.1, 0.3, 0.5])
-    m.add_argument('--processes', type=_int_in(1, 1024), default=None)
+    m.add_argument('--processes', type=cli.int_in(1, 1024), default=None)
     v = sub.add_parser('inverse', help='pressures for target tips (CSV x_m,y_m,z_m)')
     v.add_argument('--arm', required=True)
     v.add_argument('--targets', type=Path, required=True, help='CSV of target tips [m]')

@@ -43,16 +43,6 @@ def _fit_list(text: str) -> tuple:
     return items
 
 
-def _samples(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if not 20 <= v <= 100000:
-        raise argparse.ArgumentTypeError(f'must be an integer in [20, 100000], got {text!r}')
-    return v
-
-
 def _arm_mapping(spec: str) -> tuple[dict, str]:
     """The arm file's YAML mapping (a bundled name or a path) and its path."""
     path = Path(spec)
@@ -75,7 +65,7 @@ def main(argv=None) -> int:
     ap.add_argument('--out', type=Path, required=True, help='output folder')
     ap.add_argument('--tolerance', type=_positive_time, default=0.05,
                     help='s: a measurement pairs with pressures at most this old')
-    ap.add_argument('--max-samples', type=_samples, default=240,
+    ap.add_argument('--max-samples', type=cli.int_in(20, 100000), default=240,
                     help='fit samples solved per evaluation (evenly spaced), 20-100000')
     ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')

@@ -50,16 +50,6 @@ def _nonnegative(text: str) -> float:
     return v
 
 
-def _steps(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if not 1 <= v <= 100000:
-        raise argparse.ArgumentTypeError(f'must be an integer in [1, 100000], got {text!r}')
-    return v
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='softarm-replay', description=__doc__.split('\n')[0])
     ap.add_argument('bag', type=Path, help='rosbag2 directory (mcap or sqlite3) or .mcap file')
@@ -75,7 +65,7 @@ def main(argv=None) -> int:
     ap.add_argument('--out', type=Path, help='report folder (default: <bag>_replay)')
     ap.add_argument('--tolerance', type=_positive_time, default=0.05,
                     help='s: a measurement pairs with pressures at most this old')
-    ap.add_argument('--steps', type=_steps, default=None,
+    ap.add_argument('--steps', type=cli.int_in(1, 100000), default=None,
                     help='RK4 steps per segment (default: the parameter file, else '
                          f'{sm.DEFAULT_STEPS})')
     ap.add_argument('--levels-kpa', type=_pressure_list, default=LEVELS_KPA,
