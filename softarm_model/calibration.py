@@ -210,6 +210,7 @@ class CalibrationFit:
     force_scale: Optional[float] = None      # the law's fitted force scale ('law')
     force_scale_std: Optional[float] = None
     warnings: tuple = ()
+    held_out_tip_error_m: tuple = ()         # (before, after) per held-out sample [m]
 
 
 def _held(p: np.ndarray) -> np.ndarray:
@@ -426,8 +427,8 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
                             for n in names))
     fitted_arm = arm if scale is None else prob.arm_at(np.array(
         [scale if n == 'law' else v for (n, _k), v in zip(params, x)]))
-    before = _evaluate(arm, prior, t, p, idx, loads, meas, held, steps, tol)
-    after = _evaluate(fitted_arm, cal, t, p, idx, loads, meas, held, steps, tol)
+    before, tip_before = _evaluate(arm, prior, t, p, idx, loads, meas, held, steps, tol)
+    after, tip_after = _evaluate(fitted_arm, cal, t, p, idx, loads, meas, held, steps, tol)
     if after['tip_error_m'] > before['tip_error_m']:
         warnings.append(f"held-out tip error rose {1e3 * before['tip_error_m']:.2f} -> "
                         f"{1e3 * after['tip_error_m']:.2f} mm: the calibration does not "
@@ -436,15 +437,18 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
                           after=after, fit_mask=fit_mask, held_out=held, cost=cost,
                           nfev=prob.nfev, message=message, parameters=params, split=split,
                           force_scale=scale, force_scale_std=scale_std,
-                          warnings=tuple(warnings))
+                          warnings=tuple(warnings),
+                          held_out_tip_error_m=(tip_before, tip_after))
 
 
-def _evaluate(arm, cal, t, p, idx, loads, meas, mask, steps, tol) -> dict:
-    """Whole-length and tip errors on the masked samples with calibration ``cal``."""
+def _evaluate(arm, cal, t, p, idx, loads, meas, mask, steps, tol) -> tuple[dict, np.ndarray]:
+    """(whole-length and tip errors, tip error per masked sample [m], NaN where unsolved)
+    on the masked samples with calibration ``cal``."""
     from .statics import solve
     rows = np.flatnonzero(mask)
     if not len(rows):
-        return _errors(np.zeros((0,) + meas.shape[1:]), np.zeros((0,) + meas.shape[1:]))
+        empty = np.zeros((0,) + meas.shape[1:])
+        return _errors(empty, empty), np.zeros(0)
     pm = cal.apply(t, p, list(arm.channels))[idx[rows]]
     model = np.full((len(rows),) + meas.shape[1:], np.nan)
     prev = None
@@ -453,4 +457,4 @@ def _evaluate(arm, cal, t, p, idx, loads, meas, mask, steps, tol) -> dict:
         if st.converged:
             prev = st
             model[i] = st.plate_positions
-    return _errors(model, meas[rows])
+    return _errors(model, meas[rows]), np.linalg.norm(model[:, -1] - meas[rows, -1], axis=1)

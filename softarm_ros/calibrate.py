@@ -135,7 +135,7 @@ def _run(args) -> int:
         + yaml.safe_dump(mapping, sort_keys=False))
     sm.load_arm(out / 'calibrated_arm.yaml')            # the file must load as it is used
     if not args.no_plots:
-        _plot(out / 'calibration.png', arm, res, t, series, idx, loads, meas, log)
+        _plot(out / 'calibration.png', res, log)
     b, a = res.before, res.after
     print(f"held out ({res.held_out.sum()} samples): whole-length {1e3 * b['mean_error_m']:.2f}"
           f" -> {1e3 * a['mean_error_m']:.2f} mm, tip {1e3 * b['tip_error_m']:.2f} -> "
@@ -155,23 +155,16 @@ def _run(args) -> int:
     return 1 if res.warnings else 0          # written, but not a calibration to trust
 
 
-def _plot(path, arm, res, t, series, idx, loads, meas, log):
-    """Held-out tip error over time, before and after."""
+def _plot(path, res, log):
+    """Held-out tip error over time, before and after (the fit's own evaluation)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    rows = np.flatnonzero(res.held_out)
-    ts = np.array([(log.samples[i].stamp_ns - log.start_ns) / 1e9 for i in rows])
+    ts = np.array([(log.samples[i].stamp_ns - log.start_ns) / 1e9
+                   for i in np.flatnonzero(res.held_out)])
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    for cal, label in ((Calibration(), 'before'), (res.calibration, 'after')):
-        pm = cal.apply(t, np.nan_to_num(series), list(arm.channels))[idx[rows]]
-        err, prev = [], None
-        for q, r in zip(pm, rows):
-            st = sm.solve(arm, q, loads[r], start=prev)
-            prev = st if st.converged else prev
-            err.append(np.linalg.norm(st.tip_position - meas[r, -1]) if st.converged
-                       else np.nan)
-        ax.plot(ts, 1e3 * np.array(err), lw=0.8, label=label)
+    for err, label in zip(res.held_out_tip_error_m, ('before', 'after')):
+        ax.plot(ts, 1e3 * err, lw=0.8, label=label)
     ax.set(xlabel='t [s]', ylabel='held-out tip error [mm]', title='calibration')
     ax.legend(fontsize=7)
     fig.tight_layout()
