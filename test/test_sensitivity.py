@@ -46,6 +46,16 @@ def test_spatial_free_plane_jacobians_match_finite_differences(loads):
                       (s.tip_rotation, fd.tip_rotation),
                       (s.tip_rotation_force, fd.tip_rotation_force)):
         assert _rel(got, want) < 1e-5
+    # The tip rotation once more, independently of the module's frame-to-rotation-vector
+    # conversion: scipy's rotation vector of R(p + h) R(p - h)^T / 2h, channel a1
+    # (measured 3e-8 to 7e-8 relative; bound 1e-5).  The check above shares that
+    # conversion with the finite differences, so a sign error in it would pass there.
+    from scipy.spatial.transform import Rotation
+    p0 = np.array([60e3, 20e3, 20e3, 20e3, 30e3, 20e3])
+    up, dn = (sm.solve(arm, p0 + [sign * 10.0, 0, 0, 0, 0, 0], loads, start=st, tol=1e-12)
+              for sign in (1.0, -1.0))
+    rotvec = Rotation.from_matrix(up.tip_rotation @ dn.tip_rotation.T).as_rotvec() / 20.0
+    assert _rel(s.tip_rotation[:, 0], rotvec) < 1e-5
 
 
 def test_planar_jacobians_converge_to_the_planar_kernel_at_rk4_order():
