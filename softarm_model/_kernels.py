@@ -26,6 +26,8 @@ import numpy as np
 
 from ._jit import njit
 from ._law_kernels import law_eval
+from ._tangent_planar import (planar_record, planar_residual, planar_rhs, planar_start,
+                              planar_step)
 
 LOCAL_MAX_ITER = 60
 LOCAL_TOL = 1e-10      # N (moment residual divided by the largest actuator offset)
@@ -243,17 +245,38 @@ def actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, 
 
 
 @njit
+def _dir(rkb, th):
+    """(sin, cos) of the world tangent angle of a planar arm at ``th`` in frame ``rkb``."""
+    s, c = math.sin(th), math.cos(th)
+    return rkb[0, 0] * s + rkb[0, 2] * c, rkb[2, 0] * s + rkb[2, 2] * c
+
+
+@njit
+def _tstage(T, law_id, lc, a0, a1, an, p, w, rkb, th, pv, f0, f2, c, k_in, k_out):
+    """The planar stage tangent ``T.K[k_out]`` at ``th`` (section state ``pv``)."""
+    t0, t2 = _dir(rkb, th)
+    return planar_rhs(law_id, lc, a0, a1, an, p, w, pv[0], pv[1], t0, t2, f0, f2, T, c,
+                      T.K[k_in], T.K[k_out])
+
+
+@njit
 def integrate(u, A, O, res):
     """Integrate the arm from the base for shooting unknowns ``u`` (fixed bend plane).
 
     ``A`` is a :class:`~._layout.ShootIn`, ``O`` a :class:`~._layout.NodeOut`; fills the
-    outputs and ``res``.  Returns (status, node index of a failed section solve or -1).
+    outputs and ``res``.  On a planar arm with ``A.tg.nd > 0`` it also integrates the
+    variational equations (``_tangent_planar``): node tangents and the residual's.
+    Returns (status, node index of a failed section solve or -1).
     """
     n_m, n_f, law_id, lc, lo, hi = A.n_m, A.n_f, A.law_id, A.lc, A.lo, A.hi
     seg_a, ax, ay, aw, amaxs, p, seg_st, h = (A.seg_a, A.ax, A.ay, A.aw, A.amaxs, A.p,
                                               A.seg_st, A.h)
     fa, fm, fb, alpha, spatial, an = A.fa, A.fm, A.fb, A.alpha, A.spatial, A.an
     pos, rot, lam_o, kap_o, mom, nax_o, thb = O.pos, O.rot, O.lam, O.kap, O.mom, O.nax, O.thb
+    T = A.tg
+    tg = T.nd > 0 and not spatial       # the fixed plane of a spatial arm has none
+    if tg:
+        planar_start(T)
     m0, m1, m2 = 0.0, 0.0, 0.0
     if n_m == 1:
         m1 = u[0]
@@ -304,6 +327,11 @@ def integrate(u, A, O, res):
             ok, pv, d1t, d1x, d1z, d1m0, d1m1, d1m2, nax = _stage(
                 law_id, lc, lo, hi, a0, a1, an, ay, p, aw, amax, rkb, th, m0, m1, m2,
                 fs0, fs1, fs2, pv)
+            if ok and tg:
+                t0, t2 = _dir(rkb, th)
+                planar_record(T, j, t0, t2)
+                ok = planar_rhs(law_id, lc, a0, a1, an, p, aw, pv[0], pv[1], t0, t2, fs0, fs2,
+                                T, 0.0, T.K[0], T.K[0])
             if not ok:
                 return ST_LOCAL_FAIL, j
             _record(j, rkb, cb, sb, pk, th, xp, zp, pv[0], pv[1], m0, m1, m2, nax, pos, rot,
@@ -315,11 +343,17 @@ def integrate(u, A, O, res):
             ok, p2, d2t, d2x, d2z, d2m0, d2m1, d2m2, _n = _stage(
                 law_id, lc, lo, hi, a0, a1, an, ay, p, aw, amax, rkb, th + hh * d1t,
                 m0 + hh * d1m0, m1 + hh * d1m1, m2 + hh * d1m2, fs0, fs1, fs2, pv)
+            if ok and tg:
+                ok = _tstage(T, law_id, lc, a0, a1, an, p, aw, rkb, th + hh * d1t, p2, fs0, fs2,
+                             hh, 0, 1)
             if not ok:
                 return ST_LOCAL_FAIL, j
             ok, p3, d3t, d3x, d3z, d3m0, d3m1, d3m2, _n = _stage(
                 law_id, lc, lo, hi, a0, a1, an, ay, p, aw, amax, rkb, th + hh * d2t,
                 m0 + hh * d2m0, m1 + hh * d2m1, m2 + hh * d2m2, fs0, fs1, fs2, p2)
+            if ok and tg:
+                ok = _tstage(T, law_id, lc, a0, a1, an, p, aw, rkb, th + hh * d2t, p3, fs0, fs2,
+                             hh, 1, 2)
             if not ok:
                 return ST_LOCAL_FAIL, j
             fs0 = alpha * fb[j, 0] + fv0
@@ -328,6 +362,9 @@ def integrate(u, A, O, res):
             ok, pv, d4t, d4x, d4z, d4m0, d4m1, d4m2, _n = _stage(
                 law_id, lc, lo, hi, a0, a1, an, ay, p, aw, amax, rkb, th + hj * d3t,
                 m0 + hj * d3m0, m1 + hj * d3m1, m2 + hj * d3m2, fs0, fs1, fs2, p3)
+            if ok and tg:
+                ok = _tstage(T, law_id, lc, a0, a1, an, p, aw, rkb, th + hj * d3t, pv, fs0, fs2,
+                             hj, 2, 3)
             if not ok:
                 return ST_LOCAL_FAIL, j
             s6 = hj / 6.0
@@ -337,6 +374,8 @@ def integrate(u, A, O, res):
             m0 += s6 * (d1m0 + 2.0 * d2m0 + 2.0 * d3m0 + d4m0)
             m1 += s6 * (d1m1 + 2.0 * d2m1 + 2.0 * d3m1 + d4m1)
             m2 += s6 * (d1m2 + 2.0 * d2m2 + 2.0 * d3m2 + d4m2)
+            if tg:
+                planar_step(T, hj)
         lam, kap = pv[0], pv[1]
         if k == n_seg - 1:
             jt = seg_st[n_seg]
@@ -350,6 +389,9 @@ def integrate(u, A, O, res):
                 return ST_LOCAL_FAIL, jt
             _record(jt, rkb, cb, sb, pk, th, xp, zp, pv[0], pv[1], m0, m1, m2, nax, pos, rot,
                     lam_o, kap_o, mom, nax_o)
+            if tg:
+                t0, t2 = _dir(rkb, th)
+                planar_record(T, jt, t0, t2)
         # Next segment's base frame and origin.
         tmp = np.empty((3, 3))
         _section_frame(rkb, cb, sb, th, tmp)
@@ -358,6 +400,9 @@ def integrate(u, A, O, res):
         rk = tmp
     _residual(n_m, n_f, rk, pk, m0, m1, m2, fv0, fv1, fv2, alpha, A.qm, A.qm_loc, A.f_loc,
               A.cab_t, A.cab_a, res)
+    if tg:
+        planar_residual(n_f, rk[0, 2], rk[2, 2], pk[0], pk[2], alpha, A.f_loc, A.cab_t,
+                        A.cab_a, T)
     for i in range(len(res)):
         if not math.isfinite(res[i]):
             return ST_NONFINITE, -1

@@ -166,3 +166,20 @@ def evaluate_many(law_id, c, eps, p_pa, out, region):
     for i in range(len(eps)):
         f, de, dp, r = law_eval(law_id, c, eps[i], p_pa[i])
         out[0, i], out[1, i], out[2, i], region[i] = f, de, dp, r
+
+
+#: Pa: where a channel sits at exactly 0 Pa its pressure derivative is taken here.  The
+#: McKibben law returns dF/dP = 0 at P = 0 in its elastic region while dF/dP is finite for
+#: any P > 0 (F ~ P^x with x ~ 1): pressures cannot go below 0, so the derivative that
+#: matters is the right one (at 1 Pa it matches a +50 Pa difference to ~1 %).
+P_RIGHT = 1.0
+
+
+@njit
+def law_eval_right(law_id, lc, e, p):
+    """``(F, dF/d(strain), dF/dP)`` with the right-hand pressure derivative at 0 Pa (taken at
+    :data:`P_RIGHT`): what the variational equations use."""
+    f, dfe, dfdp, _r = law_eval(law_id, lc, e, p)
+    if p <= 0.0:
+        dfdp = law_eval(law_id, lc, e, P_RIGHT)[2]
+    return f, dfe, dfdp

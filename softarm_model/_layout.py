@@ -16,7 +16,7 @@ from collections import namedtuple
 import numpy as np
 
 __all__ = ['OUT_FIELDS', 'out_fields', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut',
-           'Tangent', 'NY', 'tangent']
+           'Tangent', 'NY', 'tangent', 'tip_force_components']
 
 OUT_FIELDS = (
     ('backbone', ('n', 3)),         # base-curve points [m]
@@ -104,10 +104,23 @@ Tangent = namedtuple('Tangent', ['nd', 'n_u', 'dP', 'dF', 'dFV', 'Y', 'Yt', 'K',
                                  'dres', 'dfp'])
 
 
-def tangent(nd: int, n_u: int, n_nodes: int, n_groups: int, n_res: int) -> Tangent:
+def tip_force_components(n_f: int) -> tuple:
+    """Base-frame components of the shape-dependent tip-force unknowns: (x, z) for a planar
+    arm's two, (x, y, z) for three."""
+    return (0, 2) if n_f == 2 else tuple(range(n_f))
+
+
+def tangent(nd: int, n_u: int, n_nodes: int, n_groups: int, n_res: int, n_m: int = 3,
+            n_f: int = 0) -> Tangent:
     """Zeroed :class:`Tangent` arrays (``nd = 0``: the no-sensitivity placeholder;
-    ``n_nodes = 0``: the residual's tangents only, for exact Newton steps)."""
-    return Tangent(nd, n_u, np.zeros((n_groups, nd)), np.zeros((3, nd)), np.zeros((3, nd)),
-                   np.zeros((NY, nd)), np.zeros((NY, nd)), np.zeros((4, NY, nd)),
-                   np.zeros((n_nodes if nd else 0, NY, nd)), np.zeros((n_res, nd)),
-                   np.zeros(n_groups))
+    ``n_nodes = 0``: the residual's tangents only, for exact Newton steps).  The first
+    ``n_m`` directions are the base-moment unknowns (set by the kernel); the next ``n_f``
+    the tip-force unknowns, set here (each moves the distal force and itself)."""
+    tg = Tangent(nd, n_u, np.zeros((n_groups, nd)), np.zeros((3, nd)), np.zeros((3, nd)),
+                 np.zeros((NY, nd)), np.zeros((NY, nd)), np.zeros((4, NY, nd)),
+                 np.zeros((n_nodes if nd else 0, NY, nd)), np.zeros((n_res, nd)),
+                 np.zeros(n_groups))
+    if nd:
+        for i, comp in enumerate(tip_force_components(n_f)):
+            tg.dF[comp, n_m + i] = tg.dFV[comp, n_m + i] = 1.0
+    return tg

@@ -84,24 +84,30 @@ def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray
     return np.array(u, float)
 
 
-EXACT_NEWTON = True     # free plane: fresh Jacobians from the variational equations
+EXACT_NEWTON = True     # free plane and planar: fresh Jacobians from the variational eqs
 
 
-def _newton_tangent(ca, n_u):
-    """The residual-only tangent of the free-plane unknowns, scratch cached per arm, size
+def has_tangents(n_m: int) -> bool:
+    """Whether the kernel for ``n_m`` base-moment unknowns carries variational equations:
+    the free plane (3) and the planar arm (1), not the fixed plane of a spatial arm (2)."""
+    return n_m != 2
+
+
+def _newton_tangent(ca, n_m, n_u):
+    """The residual-only tangent of the shooting unknowns, scratch cached per arm, size
     and thread (two threads solving one arm each get their own)."""
-    key = ('_newton_tangent', n_u, threading.get_ident())
+    key = ('_newton_tangent', n_m, n_u, threading.get_ident())
     tg = ca.__dict__.get(key)
     if tg is None:
-        tg = ca.__dict__[key] = tangent(n_u, n_u, 0, len(ca.group_channel), n_u)
-        for i in range(n_u - 3):
-            tg.dF[i, 3 + i] = tg.dFV[i, 3 + i] = 1.0
+        tg = ca.__dict__[key] = tangent(n_u, n_u, 0, len(ca.group_channel), n_u, n_m,
+                                        n_u - n_m)
     return tg
 
 
 def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None):
     mode = en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED
-    tgn = _newton_tangent(ca, len(u)) if n_m == 3 and EXACT_NEWTON else NO_TANGENT
+    tgn = (_newton_tangent(ca, n_m, len(u)) if has_tangents(n_m) and EXACT_NEWTON
+           else NO_TANGENT)
     n = len(u)
     fscale = cl.__dict__.get('_fscale')
     if fscale is None:

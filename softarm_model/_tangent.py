@@ -14,20 +14,14 @@ tangent is taken at that stage's state and section solution, so the result is th
 derivative of the discrete RK4 map, except for the re-projection of the frame onto SO(3)
 (it moves the frame by O(h^5) and its derivative is taken as the identity; measured effect
 on the Jacobians below 1e-9 relative).  At a channel at exactly 0 Pa the pressure
-derivative is the right-hand one (:data:`P_RIGHT`).
+derivative is the right-hand one (:func:`~._law_kernels.law_eval_right`).
 """
 import math
 
 from ._jit import njit
 from ._kernels import unit
-from ._law_kernels import law_eval
+from ._law_kernels import law_eval_right
 from ._layout import NY
-
-#: Pa: where a channel sits at exactly 0 Pa its pressure derivative is taken here.  The
-#: McKibben law returns dF/dP = 0 at P = 0 in its elastic region while dF/dP is finite for
-#: any P > 0 (F ~ P^x with x ~ 1): pressures cannot go below 0, so the derivative that
-#: matters is the right one (at 1 Pa it matches a +50 Pa difference to ~1 %).
-P_RIGHT = 1.0
 
 
 @njit
@@ -48,9 +42,7 @@ def tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, Yin, c, Kin, Kout
     j22 = 0.0
     for i in range(a0, a1):
         e = lam - 1.0 - ax[i] * kx - ay[i] * ky
-        _f, dfe, dfdp, _r = law_eval(law_id, lc, e, p[i])
-        if p[i] <= 0.0:
-            dfdp = law_eval(law_id, lc, e, P_RIGHT)[2]
+        _f, dfe, dfdp = law_eval_right(law_id, lc, e, p[i])
         wd = w[i] * dfe
         j00 += wd
         j01 -= wd * ax[i]

@@ -9,10 +9,13 @@ implicit function theorem gives ``du/dtheta = -(dr/du)^-1 dr/dtheta``, so
 
     d(node)/d(theta) = d(node)/du du/dtheta + d(node)/d(theta)|_u.
 
-Planar arms are linearized with the same 3-D kernel (their equilibrium is its symmetric
-solution; ``planar: true`` arms get zero out-of-plane rows and columns).  A spatial arm
-solved with ``bend_plane: fixed`` has no variational kernel: its sensitivities are central
-differences of :func:`~softarm_model.statics.solve` (``method = 'finite_difference'``).
+A planar state is linearized by the planar kernel that solved it (``_tangent_planar``): the
+pressure and in-plane tip-force columns are exact derivatives of that discrete solution.
+The out-of-plane tip force moves nothing in the plane (symmetry); its column is the 3-D
+kernel's for an arm with out-of-plane stiffness and zero for ``planar: true`` arms.  A
+spatial arm solved with ``bend_plane: fixed`` has no variational kernel: its sensitivities
+are central differences of :func:`~softarm_model.statics.solve`
+(``method = 'finite_difference'``).
 """
 from __future__ import annotations
 
@@ -70,22 +73,22 @@ class Sensitivities:
     tol: float = 0.0
 
 
-def _tangent_for(ca, n_f: int, n_ch: int):
-    """The directions (unknowns, channel pressures, tip force) as a Tangent; scratch cached
-    per compiled arm, size and thread (outputs are copied out before the next call)."""
+def _tangent_for(ca, n_m: int, n_f: int, n_ch: int, force_dirs: tuple):
+    """The directions (unknowns, channel pressures, the tip force components
+    ``force_dirs``) as a Tangent; scratch cached per compiled arm, size and thread (outputs
+    are copied out before the next call)."""
     import threading
-    key = ('_sens_tangent', n_f, n_ch, threading.get_ident())
+    key = ('_sens_tangent', n_m, n_f, n_ch, force_dirs, threading.get_ident())
     tg = ca.__dict__.get(key)
     if tg is not None:
         return tg
-    n_u = 3 + n_f
-    tg = tangent(n_u + n_ch + 3, n_u, ca.n_nodes, len(ca.group_channel), n_u)
-    for i in range(n_f):
-        tg.dF[i, 3 + i] = tg.dFV[i, 3 + i] = 1.0
+    n_u = n_m + n_f
+    tg = tangent(n_u + n_ch + len(force_dirs), n_u, ca.n_nodes, len(ca.group_channel), n_u,
+                 n_m, n_f)
     for g, c in enumerate(ca.group_channel):
         tg.dP[g, n_u + c] = 1.0
-    for d in range(3):
-        tg.dF[d, n_u + n_ch + d] = 1.0
+    for k, d in enumerate(force_dirs):
+        tg.dF[d, n_u + n_ch + k] = 1.0
     ca.__dict__[key] = tg
     return tg
 
@@ -114,52 +117,85 @@ def _rotation_vector_tangent(rot: np.ndarray, d_frame: np.ndarray) -> np.ndarray
     return out
 
 
-def sensitivities(arm, state, loads, *, steps: int, tol: float) -> Sensitivities:
-    """Sensitivities of a converged ``state`` of ``arm`` under ``loads`` (module docstring)."""
-    return replace(_sensitivities(arm, state, loads, steps, tol), arm=arm, loads=loads,
-                   steps=int(steps), tol=float(tol))
+def sensitivities(arm, state, loads, *, steps: int, tol: float,
+                  forces: bool = True) -> Sensitivities:
+    """Sensitivities of a converged ``state`` of ``arm`` under ``loads`` (module docstring).
+    ``forces=False``: the pressure columns only (the tip-force ones are NaN and listed in
+    ``unavailable``): what a covariance from pressure noise alone needs."""
+    return replace(_sensitivities(arm, state, loads, steps, tol, bool(forces)), arm=arm,
+                   loads=loads, steps=int(steps), tol=float(tol))
 
 
-def _sensitivities(arm, state, loads, steps, tol) -> Sensitivities:
+def _linearize(ca, cl, n_m, state, pressures, tol, n_ch, force_dirs):
+    """One shooting run from ``state``'s unknowns carrying the tangents (it polishes to
+    ``tol`` if the kernel differs from the state's); returns (nodes (n, 15, n_ch + k) of
+    d(node)/d(pressures, force components), the scaled Jacobian's condition, the output
+    buffers), or None if it does not converge."""
+    n_u = n_m + cl.n_f
+    tg = _tangent_for(ca, n_m, cl.n_f, n_ch, force_dirs)
+    m = np.asarray(state.internal_moment[0], float)
+    u = m[[1]].copy() if n_m == 1 else m.copy()
+    if cl.n_f:
+        ft = _shape_dependent_tip_force(state, cl)
+        u = np.concatenate([u, ft[[0, 2]] if cl.n_f == 2 else ft])
+    out = _buffers(ca)
+    jac = np.zeros((n_u, n_u))
+    status, _it, _fe, _norm, _node = _shoot(ca, cl, pressures, out, u, jac, False, 1.0, n_m,
+                                            tol, _POLISH_ITER, tg)
+    if status != nw.SH_CONVERGED:
+        return None
+    ju, jt = tg.dres[:, :n_u], tg.dres[:, n_u:]
+    du = -np.linalg.solve(ju, jt)
+    nodes = tg.node[:, :, :n_u] @ du + tg.node[:, :, n_u:]          # (n, 15, n_ch + k)
+    scale = np.ones(n_u)
+    scale[:n_m] = 1.0 / ca.length
+    return nodes, float(np.linalg.cond(ju * scale[:, None])), out
+
+
+def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
     if not state.converged:
         raise InputError('sensitivities need a converged state')
     if state.bend_plane == 'fixed':
-        return _finite_difference(arm, state, loads, steps=steps, tol=tol)
-    ca = compile_arm(arm, int(steps), three_d=True)
-    cl = compile_loads(ca, loads)
+        return _finite_difference(arm, state, loads, steps=steps, tol=tol, forces=forces)
     n_ch = len(arm.channels)
-    n_u = 3 + cl.n_f
-    tg = _tangent_for(ca, cl.n_f, n_ch)
-    u = np.asarray(state.internal_moment[0], float).copy()
-    if cl.n_f:
-        u = np.concatenate([u, _shape_dependent_tip_force(state, cl)])
-    out = _buffers(ca)
-    jac = np.zeros((n_u, n_u))
-    status, _it, _fe, _norm, _node = _shoot(ca, cl, np.asarray(state.pressures, float), out,
-                                            u, jac, False, 1.0, 3, tol, _POLISH_ITER, tg)
-    if status != nw.SH_CONVERGED:
-        return _finite_difference(arm, state, loads, steps=steps, tol=tol)
-    ju, jt = tg.dres[:, :n_u], tg.dres[:, n_u:]
-    du = -np.linalg.solve(ju, jt)
-    nodes = tg.node[:, :, :n_u] @ du + tg.node[:, :, n_u:]          # (n, 15, n_ch + 3)
-    pl = ca.plate_index
+    p = np.asarray(state.pressures, float)
+    planar = state.bend_plane == 'planar'
+    # A planar state is linearized by the planar kernel that solved it (in-plane force
+    # components); the free plane by the 3-D kernel.
+    ca = compile_arm(arm, int(steps), three_d=not planar)
+    cl = compile_loads(ca, loads)
+    dirs = ((0, 2) if planar else (0, 1, 2)) if forces else ()
+    lin = _linearize(ca, cl, 1 if planar else 3, state, p, tol, n_ch, dirs)
+    if lin is None:
+        return _finite_difference(arm, state, loads, steps=steps, tol=tol, forces=forces)
+    nodes, cond, out = lin
+    if forces and planar:
+        # The out-of-plane force column: zero by symmetry for a planar-only arm, else the
+        # 3-D kernel's (in-plane inputs move nothing out of the plane, and F_y nothing in it).
+        cols = np.zeros(nodes.shape[:2] + (3,))
+        cols[:, :, [0, 2]] = nodes[:, :, n_ch:]
+        if not arm.planar_only:
+            ca3 = compile_arm(arm, int(steps), three_d=True)
+            lin3 = _linearize(ca3, compile_loads(ca3, loads), 3, state, p, tol, n_ch, (1,))
+            if lin3 is None:
+                return _finite_difference(arm, state, loads, steps=steps, tol=tol)
+            cols[:, :, 1] = lin3[0][:, :, n_ch]
+        nodes = np.concatenate([nodes[:, :, :n_ch], cols], axis=2)
+    elif not forces:
+        nodes = np.concatenate([nodes, np.full(nodes.shape[:2] + (3,), np.nan)], axis=2)
     rot = _views(ca, out)['rotations'][-1]
     omega = _rotation_vector_tangent(rot, nodes[-1, 3:12])
-    scale = np.ones(n_u)
-    scale[:3] = 1.0 / ca.length
-    cond = float(np.linalg.cond(ju * scale[:, None]))
     tip_off = float(np.linalg.norm(_views(ca, out)['backbone'][-1] - state.tip_position))
-    tip, plates = nodes[-1, 0:3], nodes[pl, 0:3]
-    if arm.planar and arm.planar_only:
-        tip, plates, omega = tip.copy(), plates.copy(), omega.copy()
-        tip[1], plates[:, 1] = 0.0, 0.0
-        tip[:, n_ch + 1], plates[:, :, n_ch + 1] = 0.0, 0.0
-        omega[[0, 2]], omega[:, n_ch + 1] = 0.0, 0.0
+    tip, plates = nodes[-1, 0:3], nodes[ca.plate_index, 0:3]
     return Sensitivities(tip=tip[:, :n_ch], plates=plates[:, :, :n_ch],
                          tip_force=tip[:, n_ch:], plates_force=plates[:, :, n_ch:],
                          tip_rotation=omega[:, :n_ch], tip_rotation_force=omega[:, n_ch:],
                          condition=cond, method='variational', tip_offset=tip_off,
-                         one_sided=_at_kink(state))
+                         one_sided=_at_kink(state),
+                         unavailable=() if forces else _FORCE_NAMES)
+
+
+_FORCE_NAMES = ('tip_force[0]', 'tip_force[1]', 'tip_force[2]')
 
 
 def _at_kink(state) -> bool:
@@ -169,7 +205,7 @@ def _at_kink(state) -> bool:
     return bool((np.abs(state.forces[on]) < 1e-9 * scale).any())
 
 
-def _finite_difference(arm, state, loads, *, steps, tol) -> Sensitivities:
+def _finite_difference(arm, state, loads, *, steps, tol, forces=True) -> Sensitivities:
     """Central differences of solve, warm-started from ``state``: steps of 10 Pa and 1e-5 N
     solved to 1e-12 N (the law's strain-pressure regions make larger steps average over
     region changes along s: 100 Pa gave 3e-3 relative error on the spatial arm, 10 Pa
@@ -190,6 +226,11 @@ def _finite_difference(arm, state, loads, *, steps, tol) -> Sensitivities:
         return s
     missing = []
     for k in range(n_ch + 3):
+        if k >= n_ch and not forces:
+            missing.append(f'tip_force[{k - n_ch}]')
+            cols.append(np.full((arm.n_plates, 3), np.nan))
+            rots.append(np.full(3, np.nan))
+            continue
         try:
             if k < n_ch:               # one-sided where p - h would leave [0, p_max]
                 h = 10.0
@@ -244,9 +285,7 @@ class TipModel:
         self.n_ch = len(arm.channels)
         self.n_u = 3 + self.cl.n_f
         self.tg = tangent(self.n_u + self.n_ch, self.n_u, self.ca.n_nodes,
-                          len(self.ca.group_channel), self.n_u)
-        for i in range(self.cl.n_f):
-            self.tg.dF[i, 3 + i] = self.tg.dFV[i, 3 + i] = 1.0
+                          len(self.ca.group_channel), self.n_u, 3, self.cl.n_f)
         for g, c in enumerate(self.ca.group_channel):
             self.tg.dP[g, self.n_u + c] = 1.0
         self.out = _buffers(self.ca)

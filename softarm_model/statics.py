@@ -106,8 +106,9 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_pl
         raise InputError(f'continuation must be True or False, got {continuation!r}')
     if not isinstance(check_branch, (bool, np.bool_)):
         raise InputError(f'check_branch must be True or False, got {check_branch!r}')
-    if not isinstance(sensitivities, (bool, np.bool_)):
-        raise InputError(f'sensitivities must be True or False, got {sensitivities!r}')
+    if not (isinstance(sensitivities, (bool, np.bool_)) or sensitivities == 'pressures'):
+        raise InputError(f"sensitivities must be True, False or 'pressures', got "
+                         f"{sensitivities!r}")
     if start is not None and not isinstance(start, ArmState):
         raise InputError(f'start must be an ArmState, got {type(start).__name__}')
     return p, loads
@@ -117,7 +118,7 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
           method: str = 'auto', steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
           max_iter: int = DEFAULT_MAX_ITER, continuation: bool = True,
           bend_plane: Optional[str] = None, check_branch: bool = False,
-          sensitivities: bool = False) -> ArmState:
+          sensitivities: bool | str = False) -> ArmState:
     """Solve the equilibrium shape of ``arm`` at ``pressures`` [Pa] under ``loads``.
 
     ``pressures``: mapping channel -> Pa, or a sequence in ``arm.channels`` order.
@@ -129,7 +130,8 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
     equilibrium, ``alternate_tip``, or none: a fold lies on it); else ``'unchecked'``.
     ``sensitivities``: also compute the exact first derivatives of the shape in the
     pressures and the tip force (:mod:`~softarm_model.sensitivity`; a converged state's
-    ``tip_jacobian``, ``plate_jacobian``, ``tip_force_jacobian``, ...).
+    ``tip_jacobian``, ``plate_jacobian``, ``tip_force_jacobian``, ...); ``'pressures'``:
+    the pressure columns only (what a covariance from pressure noise needs; cheaper).
     """
     p, loads = _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane,
                         continuation, check_branch, sensitivities)
@@ -138,7 +140,8 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
     if sensitivities and state.converged:
         from .sensitivity import sensitivities as _sens
         try:
-            sens = _sens(arm, state, loads, steps=int(steps), tol=float(tol))
+            sens = _sens(arm, state, loads, steps=int(steps), tol=float(tol),
+                         forces=not isinstance(sensitivities, str))
         except InputError as err:               # finite differences met a fold
             state = dataclasses.replace(state, warnings=state.warnings + (
                 f'sensitivities unavailable: {err}',))

@@ -58,19 +58,41 @@ def test_spatial_free_plane_jacobians_match_finite_differences(loads):
     assert _rel(s.tip_rotation[:, 0], rotvec) < 1e-5
 
 
-def test_planar_jacobians_converge_to_the_planar_kernel_at_rk4_order():
-    """A planar state is linearized by the 3-D kernel, which discretizes the arm
-    differently from the planar one: the two Jacobians differ by a discretization error
-    that must fall at RK4's order as steps double (measured 1.5e-4, 1.3e-5, 2.6e-7 at 9,
-    18, 36 steps; required: at least 8x per doubling and < 1e-4 at the default 18)."""
+@pytest.mark.parametrize('steps', [9, 18, 36])
+def test_planar_kernel_jacobians_match_its_own_finite_differences(steps):
+    """A planar state is linearized by the planar kernel that solved it (its own variational
+    equations), so its Jacobians are the derivatives of that discrete solution at any step
+    count: against central differences of solve, measured 1.5e-7 to 2e-7 (pressures and
+    the in-plane force columns); bound 1e-5.  The linearization point is the state itself."""
+    arm = sm.load_arm('planar_30mm')
+    loads = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
+    st = sm.solve(arm, [5e3, 80e3], loads, steps=steps, sensitivities=True)
+    s, fd = st.sensitivities, _fd(arm, st, loads, steps)
+    assert s.method == 'variational' and st.bend_plane == 'planar' and s.tip_offset == 0.0
+    assert _rel(s.plates, fd.plates) < 1e-5
+    assert _rel(s.plates_force[:, :, [0, 2]], fd.plates_force[:, :, [0, 2]]) < 1e-5
+    assert _rel(s.tip_rotation, fd.tip_rotation) < 1e-5
+
+
+def test_planar_and_3d_kernels_linearize_alike_up_to_discretization():
+    """Two implementations of the variational equations (planar ``_tangent_planar`` and 3-D
+    ``_tangent``, no shared tangent code) linearize the same planar equilibrium; they
+    discretize differently, so their Jacobians differ by an error that must fall at RK4's
+    order (measured 1.5e-4, 1.3e-5, 2.6e-7 at 9, 18, 36 steps; required at least 8x per
+    doubling and < 1e-4 at 18)."""
+    from softarm_model._compile import compile_arm, compile_loads
+    from softarm_model.sensitivity import _linearize
     arm = sm.load_arm('planar_30mm')
     loads = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
     errs = []
     for steps in (9, 18, 36):
         st = sm.solve(arm, [5e3, 80e3], loads, steps=steps, sensitivities=True)
-        s, fd = st.sensitivities, _fd(arm, st, loads, steps)
-        errs.append(max(_rel(s.plates, fd.plates),
-                        _rel(s.plates_force[:, :, [0, 2]], fd.plates_force[:, :, [0, 2]])))
+        ca = compile_arm(arm, steps, three_d=True)
+        nodes = _linearize(ca, compile_loads(ca, loads), 3, st, st.pressures, 1e-12, 2,
+                           (0, 2))[0]
+        s = st.sensitivities
+        errs.append(max(_rel(s.plates, nodes[ca.plate_index, 0:3, :2]),
+                        _rel(s.plates_force[:, :, [0, 2]], nodes[ca.plate_index, 0:3, 2:])))
     assert errs[1] < 1e-4 and errs[0] > 8 * errs[1] and errs[1] > 8 * errs[2], errs
 
 
@@ -89,38 +111,56 @@ def test_planar_out_of_plane_compliance_matches_the_3d_solve():
     assert st.tip_force_jacobian[1, 1] > 0.5          # ~1.15 m/N sideways, not zero
 
 
-@pytest.mark.parametrize('name, p, loads, bound', [
-    # cable (shape-dependent tip force, n_f = 3): measured 1.1e-5
-    ('planar_30mm', [20e3, 60e3], sm.Loads(cables=(sm.Cable(0.67, (-0.3, 0.0, 0.235)),)),
-     1e-4),
-    # follower tip force: measured 1.1e-4 (the force columns; the follower turns with the tip)
-    ('planar_30mm', [5e3, 60e3], sm.Loads(tip_force_local=(0.2, 0.0, 0.0)), 1e-3),
-    # two segments under their own weight: measured 1.7e-6
-    ('planar_two_segment', [50e3, 20e3, 20e3, 20e3], sm.Loads(gravity=G), 1e-4),
+# The planar kernel's own variational equations against central differences of its
+# solves: measured 2e-9 to 3.2e-7 (the finite differences' own error; bound 1e-5).  The
+# out-of-plane force column comes from the 3-D kernel and is compared with 3-D differences
+# (measured 1.5e-8 to 2.4e-6; bound 1e-4).
+@pytest.mark.parametrize('name, p, loads', [
+    ('planar_30mm', [20e3, 60e3], sm.Loads(cables=(sm.Cable(0.67, (-0.3, 0.0, 0.235)),))),
+    ('planar_30mm', [5e3, 60e3], sm.Loads(tip_force_local=(0.2, 0.0, 0.0))),
+    ('planar_two_segment', [50e3, 20e3, 20e3, 20e3], sm.Loads(gravity=G)),
 ], ids=['cable', 'follower', 'two_segments'])
-def test_planar_paths_match_finite_differences(name, p, loads, bound):
+def test_planar_paths_match_finite_differences(name, p, loads):
     arm = sm.load_arm(name)
     st = sm.solve(arm, p, loads, sensitivities=True)
     s, fd = st.sensitivities, _fd(arm, st, loads)
     xz = [0, 2]
-    assert _rel(s.plates, fd.plates) < bound
-    assert _rel(s.plates_force[:, :, xz], fd.plates_force[:, :, xz]) < bound
-    assert _rel(s.tip_rotation, fd.tip_rotation) < bound
+    assert _rel(s.plates, fd.plates) < 1e-5
+    assert _rel(s.plates_force[:, :, xz], fd.plates_force[:, :, xz]) < 1e-5
+    assert _rel(s.tip_rotation, fd.tip_rotation) < 1e-5
+    assert _rel(s.plates_force[:, :, 1], fd.plates_force[:, :, 1]) < 1e-4
+
+
+def test_pressure_only_sensitivities_skip_the_force_columns():
+    """``sensitivities='pressures'``: the same pressure columns, the force columns NaN and
+    named unavailable (a load covariance then raises a typed error)."""
+    arm = sm.load_arm('planar_30mm')
+    loads = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
+    full = sm.solve(arm, [5e3, 80e3], loads, sensitivities=True)
+    lean = sm.solve(arm, [5e3, 80e3], loads, sensitivities='pressures')
+    np.testing.assert_allclose(lean.plate_jacobian, full.plate_jacobian, rtol=1e-12,
+                               atol=1e-20)
+    assert np.isnan(lean.tip_force_jacobian).all()
+    assert lean.sensitivities.unavailable == ('tip_force[0]', 'tip_force[1]', 'tip_force[2]')
+    cov = sm.tip_covariance(lean, 1e6)
+    np.testing.assert_allclose(cov.tip, sm.tip_covariance(full, 1e6).tip, rtol=1e-12)
+    with pytest.raises(sm.InputError, match='no tip-force sensitivity'):
+        sm.tip_covariance(lean, 1e6, np.eye(3) * 1e-4)
 
 
 def test_unloaded_closed_form_states_are_linearized_and_flagged_one_sided():
     """Unloaded, every actuator sits at zero force: the law's kink between tension and
-    compression.  The pressure columns are smooth (measured 4e-6 against finite
-    differences; bound 1e-4); the load columns are one-sided and flagged."""
+    compression.  The pressure columns are smooth (measured 1e-7 against finite
+    differences; bound 1e-5); the load columns are one-sided and flagged."""
     arm = sm.load_arm('planar_30mm')
     st = sm.solve(arm, [5e3, 60e3], sm.Loads(), sensitivities=True)
     assert st.method == 'closed_form' and st.sensitivities.one_sided
-    assert _rel(st.plate_jacobian, _fd(arm, st, sm.Loads()).plates) < 1e-4
+    assert _rel(st.plate_jacobian, _fd(arm, st, sm.Loads()).plates) < 1e-5
     four = sm.load_arm('four_segment_40mm')
     p = np.full(8, 20e3)
     p[0] = 50e3
     st4 = sm.solve(four, p, sm.Loads(), sensitivities=True)
-    assert _rel(st4.plate_jacobian, _fd(four, st4, sm.Loads()).plates) < 1e-5  # 1.4e-7
+    assert _rel(st4.plate_jacobian, _fd(four, st4, sm.Loads()).plates) < 1e-5  # 1.2e-7
 
 
 def test_fixed_bend_plane_uses_finite_differences_and_agrees_with_free_where_they_coincide():
@@ -147,7 +187,7 @@ def test_no_sensitivities_unless_asked_and_typed_errors():
         st.tip_jacobian
     with pytest.raises(sm.InputError, match='sensitivities=True'):
         sm.tip_covariance(st, 1e4)
-    with pytest.raises(sm.InputError, match='sensitivities must be True or False'):
+    with pytest.raises(sm.InputError, match="sensitivities must be True, False or 'pressures'"):
         sm.solve(arm, [0, 50e3], sensitivities='yes')
     good = sm.solve(arm, [0, 50e3], sensitivities=True)
     for bad in (-1.0, [1.0], [np.nan, 1.0]):

@@ -1,0 +1,138 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Variational equations of the planar kernel (``_kernels.integrate`` on a planar arm).
+
+The planar state, in the base frame, is the tangent angle ``theta`` (from the base axis
+towards +x), the base-curve point ``(x, z)`` and the moment component ``M_y``:
+
+    theta' = kappa_s,   x' = lam sin(theta),   z' = lam cos(theta),
+    M_y' = -lam (e_t x F_d)_y = -lam (cos(theta) F_x - sin(theta) F_z)      (Eqs. 2-4, 12)
+
+with ``(lam, kappa_s)`` the in-plane section solution (Eqs. 13, 14):
+``sum F_i = F_d . e_t`` and ``sum F_i a_i = M_y``'s reaction.  For every direction of a
+:class:`~._layout.Tangent` the tangent rows 0-3 of ``T.Y`` hold ``d(theta, x, z, M_y)``; the
+section tangent comes from the 2 x 2 section Jacobian ``J dv = (dN, -dM_y) - dR/dP dP``,
+and each RK4 stage is differentiated at its own state, so the result is the exact
+derivative of the discrete map.  Node tangents are written in the free kernel's layout
+(p, e_x, e_y, e_z, M; :data:`~._layout.NY` rows) so that one consumer reads both kernels.
+Directions that move the arm out of its plane (``dF[1]``) are not representable here.
+"""
+import math
+
+from ._jit import njit
+from ._law_kernels import law_eval_right
+from ._layout import NY
+
+NP = 4      # planar tangent rows: theta, x, z, M_y
+
+
+@njit
+def planar_start(T):
+    """Base tangents: the base moment M_y is the first direction."""
+    for i in range(NY):
+        for d in range(T.nd):
+            T.Y[i, d] = 0.0
+    if T.nd > 0:
+        T.Y[3, 0] = 1.0
+
+
+@njit
+def planar_rhs(law_id, lc, a0, a1, an, p, w, lam, kap, t0, t2, f0, f2, T, c, Kin, Kout):
+    """``Kout`` <- d(rhs)/d(direction) at a stage with tangent direction ``(sin, cos)`` of
+    theta = ``(t0, t2)``, section solution ``(lam, kap)`` and distal force ``(f0, f2)``,
+    for the stage tangent ``T.Y + c Kin``.  Returns False for a singular section."""
+    nd = T.nd
+    Yt, dF, dP, dfp = T.Yt, T.dF, T.dP, T.dfp
+    for i in range(NP):
+        for d in range(nd):
+            Yt[i, d] = T.Y[i, d] + c * Kin[i, d]
+    j00 = 0.0
+    j01 = 0.0
+    j11 = 0.0
+    for i in range(a0, a1):
+        e = lam - 1.0 - an[i] * kap
+        _f, dfe, dfdp = law_eval_right(law_id, lc, e, p[i])
+        wd = w[i] * dfe
+        j00 += wd
+        j01 -= wd * an[i]
+        j11 -= wd * an[i] * an[i]
+        dfp[i] = w[i] * dfdp
+    # J = [[j00, j01], [-j01, j11]] in (lam, kap): J^-1 = [[j11, -j01], [j01, j00]] / det.
+    det = j00 * j11 + j01 * j01
+    if det == 0.0 or not math.isfinite(det):
+        return False
+    cy = t2 * f0 - t0 * f2                   # (e_t x F)_y
+    for d in range(nd):
+        dth = Yt[0, d]
+        dt0, dt2 = t2 * dth, -t0 * dth
+        b0 = f0 * dt0 + f2 * dt2 + dF[0, d] * t0 + dF[2, d] * t2
+        b1 = -Yt[3, d]
+        for i in range(a0, a1):
+            q = dfp[i] * dP[i, d]
+            if q != 0.0:
+                b0 -= q
+                b1 -= q * an[i]
+        dl = (j11 * b0 - j01 * b1) / det
+        dk = (j01 * b0 + j00 * b1) / det
+        Kout[0, d] = dk
+        Kout[1, d] = dl * t0 + lam * dt0
+        Kout[2, d] = dl * t2 + lam * dt2
+        Kout[3, d] = -(dl * cy + lam * (dt2 * f0 + t2 * dF[0, d] - dt0 * f2 - t0 * dF[2, d]))
+    return True
+
+
+@njit
+def planar_step(T, hj):
+    """Y += h/6 (K1 + 2 K2 + 2 K3 + K4) on the planar rows."""
+    K = T.K
+    s6 = hj / 6.0
+    for i in range(NP):
+        for d in range(T.nd):
+            T.Y[i, d] += s6 * (K[0, i, d] + 2.0 * K[1, i, d] + 2.0 * K[2, i, d] + K[3, i, d])
+
+
+@njit
+def planar_record(T, j, t0, t2):
+    """Node ``j``'s tangents in the free kernel's layout (p, e_x, e_y, e_z, M), with the
+    frame e_x = (cos, 0, -sin), e_z = (sin, 0, cos) of theta (skipped without node rows)."""
+    if T.node.shape[0] == 0:
+        return
+    N, Y = T.node, T.Y
+    for d in range(T.nd):
+        dth = Y[0, d]
+        for i in range(NY):
+            N[j, i, d] = 0.0
+        N[j, 0, d] = Y[1, d]
+        N[j, 2, d] = Y[2, d]
+        N[j, 3, d] = -t0 * dth
+        N[j, 5, d] = -t2 * dth
+        N[j, 9, d] = t2 * dth
+        N[j, 11, d] = -t0 * dth
+        N[j, 13, d] = Y[3, d]
+
+
+@njit
+def planar_residual(n_f, t0, t2, px, pz, alpha, f_loc, cab_t, cab_a, T):
+    """Tangent of ``_kernels._residual`` for a planar arm (tip direction ``(t0, t2)``, tip
+    point ``(px, pz)``): rows M_y mismatch, then the x and z tip-force mismatch."""
+    Y = T.Y
+    for d in range(T.nd):
+        T.dres[0, d] = Y[3, d]
+        if n_f == 0:
+            continue
+        dth = Y[0, d]
+        dft0 = alpha * (-t0 * f_loc[0] + t2 * f_loc[2]) * dth
+        dft2 = alpha * (-t2 * f_loc[0] - t0 * f_loc[2]) * dth
+        for c in range(len(cab_t)):
+            vx, vy, vz = cab_a[c, 0] - px, cab_a[c, 1], cab_a[c, 2] - pz
+            ln = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if ln == 0.0 or not math.isfinite(ln):
+                continue
+            ux, uz = vx / ln, vz / ln
+            dpx, dpz = Y[1, d], Y[2, d]
+            up = ux * dpx + uz * dpz
+            k = -alpha * cab_t[c] / ln
+            dft0 += k * (dpx - ux * up)
+            dft2 += k * (dpz - uz * up)
+        T.dres[1, d] = T.dFV[0, d] - dft0
+        T.dres[2, d] = T.dFV[2, d] - dft2
