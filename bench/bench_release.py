@@ -6,9 +6,10 @@
 The previous release (git tag ``0.1.0``, checked out as a git worktree in the temporary
 directory) and this tree each time the same scenes in their own process, with
 the same virtual environment, interleaved twice (old, new, old, new) so that the shared
-machine's drift hits both.  Per scene: median cold solve, median warm solve (inputs nudged
-by +-50 Pa), the tip error of the default settings against each version's own converged
-reference (240 steps, tol 1e-12), and cold / warm; for this tree also the Python overhead
+machine's drift hits both.  Per scene: median cold solve (inputs nudged by +-50 Pa), median
+warm solve along a smooth pressure path (steps up to 84 Pa, as ``bench_solver``), the tip
+error of the default settings against each version's own converged reference (240 steps,
+tol 1e-12), and cold / warm; for this tree also the Python overhead
 of an unloaded solve above its kernel.  Spatial scenes: release 0.1 solved them on the
 fixed bend plane, this tree on the free one (each against its own reference).
 Writes ``bench/out/release.{md,json}``.  Usage: ``python bench/bench_release.py``.
@@ -26,7 +27,7 @@ TAG = '0.1.0'
 RELEASE_COMMIT = '70bdf44'      # what 0.1.0 tags, for a clone without the tag
 
 PROBE = r'''
-import json, sys, time
+import json, math, sys, time
 import numpy as np
 sys.path.insert(0, sys.argv[1])
 import softarm_model as sm
@@ -56,11 +57,16 @@ for name, (arm_name, p, loads) in SCENES.items():
     nudged = [{k: v + (50.0 if i % 2 else -50.0) * (v > 0) for k, v in p.items()}
               for i in range(2)]
     cold = med(lambda i: sm.solve(arm, nudged[i % 2], loads), 40)
-    prev = [st]
+    # Warm solves along a smooth path (bench_solver._along_path): steps up to 84 Pa.
+    path = [{k: v + 2000.0 * math.sin(2 * math.pi * i / (150.0 + 37.0 * j)) * (v > 0)
+             for j, (k, v) in enumerate(p.items())} for i in range(301)]
+    prev = [sm.solve(arm, path[0], loads)]
+    evals = []
     def warm(i):
-        prev[0] = sm.solve(arm, nudged[i % 2], loads, start=prev[0])
+        prev[0] = sm.solve(arm, path[i + 1], loads, start=prev[0])
+        evals.append(prev[0].evaluations)
     w = med(warm, 300)
-    out[name] = dict(cold_us=1e6 * cold, warm_us=1e6 * w,
+    out[name] = dict(cold_us=1e6 * cold, warm_us=1e6 * w, warm_evaluations=float(np.mean(evals)),
                      tip_error_m=float(np.linalg.norm(st.tip_position - ref.tip_position)),
                      converged=bool(st.converged))
     if name == 'planar_unloaded' and sys.argv[2] == 'new':

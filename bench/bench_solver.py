@@ -60,6 +60,15 @@ def _perturbed(p: dict, i: int) -> dict:
     return {k: v + (50.0 if i % 2 else -50.0) * (v > 0) for k, v in p.items()}
 
 
+def _along_path(p: dict, i: int) -> dict:
+    """Step ``i`` of a smooth pressure path (what the node and the replay see): each
+    pressurized channel follows its own sine of 2 kPa amplitude, so steps are up to 84 Pa
+    and their direction turns.  (Alternating between two nudged sets would flatter a
+    warm-start predictor: the secant would return to the previous answer exactly.)"""
+    return {k: v + 2000.0 * math.sin(2 * math.pi * i / (150.0 + 37.0 * j)) * (v > 0)
+            for j, (k, v) in enumerate(p.items())}
+
+
 def time_setting(arm, p, loads, steps, tol, method, n_cold, n_warm, **extra):
     """Median/p95 cold and warm times [us] and the state at the nominal inputs."""
     kw = dict(steps=steps, tol=tol, method=method, **extra)
@@ -72,7 +81,7 @@ def time_setting(arm, p, loads, steps, tol, method, n_cold, n_warm, **extra):
     prev = st
     for i in range(n_warm):
         t = time.perf_counter()
-        nxt = sm.solve(arm, _perturbed(p, i), loads, start=prev, **kw)
+        nxt = sm.solve(arm, _along_path(p, i + 1), loads, start=prev, **kw)
         warm.append(time.perf_counter() - t)
         prev = nxt if nxt.converged else prev
     q = lambda v, k: float(np.percentile(np.asarray(v) * 1e6, k))  # noqa: E731
@@ -171,7 +180,8 @@ def bench_bend_planes(quick):
                     sm.solve(arm, _perturbed(p, i), loads, bend_plane=m, **kw)
                     cold[m].append(time.perf_counter() - t)
                 t = time.perf_counter()
-                nxt = sm.solve(arm, _perturbed(p, i), loads, start=prev[m], bend_plane=m, **kw)
+                nxt = sm.solve(arm, _along_path(p, i + 1), loads, start=prev[m], bend_plane=m,
+                               **kw)
                 warm[m].append(time.perf_counter() - t)
                 prev[m] = nxt if nxt.converged else prev[m]
         row = {}

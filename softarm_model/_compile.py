@@ -8,6 +8,7 @@ merged into one weighted group (Section 3.3: n actuators per side change nothing
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +52,11 @@ class CompiledArm:
     def n_out(self) -> int:
         """Size of the float output buffer."""
         return int(self.out_offsets[-1])
+
+    @cached_property
+    def segment_nodes(self) -> np.ndarray:
+        """Base node of each segment."""
+        return self.seg_st[:-1]
 
     @property
     def n_nodes(self) -> int:

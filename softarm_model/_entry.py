@@ -12,7 +12,7 @@ import numpy as np
 from ._jit import njit
 from ._kernels import ST_OK, actuator_pass
 from ._layout import (F_BPR, F_CURV, F_FORCE, F_KAP, F_LAM, F_MOM, F_NAX, F_POS, F_ROT,
-                      F_STATS, F_STRAIN, F_THB, NodeOut, ShootIn)
+                      F_STATS, F_STRAIN, F_THB, NY, NodeOut, ShootIn, Tangent)
 from ._newton import SH_CONVERGED, SH_LOCAL_FAIL, shoot
 from ._unloaded import closed_form_sections, constant_curvature
 
@@ -38,16 +38,43 @@ def _stats(strain, dom_lo, dom_hi, bpr, stats):
 
 
 @njit
+def unpack_tangent(H, B):
+    """The :class:`~._layout.Tangent` of a :class:`~._layout.PackedTangent` (header ``H``,
+    buffer ``B``; the layout of ``_layout.tangent_shapes``)."""
+    nd, n_u, n_g, n_n, n_res = H[0], H[1], H[2], H[3], H[4]
+    o = 0
+    dP = B[o:o + n_g * nd].reshape((n_g, nd))
+    o += n_g * nd
+    dF = B[o:o + 3 * nd].reshape((3, nd))
+    o += 3 * nd
+    dFV = B[o:o + 3 * nd].reshape((3, nd))
+    o += 3 * nd
+    Y = B[o:o + NY * nd].reshape((NY, nd))
+    o += NY * nd
+    Yt = B[o:o + NY * nd].reshape((NY, nd))
+    o += NY * nd
+    K = B[o:o + 4 * NY * nd].reshape((4, NY, nd))
+    o += 4 * NY * nd
+    node = B[o:o + n_n * NY * nd].reshape((n_n, NY, nd))
+    o += n_n * NY * nd
+    dres = B[o:o + n_res * nd].reshape((n_res, nd))
+    o += n_res * nd
+    dfp = B[o:o + n_g]
+    return Tangent(nd, n_u, dP, dF, dFV, Y, Yt, K, node, dres, dfp)
+
+
+@njit
 def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, I, G, LI, LF,
-                 OFF, OUT, REG, guess, TG, TGN):
+                 OFF, OUT, REG, guess, TGH, TGB, TGNH, TGNB):
     """Single entry point over packed arrays.
 
     ``mode``: :data:`MODE_SHOOT_FIXED` / :data:`MODE_SHOOT_FREE` (``u``, ``J`` updated in
     place), :data:`MODE_CONSTANT_CURVATURE`, or :data:`MODE_CLOSED_FORM` (then constant
-    curvature).  ``TG``: a :class:`~._layout.Tangent`; with ``TG.nd > 0`` every free-plane
-    evaluation integrates the variational equations alongside (exact Newton steps, and the
-    sensitivities of the final state in ``TG.node`` / ``TG.dres``).  ``TGN``: the
-    unknowns' tangents alone, for fresh Jacobians (``nd = 0``: finite differences).
+    curvature).  ``TGH``, ``TGB``: a :class:`~._layout.PackedTangent` (header, buffer); with
+    ``nd > 0`` every evaluation integrates the variational equations alongside (exact
+    Newton steps, and the sensitivities of the final state in its ``node`` / ``dres``).
+    ``TGNH``, ``TGNB``: the unknowns' tangents alone, for fresh Jacobians (``nd = 0``:
+    finite differences).
     Returns (status, iterations, evaluations, residual norm, failed node).
     """
     law_id, spatial, n_seg, n_g, n_st, n_a, n_lc = I[0], I[1] == 1, I[2], I[3], I[4], I[5], I[6]
@@ -119,10 +146,12 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     cab_t = LF[o:o + n_cab]
     cab_a = LF[o + n_cab:o + 4 * n_cab].reshape((n_cab, 3))
     A = ShootIn(n_m, n_f, free, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
-                fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, np.empty(n_g), TG)
+                fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, np.empty(n_g),
+                unpack_tangent(TGH, TGB))
     O = NodeOut(pos, rot, lam_o, kap_o, curv, mom, nax_o, thb)
     An = ShootIn(n_m, n_f, free, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
-                 fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, A.an, TGN)
+                 fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, A.an,
+                 unpack_tangent(TGNH, TGNB))
     res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An)
     actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, curv,
                   mom, strain, force, region, bpr)

@@ -16,7 +16,8 @@ from collections import namedtuple
 import numpy as np
 
 __all__ = ['OUT_FIELDS', 'out_fields', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut',
-           'Tangent', 'NY', 'tangent', 'tip_force_components']
+           'Tangent', 'NY', 'tangent', 'tip_force_components', 'PackedTangent',
+           'TANGENT_ARRAYS', 'tangent_shapes']
 
 OUT_FIELDS = (
     ('backbone', ('n', 3)),         # base-curve points [m]
@@ -110,16 +111,43 @@ def tip_force_components(n_f: int) -> tuple:
     return (0, 2) if n_f == 2 else tuple(range(n_f))
 
 
+#: The float buffer of a packed tangent: the :class:`Tangent` arrays in this order.
+TANGENT_ARRAYS = ('dP', 'dF', 'dFV', 'Y', 'Yt', 'K', 'node', 'dres', 'dfp')
+
+
+def tangent_shapes(nd: int, n_nodes: int, n_groups: int, n_res: int) -> tuple:
+    """Shapes of :data:`TANGENT_ARRAYS` (``_entry.unpack_tangent`` slices the same way)."""
+    return ((n_groups, nd), (3, nd), (3, nd), (NY, nd), (NY, nd), (4, NY, nd),
+            (n_nodes, NY, nd), (n_res, nd), (n_groups,))
+
+
+class PackedTangent:
+    """A :class:`Tangent` for the kernel entry: its arrays are views (by the same names) of
+    one float buffer ``buf``, described by the integer ``header`` (nd, n_u, n_groups,
+    n_nodes, n_res).  Two arrays cross into the compiled code instead of a namedtuple of
+    eleven fields, whose dispatch costs ~3 us per call on the 2-core VM."""
+
+    __slots__ = ('header', 'buf', 'nd', 'n_u') + TANGENT_ARRAYS
+
+    def __init__(self, nd, n_u, n_nodes, n_groups, n_res):
+        n_nodes = n_nodes if nd else 0
+        self.header = np.array([nd, n_u, n_groups, n_nodes, n_res], np.int64)
+        shapes = tangent_shapes(nd, n_nodes, n_groups, n_res)
+        self.buf = np.zeros(sum(math.prod(sh) for sh in shapes))
+        self.nd, self.n_u, o = nd, n_u, 0
+        for name, sh in zip(TANGENT_ARRAYS, shapes):
+            size = math.prod(sh)
+            setattr(self, name, self.buf[o:o + size].reshape(sh))
+            o += size
+
+
 def tangent(nd: int, n_u: int, n_nodes: int, n_groups: int, n_res: int, n_m: int = 3,
-            n_f: int = 0) -> Tangent:
-    """Zeroed :class:`Tangent` arrays (``nd = 0``: the no-sensitivity placeholder;
+            n_f: int = 0) -> PackedTangent:
+    """Zeroed tangent arrays (``nd = 0``: the no-sensitivity placeholder;
     ``n_nodes = 0``: the residual's tangents only, for exact Newton steps).  The first
     ``n_m`` directions are the base-moment unknowns (set by the kernel); the next ``n_f``
     the tip-force unknowns, set here (each moves the distal force and itself)."""
-    tg = Tangent(nd, n_u, np.zeros((n_groups, nd)), np.zeros((3, nd)), np.zeros((3, nd)),
-                 np.zeros((NY, nd)), np.zeros((NY, nd)), np.zeros((4, NY, nd)),
-                 np.zeros((n_nodes if nd else 0, NY, nd)), np.zeros((n_res, nd)),
-                 np.zeros(n_groups))
+    tg = PackedTangent(nd, n_u, n_nodes, n_groups, n_res)
     if nd:
         for i, comp in enumerate(tip_force_components(n_f)):
             tg.dF[comp, n_m + i] = tg.dFV[comp, n_m + i] = 1.0

@@ -38,12 +38,15 @@ _NO_LOADS = (np.zeros(2, np.int64), np.zeros(0))
 
 def _unloaded(ca: CompiledArm, p, out, closed_form: bool):
     """Constant-curvature shape; the section state from the closed form when asked."""
-    guess = np.zeros((len(ca.seg_a) - 1, 3))
-    guess[:, 0] = 1.0
+    guess = ca.__dict__.get('_unloaded_guess')
+    if guess is None:
+        guess = ca.__dict__['_unloaded_guess'] = np.zeros((len(ca.seg_a) - 1, 3))
+        guess[:, 0] = 1.0
+    guess = guess.copy()                # the closed form writes its sections here
     st, _it, _fe, _norm, node = _entry(ca)(
         en.MODE_CLOSED_FORM if closed_form else en.MODE_CONSTANT_CURVATURE, _EMPTY, _EMPTY2,
         False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I, ca.G, *_NO_LOADS, ca.out_offsets, out[0],
-        out[1], guess, NO_TANGENT, NO_TANGENT)
+        out[1], guess, *NO_TANGENT_ARGS, *NO_TANGENT_ARGS)
     return st, node
 
 
@@ -58,6 +61,7 @@ def _entry(ca: CompiledArm):
 _EMPTY = np.zeros(0)
 _EMPTY2 = np.zeros((0, 0))
 NO_TANGENT = tangent(0, 0, 0, 0, 0)      # no sensitivities: the tangent code is skipped
+NO_TANGENT_ARGS = (NO_TANGENT.header, NO_TANGENT.buf)
 
 
 def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray:
@@ -105,22 +109,24 @@ def _newton_tangent(ca, n_m, n_u):
 
 
 def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None):
-    mode = en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED
-    tgn = (_newton_tangent(ca, n_m, len(u)) if has_tangents(n_m) and EXACT_NEWTON
-           else NO_TANGENT)
     n = len(u)
-    fscale = cl.__dict__.get('_fscale')
-    if fscale is None:
+    key = ('_shoot_scales', n_m, n)
+    scales = cl.__dict__.get(key)
+    if scales is None:
         fscale = max(1.0, float(np.abs(cl.fa).max(initial=0.0)), float(cl.cab_t.sum()),
                      float(np.abs(cl.f_loc).sum()))
-        cl.__dict__['_fscale'] = fscale
-    uscale = np.full(n, fscale)
-    uscale[:n_m] *= ca.length
-    rscale = np.ones(n)
-    rscale[:n_m] /= ca.length
-    return _entry(ca)(mode, u, jac, have_j, uscale, rscale, tol, max_iter, float(alpha), p,
-                      ca.I, ca.G, cl.LI, cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2,
-                      NO_TANGENT if tg is None else tg, tgn)
+        uscale = np.full(n, fscale)
+        uscale[:n_m] *= ca.length
+        rscale = np.ones(n)
+        rscale[:n_m] /= ca.length
+        scales = cl.__dict__[key] = (uscale, rscale)      # read-only in the kernel
+    tgn = (_newton_tangent(ca, n_m, n) if has_tangents(n_m) and EXACT_NEWTON
+           else NO_TANGENT)
+    return _entry(ca)(en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED, u, jac, have_j,
+                      scales[0], scales[1], tol, max_iter, float(alpha), p, ca.I, ca.G, cl.LI,
+                      cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2,
+                      *(NO_TANGENT_ARGS if tg is None else (tg.header, tg.buf)), tgn.header,
+                      tgn.buf)
 
 
 def _fixed_plane_twist(ca, cl, out, tol) -> Optional[str]:

@@ -282,7 +282,7 @@ class _Problem:
         prev, arm = None, self.arm_at(x)
         for i, (p, ld) in enumerate(zip(pm, self.loads)):
             st = solve(arm, p, ld, start=prev, steps=self.steps, tol=self.tol,
-                       sensitivities=sensitivities)
+                       sensitivities='pressures' if sensitivities else False)
             if st.converged and not sensitivities:
                 prev = st
                 plates[i] = st.plate_positions

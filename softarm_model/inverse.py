@@ -89,7 +89,7 @@ class _SolveModel:
     def __call__(self, p):
         self.evaluations += 1
         st = solve(self.arm, p, self.loads, start=self.prev, steps=self.steps, tol=self.tol,
-                   sensitivities=True)
+                   sensitivities='pressures')
         if not st.converged or st.sensitivities is None:
             return False, None, None
         if np.isnan(st.tip_jacobian).any():          # columns the fixed plane cannot give

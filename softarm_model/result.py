@@ -3,7 +3,7 @@
 """The solved arm shape: immutable arrays plus the solver's diagnostics (OptimizeResult-like)."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import Optional
 
@@ -54,7 +54,11 @@ class ArmState:
     ``'unchecked'``, ``'unique'`` or ``'multiple'`` (``solve(..., check_branch=True)``: the
     cold path ends elsewhere, at ``alternate_tip`` [m], or at a fold when that is None).
     ``sensitivities`` (``solve(..., sensitivities=True)``): first derivatives in the
-    pressures and the tip force, also as ``tip_jacobian`` and friends.
+    pressures and the tip force, also as ``tip_jacobian`` and friends.  ``loads``: the
+    :class:`~softarm_model.Loads` it was solved under.  ``unknowns_slope`` (n_unknowns,
+    n_channels): a secant estimate of d(shooting_unknowns)/d(pressures) [N m/Pa, N/Pa]
+    along a warm-started sequence under one load (Broyden's update of consecutive
+    states); the next warm start predicts its unknowns with it.
     Solver diagnostics: ``converged``,
     ``failure`` (None or a reason), ``residual`` (scaled, N), ``iterations``,
     ``evaluations`` (integrations of the arm), ``method`` (the path that computed it) and
@@ -93,6 +97,20 @@ class ArmState:
     branch: str = 'unchecked'
     alternate_tip: Optional[np.ndarray] = None
     sensitivities: Optional[object] = field(default=None, repr=False)
+    loads: Optional[object] = field(default=None, repr=False)
+    unknowns_slope: Optional[np.ndarray] = field(default=None, repr=False)
+
+    @classmethod
+    def _build(cls, **values) -> 'ArmState':
+        """The solver's constructor: every field given (checked), set in one step instead of
+        the frozen ``__init__``'s one ``object.__setattr__`` per field (7 us of a 50 us
+        unloaded solve on the 2-core VM)."""
+        obj = object.__new__(cls)
+        if len(values) != len(_FIELD_NAMES):
+            missing = sorted(set(_FIELD_NAMES) - set(values))
+            raise TypeError(f'ArmState._build: missing fields {missing}')
+        obj.__dict__.update(values)
+        return obj
 
     def _sens(self):
         if self.sensitivities is None:
@@ -177,3 +195,6 @@ class ArmState:
 
     def __bool__(self) -> bool:
         return bool(self.converged)
+
+
+_FIELD_NAMES = tuple(f.name for f in fields(ArmState))

@@ -15,6 +15,7 @@ state to follow a branch continuously (what the node and the replay do), or use
 from __future__ import annotations
 
 import dataclasses
+import math
 import numbers
 from typing import Mapping, Optional, Sequence
 
@@ -51,6 +52,9 @@ def pressure_vector(arm: Arm, pressures) -> np.ndarray:
 
     Every value must be a real number (not a string, not a bool), finite and >= 0 (gauge).
     """
+    fast = _fast_pressures(arm, pressures)
+    if fast is not None:
+        return fast
     if isinstance(pressures, Mapping):
         unknown = [k for k in pressures if k not in arm.channels]
         if unknown:
@@ -80,6 +84,29 @@ def pressure_vector(arm: Arm, pressures) -> np.ndarray:
     return p
 
 
+_PLAIN = (float, int, np.float64)
+
+
+def _fast_pressures(arm: Arm, pressures):
+    """The common valid inputs (a float array of the right size, a dict of plain numbers)
+    without the general checks; None where those must run (they also raise the errors)."""
+    n = len(arm.channels)
+    if type(pressures) is np.ndarray:
+        if pressures.dtype == np.float64 and pressures.shape == (n,):
+            if pressures.min() >= 0.0 and pressures.max() < math.inf:    # NaN fails both
+                return pressures.copy()
+        return None
+    if type(pressures) is dict:
+        chans = arm.__dict__.get('_channel_set')
+        if chans is None:
+            chans = arm.__dict__['_channel_set'] = frozenset(arm.channels)
+        values = [pressures.get(c, 0.0) for c in arm.channels]
+        if (len(pressures) <= n and all(k in chans for k in pressures)
+                and all(type(v) in _PLAIN and 0.0 <= v < math.inf for v in values)):
+            return np.array(values, dtype=float)
+    return None
+
+
 def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane,
              continuation=True, check_branch=False, sensitivities=False):
     """Validate the arguments of :func:`solve`; returns (pressures [Pa], loads)."""
@@ -89,6 +116,15 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_pl
     loads = _NO_LOAD if loads is None else loads
     if not isinstance(loads, Loads):
         raise InputError(f'loads must be a Loads, got {type(loads).__name__}')
+    if (type(steps) is int and 1 <= steps <= 100000 and type(max_iter) is int
+            and 1 <= max_iter <= 10000 and type(tol) is float
+            and TOL_RANGE[0] <= tol <= TOL_RANGE[1] and method in METHODS
+            and (bend_plane is None or bend_plane in BEND_PLANES)
+            and (continuation is True or continuation is False)
+            and (check_branch is True or check_branch is False)
+            and (sensitivities is True or sensitivities is False)
+            and (start is None or type(start) is ArmState)):
+        return p, loads                         # the common case, checked in one pass
     if method not in METHODS:
         raise InputError(f'method={method!r}; allowed: {list(METHODS)}')
     if bend_plane is not None and bend_plane not in BEND_PLANES:
@@ -166,7 +202,8 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
             raise InputError('method=closed_form needs a structurally minimal arm (2 actuator '
                              'columns planar, 3 actuators spatial)')
         st, node = _unloaded(ca, p, out, method == 'closed_form')
-        return _state(ca, p, out, st, method, 0.0, 0, 1, None, None, 0.0, node, plane=plane)
+        return _state(ca, p, out, st, method, 0.0, 0, 1, None, None, 0.0, node, plane=plane,
+                      loads=loads)
     cl = compile_loads(ca, loads)
     if plane == 'planar' and cl.dropped > 1e-12 and not arm.planar_only and _has_width(arm):
         # Out-of-plane loads on a planar arm: the full 3-D equilibrium (free bend plane).
@@ -178,8 +215,11 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
     warm = (start is not None and start.converged and start.shooting_unknowns is not None
             and len(start.shooting_unknowns) == n_u and start.arm_name == arm.name
             and start.bend_plane == plane)
+    slope = None
     if warm:
         u, jac, have_j = start.shooting_unknowns.copy(), start.jacobian.copy(), True
+        same_loads = start.loads is loads or start.loads == loads
+        slope = _slope(start, p, u, same_loads)
     else:
         st, _node = _unloaded(ca, p, out, False)
         u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
@@ -187,8 +227,21 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
     # A cold start far from the answer may wander to another branch: give it few
     # iterations, then follow the load continuously from the unloaded shape instead.
     first_iter = max_iter if have_j else min(max_iter, _COLD_ITER)
-    status, it, nfev, norm, node = _shoot(ca, cl, p, out, u, jac, have_j, 1.0, n_m, tol,
-                                          first_iter)
+    if slope is not None:
+        # Predictor: the secant slope of the unknowns along the path (O(dp^2) from the
+        # answer instead of O(dp)); if it fails, the plain warm start follows.
+        u_pred, j_pred = u + slope @ (p - start.pressures), jac.copy()
+        status, it, nfev, norm, node = _shoot(ca, cl, p, out, u_pred, j_pred, True, 1.0, n_m,
+                                              tol, first_iter)
+        if status == nw.SH_CONVERGED:
+            u, jac = u_pred, j_pred
+        else:
+            status, it2, nfev2, norm, node = _shoot(ca, cl, p, out, u, jac, have_j, 1.0, n_m,
+                                                    tol, first_iter)
+            it, nfev = it + it2, nfev + nfev2
+    else:
+        status, it, nfev, norm, node = _shoot(ca, cl, p, out, u, jac, have_j, 1.0, n_m, tol,
+                                              first_iter)
     path = 'shooting'
     if status != nw.SH_CONVERGED and continuation:
         status, it2, nfev2, norm, node, u, jac = _continuation(ca, cl, p, out, n_m, n_u,
@@ -212,8 +265,12 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
     if snapped:
         note = ('branch lost: no equilibrium near the start state (a fold or snap-through); '
                 're-solved by load continuation from the unloaded shape')
+    new_slope = None
+    if warm and status == nw.SH_CONVERGED and not snapped and same_loads:
+        new_slope = _secant(start, p, u, n_u)
     state = _state(ca, p, out, status, path, norm, it, nfev, u, jac, cl.dropped, node, note,
-                   plane=plane, start='warm' if warm else 'cold', snapped=snapped)
+                   plane=plane, start='warm' if warm else 'cold', snapped=snapped,
+                   loads=loads, slope=new_slope)
     if check_branch and warm and state.converged:
         cold = solve(arm, p, loads, method=method, steps=steps, tol=tol, max_iter=max_iter,
                      continuation=continuation, bend_plane=bend_plane)
@@ -224,8 +281,29 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
     return state
 
 
+def _slope(start: ArmState, p, u, same_loads: bool):
+    """The start state's secant slope if it applies here (same loads, same sizes)."""
+    g = start.unknowns_slope
+    if g is None or not same_loads or g.shape != (len(u), len(p)):
+        return None
+    return g
+
+
+def _secant(start: ArmState, p, u, n_u: int):
+    """Broyden's update of the slope d(unknowns)/d(pressures) from ``start`` to ``(p, u)``
+    (from zero on the first warm step): the change along the last pressure step is
+    matched exactly, the other directions are kept."""
+    dp = p - start.pressures
+    g = start.unknowns_slope
+    g = np.zeros((n_u, len(p))) if g is None or g.shape != (n_u, len(p)) else g
+    dd = float(dp @ dp)
+    if dd == 0.0:
+        return g
+    return g + np.outer(u - start.shooting_unknowns - g @ dp, dp / dd)
+
+
 def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, dropped, node,
-           note=None, *, plane='planar', start='cold', snapped=False):
+           note=None, *, plane='planar', start='cold', snapped=False, loads=None, slope=None):
     converged = status == nw.SH_CONVERGED
     failure = None
     if not converged:
@@ -235,39 +313,45 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         out[0][:] = np.nan
         out[1][:] = -1
     v = _views(ca, out)
-    stats = v['stats']
+    stats = v['stats'].tolist()
     law = ca.arm.law
     warnings = [note] if note else []
-    validity = Validity(in_domain=False)          # nothing to trust without an equilibrium
+    validity = _NO_VALIDITY                       # nothing to trust without an equilibrium
     if ca.spatial and ca.arm.planar:
         dropped = 0.0                             # solved in 3-D: nothing ignored
     if converged:
         lo, hi = law.strain_domain
         n_out = int(stats[2])
-        p_high = bool(p.max(initial=0.0) > law.p_max)
+        p_max = max(p.tolist(), default=0.0)
+        p_high = p_max > law.p_max
         if n_out:
             warnings.append(f'{n_out} actuator strains outside the characterized domain '
                             f'[{lo}, {hi}] (min {stats[0]:.3f}, max {stats[1]:.3f})')
         if p_high:
-            warnings.append(f'pressure above p_max={law.p_max:g} Pa: {p.max():g} Pa '
+            warnings.append(f'pressure above p_max={law.p_max:g} Pa: {p_max:g} Pa '
                             '(law extrapolated)')
         if dropped > 1e-12:
             warnings.append(f'planar arm: out-of-plane load components ignored (up to '
                             f'{dropped:.3g} N or N m)')
         validity = Validity(in_domain=not (n_out or p_high), out_of_domain=n_out + int(p_high),
-                            max_strain=float(stats[1]), min_strain=float(stats[0]),
-                            bend_plane_residual=float(stats[3]), out_of_plane_load=dropped)
-    return ArmState(
+                            max_strain=stats[1], min_strain=stats[0],
+                            bend_plane_residual=stats[3], out_of_plane_load=float(dropped))
+    return ArmState._build(
         converged=converged, method=method, residual=float(norm), iterations=int(iters),
         evaluations=int(nfev), failure=failure, pressures=p, s=ca.s, backbone=v['backbone'],
         rotations=v['rotations'], stretch=v['stretch'], s_curvature=v['s_curvature'],
         internal_moment=v['internal_moment'], axial_force=v['axial_force'],
         bend_angle=v['bend_angle'], strains=v['strains'], forces=v['forces'],
-        regions=v['regions'], plate_index=ca.plate_index, segment_nodes=ca.seg_st[:-1],
+        regions=v['regions'], plate_index=ca.plate_index, segment_nodes=ca.segment_nodes,
         validity=validity, warnings=tuple(warnings),
         shooting_unknowns=None if u is None or not converged else u.copy(),
         jacobian=None if jac is None or not converged else jac.copy(), arm_name=ca.arm.name,
-        curvature=v['curvature'], bend_plane=plane, start=start, snapped=snapped)
+        curvature=v['curvature'], bend_plane=plane, start=start, snapped=snapped,
+        branch='unchecked', alternate_tip=None, sensitivities=None, loads=loads,
+        unknowns_slope=slope if converged else None)
+
+
+_NO_VALIDITY = Validity(in_domain=False)
 
 
 def solve_sequence(arm: Arm, pressures: Sequence, loads: Sequence | Loads | None = None,

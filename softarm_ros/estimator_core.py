@@ -274,10 +274,11 @@ class EstimatorCore:
 
     # ----------------------------------------------------------------- solving
 
-    def solve_next(self, sensitivities: bool = False) -> Optional[Outcome]:
+    def solve_next(self, sensitivities: bool | str = False) -> Optional[Outcome]:
         """Solve the newest pending sample (warm-started); None when nothing is pending.
 
-        ``sensitivities``: the state also carries its Jacobians (for the tip covariance)."""
+        ``sensitivities``: the state also carries its Jacobians (for the tip covariance;
+        ``'pressures'``: the pressure columns only, see :func:`softarm_model.solve`)."""
         with self._lock:
             sample, self._pending = self._pending, None
         if sample is None:

@@ -160,7 +160,8 @@ class EstimatorNode(Node):
                                             throttle_duration_sec=2.0)
 
     def _solve_and_publish(self):
-        out = self.core.solve_next(sensitivities=self.out.wants_covariance())
+        out = self.core.solve_next(
+            sensitivities='pressures' if self.out.wants_covariance() else False)
         if out is None:
             return
         if self.core.take_stale_warning():

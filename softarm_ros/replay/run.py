@@ -84,7 +84,7 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
     t0, failures = time.perf_counter(), 0
     for i, s in enumerate(log.samples):
         core.submit_sample(s.sample)
-        res = core.solve_next(sensitivities=covariance)
+        res = core.solve_next(sensitivities='pressures' if covariance else False)
         meas[i] = metrics.to_base_frame(s.plates_world)
         load = s.loads
         out['load'][i] = float(np.linalg.norm(np.add(load.tip_force, load.tip_force_local))
