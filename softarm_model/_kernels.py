@@ -255,8 +255,8 @@ def _dir(rkb, th):
 def _tstage(T, law_id, lc, a0, a1, an, p, w, rkb, th, pv, f0, f2, c, k_in, k_out):
     """The planar stage tangent ``T.K[k_out]`` at ``th`` (section state ``pv``)."""
     t0, t2 = _dir(rkb, th)
-    return planar_rhs(law_id, lc, a0, a1, an, p, w, pv[0], pv[1], t0, t2, f0, f2, T, c,
-                      T.K[k_in], T.K[k_out])
+    return planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, T, c, T.K[k_in],
+                      T.K[k_out])
 
 
 @njit
@@ -330,8 +330,8 @@ def integrate(u, A, O, res):
             if ok and tg:
                 t0, t2 = _dir(rkb, th)
                 planar_record(T, j, t0, t2)
-                ok = planar_rhs(law_id, lc, a0, a1, an, p, aw, pv[0], pv[1], t0, t2, fs0, fs2,
-                                T, 0.0, T.K[0], T.K[0])
+                ok = planar_rhs(law_id, lc, a0, a1, an, p, aw, pv, t0, t2, fs0, fs2, T, 0.0,
+                                T.K[0], T.K[0])
             if not ok:
                 return ST_LOCAL_FAIL, j
             _record(j, rkb, cb, sb, pk, th, xp, zp, pv[0], pv[1], m0, m1, m2, nax, pos, rot,

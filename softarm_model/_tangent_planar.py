@@ -37,26 +37,23 @@ def planar_start(T):
 
 
 @njit
-def planar_rhs(law_id, lc, a0, a1, an, p, w, lam, kap, t0, t2, f0, f2, T, c, Kin, Kout):
+def planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, T, c, Kin, Kout):
     """``Kout`` <- d(rhs)/d(direction) at a stage with tangent direction ``(sin, cos)`` of
-    theta = ``(t0, t2)``, section solution ``(lam, kap)`` and distal force ``(f0, f2)``,
-    for the stage tangent ``T.Y + c Kin``.  Returns False for a singular section."""
+    theta = ``(t0, t2)``, section state ``pv`` (lam, kap and the section Jacobian the
+    solve converged with, ``_kernels._stage``) and distal force ``(f0, f2)``, for the stage
+    tangent ``T.Y + c Kin``.  The law is evaluated again only where a direction moves a
+    pressure (dF/dP); the unknowns' tangents alone (exact Newton) cost no law evaluation.
+    Returns False for a singular section."""
     nd = T.nd
     Yt, dF, dP, dfp = T.Yt, T.dF, T.dP, T.dfp
     for i in range(NP):
         for d in range(nd):
             Yt[i, d] = T.Y[i, d] + c * Kin[i, d]
-    j00 = 0.0
-    j01 = 0.0
-    j11 = 0.0
-    for i in range(a0, a1):
-        e = lam - 1.0 - an[i] * kap
-        _f, dfe, dfdp = law_eval_right(law_id, lc, e, p[i])
-        wd = w[i] * dfe
-        j00 += wd
-        j01 -= wd * an[i]
-        j11 -= wd * an[i] * an[i]
-        dfp[i] = w[i] * dfdp
+    lam, kap, j00, j01, j11 = pv[0], pv[1], pv[2], pv[3], pv[4]
+    moves_p = nd > T.n_u
+    if moves_p:
+        for i in range(a0, a1):
+            dfp[i] = w[i] * law_eval_right(law_id, lc, lam - 1.0 - an[i] * kap, p[i])[2]
     # J = [[j00, j01], [-j01, j11]] in (lam, kap): J^-1 = [[j11, -j01], [j01, j00]] / det.
     det = j00 * j11 + j01 * j01
     if det == 0.0 or not math.isfinite(det):
@@ -67,11 +64,12 @@ def planar_rhs(law_id, lc, a0, a1, an, p, w, lam, kap, t0, t2, f0, f2, T, c, Kin
         dt0, dt2 = t2 * dth, -t0 * dth
         b0 = f0 * dt0 + f2 * dt2 + dF[0, d] * t0 + dF[2, d] * t2
         b1 = -Yt[3, d]
-        for i in range(a0, a1):
-            q = dfp[i] * dP[i, d]
-            if q != 0.0:
-                b0 -= q
-                b1 -= q * an[i]
+        if moves_p:
+            for i in range(a0, a1):
+                q = dfp[i] * dP[i, d]
+                if q != 0.0:
+                    b0 -= q
+                    b1 -= q * an[i]
         dl = (j11 * b0 - j01 * b1) / det
         dk = (j01 * b0 + j00 * b1) / det
         Kout[0, d] = dk
