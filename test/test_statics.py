@@ -152,6 +152,33 @@ def test_warm_and_cold_agree_along_a_ramp(arms):
         assert np.linalg.norm(st.tip_position - cold.tip_position) < 1e-7
 
 
+def test_warm_start_predictor_learns_the_slope_and_stays_on_the_equilibrium(arms):
+    """Warm starts predict the shooting unknowns with a secant slope kept on the state.
+    Along a smooth ramp every warm state still equals its cold solve (both tolerance
+    limited, as above), the slope approaches d(base moment)/d(pressure) from central
+    differences of cold solves (a secant over 100 Pa steps: measured 6e-4 relative; bound
+    1e-2), the predicted starts save integrations (measured 1.9 per solve, 2.8 without),
+    and a change of load drops the slope (it does not carry over)."""
+    arm = arms['planar_30mm']
+    path = [{'right': 60e3 + 2000.0 * math.sin(2 * math.pi * i / 150.0)} for i in range(40)]
+    seq = sm.solve_sequence(arm, path, TIP_LEFT)
+    plain = [sm.solve(arm, p, TIP_LEFT, start=dataclasses.replace(st, unknowns_slope=None))
+             for p, st in zip(path[1:], seq[:-1])]
+    for st in seq[::8]:
+        cold = sm.solve(arm, st.pressures, TIP_LEFT)
+        assert np.linalg.norm(st.tip_position - cold.tip_position) < 1e-7
+    last = seq[-1]
+    assert last.unknowns_slope.shape == (1, 2)
+    p0 = last.pressures
+    moment = [sm.solve(arm, p0 + [0.0, h], TIP_LEFT).internal_moment[0, 1] for h in (50.0, -50.0)]
+    dm_dp = (moment[0] - moment[1]) / 100.0
+    assert abs(last.unknowns_slope[0, 1] - dm_dp) < 1e-2 * abs(dm_dp)
+    assert np.mean([st.evaluations for st in seq[5:]]) <= 2.3
+    assert np.mean([st.evaluations for st in plain[5:]]) >= 2.5
+    other = sm.solve(arm, path[0], sm.Loads(tip_force=(-0.5, 0.0, 0.0)), start=last)
+    assert other.converged and other.unknowns_slope is None
+
+
 def test_far_warm_start_still_converges(arms):
     arm = arms['planar_30mm']
     far = sm.solve(arm, {'left': 100e3}, sm.Loads(tip_force=(0.5, 0, 0)))
