@@ -14,10 +14,10 @@ _SKIP = ('law_eval', 'mckibben_eval', 'mckibben_unscaled', 'linear_eval', 'evalu
 _CACHE = {}
 
 
-def _compile(func, ns):
+def _compile(func, ns, inline=False):
     g = types.FunctionType(func.__code__, ns, func.__name__, func.__defaults__)
     if _jit.JIT_ENABLED:
-        return _jit._numba.njit(error_model='numpy')(g)
+        return _jit._numba.njit(error_model='numpy', inline='always' if inline else 'never')(g)
     return g
 
 
@@ -37,10 +37,10 @@ def solve_packed_for(kernel):
 
     def law_eval(law_id, c, eps, p_pa):
         return user_kernel(c, eps, p_pa)  # noqa: F821 - bound in ns
-    ns['law_eval'] = _compile(law_eval, ns)
+    ns['law_eval'] = _compile(law_eval, ns, inline=True)
     for name, func in _jit.REGISTRY.items():
         if name not in _SKIP:
-            ns[name] = _compile(func, ns)
+            ns[name] = _compile(func, ns, _jit.INLINE.get(name, False))
     _CACHE[kernel] = ns['solve_packed']
     return ns['solve_packed']
 

@@ -55,12 +55,21 @@ if JIT_ENABLED:
     _drop_stale_cache()
 
 
-def njit(func):
-    """Register ``func`` and compile it with ``numba.njit(cache=True)`` when available."""
+def njit(func=None, *, inline=False):
+    """Register ``func`` and compile it with ``numba.njit(cache=True)`` when available.
+    ``inline=True``: numba inlines it into its callers (small hot helpers)."""
+    if func is None:
+        return lambda f: njit(f, inline=inline)
     old = REGISTRY.get(func.__name__)
     if old is not None and old.__module__ != func.__module__:
         raise RuntimeError(f'two kernels named {func.__name__!r}')  # pragma: no cover
     REGISTRY[func.__name__] = func
+    INLINE[func.__name__] = inline
     if JIT_ENABLED:
-        return _numba.njit(cache=True, error_model='numpy')(func)
+        return _numba.njit(cache=True, error_model='numpy',
+                           inline='always' if inline else 'never')(func)
     return func
+
+
+#: Kernel name -> whether it is inlined (``_custom`` rebuilds it the same way).
+INLINE = {}

@@ -244,14 +244,14 @@ def actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, 
             bpr[j] = math.hypot(rx, ry)
 
 
-@njit
+@njit(inline=True)
 def _dir(rkb, th):
     """(sin, cos) of the world tangent angle of a planar arm at ``th`` in frame ``rkb``."""
     s, c = math.sin(th), math.cos(th)
     return rkb[0, 0] * s + rkb[0, 2] * c, rkb[2, 0] * s + rkb[2, 2] * c
 
 
-@njit
+@njit(inline=True)
 def _tstage(T, law_id, lc, a0, a1, an, p, w, rkb, th, pv, f0, f2, c, k_in, k_out):
     """The planar stage tangent ``T.K[k_out]`` at ``th`` (section state ``pv``)."""
     t0, t2 = _dir(rkb, th)

@@ -41,7 +41,7 @@ MK_SCALE = 24     # force scale (a lab's calibration of its actuators): F -> s F
 MK_SIZE = 25
 
 
-@njit
+@njit(inline=True)
 def poly_c(c, e):
     """Return F_C(e) and dF_C/de (Eq. A.1)."""
     f = ((c[MK_C] * e + c[MK_C + 1]) * e + c[MK_C + 2]) * e * e + c[MK_C + 3] * e
@@ -49,7 +49,7 @@ def poly_c(c, e):
     return f, d
 
 
-@njit
+@njit(inline=True)
 def poly_e(c, e):
     """Return F_E(e) and dF_E/de (Eq. A.2)."""
     f = ((c[MK_E] * e + c[MK_E + 1]) * e + c[MK_E + 2]) * e
@@ -57,7 +57,7 @@ def poly_e(c, e):
     return f, d
 
 
-@njit
+@njit(inline=True)
 def poly_fc(c, e):
     """Return the free-contraction pressure P_FC(e) in kPa and its strain derivative (A.4)."""
     f = ((c[MK_FC] * e + c[MK_FC + 1]) * e + c[MK_FC + 2]) * e * e + c[MK_FC + 3] * e
@@ -65,7 +65,7 @@ def poly_fc(c, e):
     return f, d
 
 
-@njit
+@njit(inline=True)
 def mckibben_eval(c, eps, p_pa):
     """McKibben characterization of Appendix A (Eqs. A.1-A.13), times the force scale
     ``c[MK_SCALE]`` (1 for Table A.5 as published)."""
@@ -74,7 +74,7 @@ def mckibben_eval(c, eps, p_pa):
     return s * f, s * dfde, s * dfdp, region
 
 
-@njit
+@njit(inline=True)
 def mckibben_unscaled(c, eps, p_pa):
     """McKibben characterization of Appendix A (Eqs. A.1-A.13), continuous across regions."""
     p = p_pa * 1e-3  # kPa inside the characterization only
@@ -118,14 +118,14 @@ def mckibben_unscaled(c, eps, p_pa):
     return f, dfde, k * r * r * 1e-3, REGION_PC_B
 
 
-@njit
+@njit(inline=True)
 def linear_eval(c, eps, p_pa):
     """Linear-elastic law F = k (strain - c_p P): c[0] = k [N], c[1] = c_p [1/Pa]."""
     k = c[0]
     return k * (eps - c[1] * p_pa), k, -k * c[1], REGION_LINEAR
 
 
-@njit
+@njit(inline=True)
 def law_eval(law_id, c, eps, p_pa):
     """Dispatch to the law kernel ``law_id``."""
     if law_id == LAW_LINEAR:

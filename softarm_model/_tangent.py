@@ -24,7 +24,7 @@ from ._law_kernels import law_eval_right
 from ._layout import NY
 
 
-@njit
+@njit(inline=True)
 def tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, Yin, c, Kin, Kout):
     """``Kout`` <- d(rhs)/d(direction) at the stage state ``yt`` (section solution ``g``),
     for the stage tangent ``Yin + c Kin``.  Returns False for a singular section."""
@@ -110,7 +110,7 @@ def tangent_start(T):
         T.Y[12 + d, d] = 1.0
 
 
-@njit
+@njit(inline=True)
 def tangent_record(T, j):
     """Store the state tangents at node ``j`` (skipped when ``T.node`` has no rows: the
     shooting Jacobian alone is wanted)."""
@@ -121,7 +121,7 @@ def tangent_record(T, j):
             T.node[j, i, d] = T.Y[i, d]
 
 
-@njit
+@njit(inline=True)
 def tangent_step(T, hj):
     """Y += h/6 (K1 + 2 K2 + 2 K3 + K4)."""
     K = T.K

@@ -36,7 +36,7 @@ def planar_start(T):
         T.Y[3, 0] = 1.0
 
 
-@njit
+@njit(inline=True)
 def planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, T, c, Kin, Kout):
     """``Kout`` <- d(rhs)/d(direction) at a stage with tangent direction ``(sin, cos)`` of
     theta = ``(t0, t2)``, section state ``pv`` (lam, kap and the section Jacobian the
@@ -79,7 +79,7 @@ def planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, T, c, Kin, Kout
     return True
 
 
-@njit
+@njit(inline=True)
 def planar_step(T, hj):
     """Y += h/6 (K1 + 2 K2 + 2 K3 + K4) on the planar rows."""
     K = T.K
@@ -89,7 +89,7 @@ def planar_step(T, hj):
             T.Y[i, d] += s6 * (K[0, i, d] + 2.0 * K[1, i, d] + 2.0 * K[2, i, d] + K[3, i, d])
 
 
-@njit
+@njit(inline=True)
 def planar_record(T, j, t0, t2):
     """Node ``j``'s tangents in the free kernel's layout (p, e_x, e_y, e_z, M), with the
     frame e_x = (cos, 0, -sin), e_z = (sin, 0, cos) of theta (skipped without node rows)."""

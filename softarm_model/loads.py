@@ -113,6 +113,14 @@ class Loads:
 
     def is_unloaded(self, arm_mass: float) -> bool:
         """True if no load acts (zero forces and moments, no gravity on a massive arm)."""
+        memo = self.__dict__.get('_unloaded_memo')     # immutable: the answer per mass
+        if memo is not None and memo[0] == arm_mass:
+            return memo[1]
+        answer = self._is_unloaded(arm_mass)
+        object.__setattr__(self, '_unloaded_memo', (arm_mass, answer))
+        return answer
+
+    def _is_unloaded(self, arm_mass: float) -> bool:
         grav = self.gravity is not None and any(self.gravity) and arm_mass > 0.0
         fric = self.friction is not None and self.friction.mu * arm_mass * self.friction.g > 0
         return not (any(self.tip_force) or any(self.tip_moment) or any(self.tip_force_local)

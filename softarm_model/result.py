@@ -32,6 +32,17 @@ class Validity:
     bend_plane_residual: float = 0.0
     out_of_plane_load: float = 0.0
 
+    @classmethod
+    def _build(cls, *, in_domain, out_of_domain, max_strain, min_strain, bend_plane_residual,
+               out_of_plane_load) -> 'Validity':
+        """The solver's constructor (every field, one step; see ArmState._build)."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(in_domain=in_domain, out_of_domain=out_of_domain,
+                            max_strain=max_strain, min_strain=min_strain,
+                            bend_plane_residual=bend_plane_residual,
+                            out_of_plane_load=out_of_plane_load)
+        return obj
+
 
 @dataclass(frozen=True, eq=False)
 class ArmState:
@@ -111,6 +122,16 @@ class ArmState:
             raise TypeError(f'ArmState._build: missing fields {missing}')
         obj.__dict__.update(values)
         return obj
+
+    def _replace(self, **changes) -> 'ArmState':
+        """``dataclasses.replace`` for the solver's own fields (no cached properties are
+        carried over), without the frozen ``__init__``."""
+        values = {name: self.__dict__[name] for name in _FIELD_NAMES}
+        unknown = set(changes) - set(values)
+        if unknown:
+            raise TypeError(f'ArmState._replace: unknown fields {sorted(unknown)}')
+        values.update(changes)
+        return ArmState._build(**values)
 
     def _sens(self):
         if self.sensitivities is None:

@@ -19,7 +19,7 @@ are central differences of :func:`~softarm_model.statics.solve`
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -108,13 +108,11 @@ def _shape_dependent_tip_force(state, cl) -> np.ndarray:
 def _rotation_vector_tangent(rot: np.ndarray, d_frame: np.ndarray) -> np.ndarray:
     """Small rotation (3, k) of a frame whose columns e_x, e_y, e_z move by ``d_frame``
     (9, k: e_x, e_y, e_z stacked): omega = 1/2 sum_i e_i x de_i."""
-    out = np.zeros((3, d_frame.shape[1]))
-    for i in range(3):
-        e, d = rot[:, i], d_frame[3 * i:3 * i + 3]
-        out[0] += 0.5 * (e[1] * d[2] - e[2] * d[1])        # e x d, column by column
-        out[1] += 0.5 * (e[2] * d[0] - e[0] * d[2])
-        out[2] += 0.5 * (e[0] * d[1] - e[1] * d[0])
-    return out
+    e = rot.T                                     # (i, component): the frame's columns
+    d = d_frame.reshape(3, 3, -1)                 # (i, component, k)
+    return 0.5 * np.stack([e[:, 1] @ d[:, 2] - e[:, 2] @ d[:, 1],
+                           e[:, 2] @ d[:, 0] - e[:, 0] @ d[:, 2],
+                           e[:, 0] @ d[:, 1] - e[:, 1] @ d[:, 0]])
 
 
 def sensitivities(arm, state, loads, *, steps: int, tol: float,
@@ -122,8 +120,7 @@ def sensitivities(arm, state, loads, *, steps: int, tol: float,
     """Sensitivities of a converged ``state`` of ``arm`` under ``loads`` (module docstring).
     ``forces=False``: the pressure columns only (the tip-force ones are NaN and listed in
     ``unavailable``): what a covariance from pressure noise alone needs."""
-    return replace(_sensitivities(arm, state, loads, steps, tol, bool(forces)), arm=arm,
-                   loads=loads, steps=int(steps), tol=float(tol))
+    return _sensitivities(arm, state, loads, int(steps), float(tol), bool(forces))
 
 
 def _linearize(ca, cl, n_m, state, pressures, tol, n_ch, force_dirs):
@@ -192,7 +189,8 @@ def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
                          tip_rotation=omega[:, :n_ch], tip_rotation_force=omega[:, n_ch:],
                          condition=cond, method='variational', tip_offset=tip_off,
                          one_sided=_at_kink(state),
-                         unavailable=() if forces else _FORCE_NAMES)
+                         unavailable=() if forces else _FORCE_NAMES, arm=arm, loads=loads,
+                         steps=steps, tol=tol)
 
 
 _FORCE_NAMES = ('tip_force[0]', 'tip_force[1]', 'tip_force[2]')
@@ -217,7 +215,7 @@ def _finite_difference(arm, state, loads, *, steps, tol, forces=True) -> Sensiti
     p0 = np.asarray(state.pressures, float)
     cols, rots = [], []
 
-    tol = min(tol, 1e-12)
+    tol_in, tol = tol, min(tol, 1e-12)
 
     def probe(p, ld):
         s = solve(arm, p, ld, start=state, steps=steps, tol=tol)
@@ -265,7 +263,8 @@ def _finite_difference(arm, state, loads, *, steps, tol, forces=True) -> Sensiti
                          tip_force=plates[-1, :, n_ch:], plates_force=plates[:, :, n_ch:],
                          tip_rotation=omega[:, :n_ch], tip_rotation_force=omega[:, n_ch:],
                          condition=float('nan'), method='finite_difference',
-                         one_sided=_at_kink(state), unavailable=tuple(missing))
+                         one_sided=_at_kink(state), unavailable=tuple(missing), arm=arm,
+                         loads=loads, steps=int(steps), tol=float(tol_in))
 
 
 class TipModel:

@@ -182,7 +182,7 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
             state = dataclasses.replace(state, warnings=state.warnings + (
                 f'sensitivities unavailable: {err}',))
         else:
-            state = dataclasses.replace(state, sensitivities=sens)
+            state = state._replace(sensitivities=sens)
     return state
 
 
@@ -333,9 +333,10 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         if dropped > 1e-12:
             warnings.append(f'planar arm: out-of-plane load components ignored (up to '
                             f'{dropped:.3g} N or N m)')
-        validity = Validity(in_domain=not (n_out or p_high), out_of_domain=n_out + int(p_high),
-                            max_strain=stats[1], min_strain=stats[0],
-                            bend_plane_residual=stats[3], out_of_plane_load=float(dropped))
+        validity = Validity._build(in_domain=not (n_out or p_high),
+                                   out_of_domain=n_out + int(p_high), max_strain=stats[1],
+                                   min_strain=stats[0], bend_plane_residual=stats[3],
+                                   out_of_plane_load=float(dropped))
     return ArmState._build(
         converged=converged, method=method, residual=float(norm), iterations=int(iters),
         evaluations=int(nfev), failure=failure, pressures=p, s=ca.s, backbone=v['backbone'],
