@@ -12,7 +12,7 @@ import numpy as np
 from ._jit import njit
 from ._kernels import ST_OK, actuator_pass
 from ._layout import (F_BPR, F_CURV, F_FORCE, F_KAP, F_LAM, F_MOM, F_NAX, F_POS, F_ROT,
-                      F_STATS, F_STRAIN, F_THB, NY, NodeOut, ShootIn, Tangent)
+                      F_STATS, F_STRAIN, F_THB, NS, NY, NodeOut, ShootIn, Tangent)
 from ._newton import SH_CONVERGED, SH_LOCAL_FAIL, shoot
 from ._unloaded import closed_form_sections, constant_curvature
 
@@ -60,7 +60,9 @@ def unpack_tangent(H, B):
     dres = B[o:o + n_res * nd].reshape((n_res, nd))
     o += n_res * nd
     dfp = B[o:o + n_g]
-    return Tangent(nd, n_u, dP, dF, dFV, Y, Yt, K, node, dres, dfp)
+    o += n_g
+    S = B[o:o + NS * nd].reshape((NS, nd))
+    return Tangent(nd, n_u, dP, dF, dFV, Y, Yt, K, node, dres, dfp, S)
 
 
 @njit

@@ -26,6 +26,8 @@ import numpy as np
 
 from ._jit import njit
 from ._law_kernels import law_eval
+from ._tangent_fixed import (fixed_record, fixed_residual, fixed_rhs, fixed_segment_base,
+                             fixed_segment_end, fixed_start, fixed_step)
 from ._tangent_planar import (planar_record, planar_residual, planar_rhs, planar_start,
                               planar_step)
 
@@ -264,8 +266,9 @@ def integrate(u, A, O, res):
     """Integrate the arm from the base for shooting unknowns ``u`` (fixed bend plane).
 
     ``A`` is a :class:`~._layout.ShootIn`, ``O`` a :class:`~._layout.NodeOut`; fills the
-    outputs and ``res``.  On a planar arm with ``A.tg.nd > 0`` it also integrates the
-    variational equations (``_tangent_planar``): node tangents and the residual's.
+    outputs and ``res``.  With ``A.tg.nd > 0`` it also integrates the variational equations
+    (``_tangent_planar`` on a planar arm, ``_tangent_fixed`` on a spatial one): node
+    tangents and the residual's.
     Returns (status, node index of a failed section solve or -1).
     """
     n_m, n_f, law_id, lc, lo, hi = A.n_m, A.n_f, A.law_id, A.lc, A.lo, A.hi
@@ -274,9 +277,13 @@ def integrate(u, A, O, res):
     fa, fm, fb, alpha, spatial, an = A.fa, A.fm, A.fb, A.alpha, A.spatial, A.an
     pos, rot, lam_o, kap_o, mom, nax_o, thb = O.pos, O.rot, O.lam, O.kap, O.mom, O.nax, O.thb
     T = A.tg
-    tg = T.nd > 0 and not spatial       # the fixed plane of a spatial arm has none
+    tg = T.nd > 0 and not spatial       # planar tangents
+    tf = T.nd > 0 and spatial           # fixed-plane tangents
+    scr = np.empty(9)
     if tg:
         planar_start(T)
+    if tf:
+        fixed_start(T)
     m0, m1, m2 = 0.0, 0.0, 0.0
     if n_m == 1:
         m1 = u[0]
@@ -313,6 +320,9 @@ def integrate(u, A, O, res):
             if kap > 1e-12:
                 tb = math.atan2(ky, kx)
         cb, sb = math.cos(tb), math.sin(tb)
+        if tf and not fixed_segment_base(T, law_id, lc, a0, a1, ax, ay, aw, p, rk, m0, m1, m2,
+                                         f0, f1, f2, lam, kx, ky, cb, sb):
+            return ST_LOCAL_FAIL, j0
         thb[k] = tb
         for i in range(a0, a1):
             an[i] = ax[i] * cb + ay[i] * sb
@@ -332,6 +342,10 @@ def integrate(u, A, O, res):
                 planar_record(T, j, t0, t2)
                 ok = planar_rhs(law_id, lc, a0, a1, an, p, aw, pv, t0, t2, fs0, fs2, T, 0.0,
                                 T.K[0], T.K[0])
+            if ok and tf:
+                fixed_record(T, j, rkb, cb, sb, th, xp, zp, scr)
+                ok = fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, aw, pv, rkb, th, m0, m1,
+                               m2, fs0, fs1, fs2, T, 0.0, T.K[0], T.K[0])
             if not ok:
                 return ST_LOCAL_FAIL, j
             _record(j, rkb, cb, sb, pk, th, xp, zp, pv[0], pv[1], m0, m1, m2, nax, pos, rot,
@@ -346,6 +360,10 @@ def integrate(u, A, O, res):
             if ok and tg:
                 ok = _tstage(T, law_id, lc, a0, a1, an, p, aw, rkb, th + hh * d1t, p2, fs0, fs2,
                              hh, 0, 1)
+            if ok and tf:
+                ok = fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, aw, p2, rkb,
+                               th + hh * d1t, m0 + hh * d1m0, m1 + hh * d1m1, m2 + hh * d1m2,
+                               fs0, fs1, fs2, T, hh, T.K[0], T.K[1])
             if not ok:
                 return ST_LOCAL_FAIL, j
             ok, p3, d3t, d3x, d3z, d3m0, d3m1, d3m2, _n = _stage(
@@ -354,6 +372,10 @@ def integrate(u, A, O, res):
             if ok and tg:
                 ok = _tstage(T, law_id, lc, a0, a1, an, p, aw, rkb, th + hh * d2t, p3, fs0, fs2,
                              hh, 1, 2)
+            if ok and tf:
+                ok = fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, aw, p3, rkb,
+                               th + hh * d2t, m0 + hh * d2m0, m1 + hh * d2m1, m2 + hh * d2m2,
+                               fs0, fs1, fs2, T, hh, T.K[1], T.K[2])
             if not ok:
                 return ST_LOCAL_FAIL, j
             fs0 = alpha * fb[j, 0] + fv0
@@ -365,6 +387,10 @@ def integrate(u, A, O, res):
             if ok and tg:
                 ok = _tstage(T, law_id, lc, a0, a1, an, p, aw, rkb, th + hj * d3t, pv, fs0, fs2,
                              hj, 2, 3)
+            if ok and tf:
+                ok = fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, aw, pv, rkb,
+                               th + hj * d3t, m0 + hj * d3m0, m1 + hj * d3m1, m2 + hj * d3m2,
+                               fs0, fs1, fs2, T, hj, T.K[2], T.K[3])
             if not ok:
                 return ST_LOCAL_FAIL, j
             s6 = hj / 6.0
@@ -376,6 +402,8 @@ def integrate(u, A, O, res):
             m2 += s6 * (d1m2 + 2.0 * d2m2 + 2.0 * d3m2 + d4m2)
             if tg:
                 planar_step(T, hj)
+            if tf:
+                fixed_step(T, hj)
         lam, kap = pv[0], pv[1]
         if k == n_seg - 1:
             jt = seg_st[n_seg]
@@ -392,7 +420,11 @@ def integrate(u, A, O, res):
             if tg:
                 t0, t2 = _dir(rkb, th)
                 planar_record(T, jt, t0, t2)
+            if tf:
+                fixed_record(T, jt, rkb, cb, sb, th, xp, zp, scr)
         # Next segment's base frame and origin.
+        if tf:
+            fixed_segment_end(T, rkb, cb, sb, th, xp, zp, scr)
         tmp = np.empty((3, 3))
         _section_frame(rkb, cb, sb, th, tmp)
         for i in range(3):
@@ -403,6 +435,9 @@ def integrate(u, A, O, res):
     if tg:
         planar_residual(n_f, rk[0, 2], rk[2, 2], pk[0], pk[2], alpha, A.f_loc, A.cab_t,
                         A.cab_a, T)
+    if tf:
+        fixed_residual(n_f, rk, pk, m0, m1, m2, alpha, A.qm, A.qm_loc, A.f_loc, A.cab_t,
+                       A.cab_a, T)
     for i in range(len(res)):
         if not math.isfinite(res[i]):
             return ST_NONFINITE, -1

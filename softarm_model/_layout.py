@@ -16,7 +16,7 @@ from collections import namedtuple
 import numpy as np
 
 __all__ = ['OUT_FIELDS', 'out_fields', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut',
-           'Tangent', 'NY', 'tangent', 'tip_force_components', 'PackedTangent',
+           'Tangent', 'NY', 'NS', 'tangent', 'tip_force_components', 'PackedTangent',
            'TANGENT_ARRAYS', 'tangent_shapes']
 
 OUT_FIELDS = (
@@ -94,15 +94,17 @@ NodeOut = namedtuple('NodeOut', ['pos', 'rot', 'lam', 'kap', 'curv', 'mom', 'nax
 
 
 NY = 15     # free-plane state: p, e_x, e_y, e_z, M (3 each, base frame)
+NS = 22     # fixed-plane segment tangents: dR_k (9), dp_k (3), dR_b (9), dtheta_b
 
 #: Forward sensitivities of the free-plane integration (variational equations).  ``nd``
 #: directions: the first ``n_u`` are the shooting unknowns; each direction sets how the
 #: group pressures (``dP``), the distal force (``dF``: constant along s, the tip force and
 #: the shape-dependent tip-force unknowns) and those unknowns themselves (``dFV``) move.
 #: Outputs: ``node`` (n, NY, nd) state tangents at every node, ``dres`` (n_res, nd) of the
-#: shooting residual.  ``Y``, ``Yt``, ``K`` and ``dfp`` are scratch.
+#: shooting residual.  ``Y``, ``Yt``, ``K``, ``dfp`` and ``S`` (the fixed plane's segment
+#: tangents, ``_tangent_fixed``) are scratch.
 Tangent = namedtuple('Tangent', ['nd', 'n_u', 'dP', 'dF', 'dFV', 'Y', 'Yt', 'K', 'node',
-                                 'dres', 'dfp'])
+                                 'dres', 'dfp', 'S'])
 
 
 def tip_force_components(n_f: int) -> tuple:
@@ -112,13 +114,13 @@ def tip_force_components(n_f: int) -> tuple:
 
 
 #: The float buffer of a packed tangent: the :class:`Tangent` arrays in this order.
-TANGENT_ARRAYS = ('dP', 'dF', 'dFV', 'Y', 'Yt', 'K', 'node', 'dres', 'dfp')
+TANGENT_ARRAYS = ('dP', 'dF', 'dFV', 'Y', 'Yt', 'K', 'node', 'dres', 'dfp', 'S')
 
 
 def tangent_shapes(nd: int, n_nodes: int, n_groups: int, n_res: int) -> tuple:
     """Shapes of :data:`TANGENT_ARRAYS` (``_entry.unpack_tangent`` slices the same way)."""
     return ((n_groups, nd), (3, nd), (3, nd), (NY, nd), (NY, nd), (4, NY, nd),
-            (n_nodes, NY, nd), (n_res, nd), (n_groups,))
+            (n_nodes, NY, nd), (n_res, nd), (n_groups,), (NS, nd))
 
 
 class PackedTangent:

@@ -88,13 +88,13 @@ def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray
     return np.array(u, float)
 
 
-EXACT_NEWTON = True     # free plane and planar: fresh Jacobians from the variational eqs
+EXACT_NEWTON = True     # fresh Jacobians from the variational equations (not differences)
 
 
 def has_tangents(n_m: int) -> bool:
     """Whether the kernel for ``n_m`` base-moment unknowns carries variational equations:
-    the free plane (3) and the planar arm (1), not the fixed plane of a spatial arm (2)."""
-    return n_m != 2
+    all three do (planar 1, fixed plane 2, free plane 3)."""
+    return n_m in (1, 2, 3)
 
 
 def _newton_tangent(ca, n_m, n_u):

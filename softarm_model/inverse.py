@@ -69,13 +69,14 @@ class InverseResult:
 
 class _SolveModel:
     """(converged, tip, d tip / d p) through :func:`solve`, warm from the last call: for
-    spatial arms on the fixed bend plane, which have no variational kernel."""
+    spatial arms on the fixed bend plane, whose columns that twist the tip are NaN (the
+    solve checks the twist; :class:`~softarm_model.sensitivity.TipModel` does not)."""
 
     def __init__(self, arm, loads, *, steps, tol, start=None):
         self.arm, self.loads, self.steps, self.tol = arm, loads, steps, tol
         self.prev, self.evaluations = start, 0
 
-    library_size = 32                   # each solve carries finite differences: fewer
+    library_size = 32                   # each sample is a full solve: fewer
 
     def snapshot(self):
         return self.prev

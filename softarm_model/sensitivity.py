@@ -13,9 +13,11 @@ A planar state is linearized by the planar kernel that solved it (``_tangent_pla
 pressure and in-plane tip-force columns are exact derivatives of that discrete solution.
 The out-of-plane tip force moves nothing in the plane (symmetry); its column is the 3-D
 kernel's for an arm with out-of-plane stiffness and zero for ``planar: true`` arms.  A
-spatial arm solved with ``bend_plane: fixed`` has no variational kernel: its sensitivities
-are central differences of :func:`~softarm_model.statics.solve`
-(``method = 'finite_difference'``).
+spatial arm solved with ``bend_plane: fixed`` is linearized by the fixed-plane kernel
+(``_tangent_fixed``); the inputs that plane cannot carry (they twist the tip, which it
+leaves unbalanced) are NaN columns, named in ``unavailable``.  Where the shooting run does
+not converge, the sensitivities are central differences of
+:func:`~softarm_model.statics.solve` (``method = 'finite_difference'``).
 """
 from __future__ import annotations
 
@@ -131,7 +133,7 @@ def _linearize(ca, cl, n_m, state, pressures, tol, n_ch, force_dirs):
     n_u = n_m + cl.n_f
     tg = _tangent_for(ca, n_m, cl.n_f, n_ch, force_dirs)
     m = np.asarray(state.internal_moment[0], float)
-    u = m[[1]].copy() if n_m == 1 else m.copy()
+    u = m[[1]].copy() if n_m == 1 else m[:n_m].copy()
     if cl.n_f:
         ft = _shape_dependent_tip_force(state, cl)
         u = np.concatenate([u, ft[[0, 2]] if cl.n_f == 2 else ft])
@@ -152,17 +154,17 @@ def _linearize(ca, cl, n_m, state, pressures, tol, n_ch, force_dirs):
 def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
     if not state.converged:
         raise InputError('sensitivities need a converged state')
-    if state.bend_plane == 'fixed':
-        return _finite_difference(arm, state, loads, steps=steps, tol=tol, forces=forces)
     n_ch = len(arm.channels)
     p = np.asarray(state.pressures, float)
     planar = state.bend_plane == 'planar'
-    # A planar state is linearized by the planar kernel that solved it (in-plane force
-    # components); the free plane by the 3-D kernel.
+    fixed = state.bend_plane == 'fixed'
+    # Each state is linearized by the kernel that solved it: planar (in-plane force
+    # components), fixed plane or free plane.
     ca = compile_arm(arm, int(steps), three_d=not planar)
     cl = compile_loads(ca, loads)
     dirs = ((0, 2) if planar else (0, 1, 2)) if forces else ()
-    lin = _linearize(ca, cl, 1 if planar else 3, state, p, tol, n_ch, dirs)
+    n_m = 1 if planar else (2 if fixed else 3)
+    lin = _linearize(ca, cl, n_m, state, p, min(tol, 1e-12) if fixed else tol, n_ch, dirs)
     if lin is None:
         return _finite_difference(arm, state, loads, steps=steps, tol=tol, forces=forces)
     nodes, cond, out = lin
@@ -180,6 +182,9 @@ def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
         nodes = np.concatenate([nodes[:, :, :n_ch], cols], axis=2)
     elif not forces:
         nodes = np.concatenate([nodes, np.full(nodes.shape[:2] + (3,), np.nan)], axis=2)
+    missing = ()
+    if fixed:
+        nodes, missing = _twist_columns(arm, cl, out, ca, nodes, tol, n_ch, forces)
     rot = _views(ca, out)['rotations'][-1]
     omega = _rotation_vector_tangent(rot, nodes[-1, 3:12])
     tip_off = float(np.linalg.norm(_views(ca, out)['backbone'][-1] - state.tip_position))
@@ -189,11 +194,42 @@ def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
                          tip_rotation=omega[:, :n_ch], tip_rotation_force=omega[:, n_ch:],
                          condition=cond, method='variational', tip_offset=tip_off,
                          one_sided=_at_kink(state),
-                         unavailable=() if forces else _FORCE_NAMES, arm=arm, loads=loads,
-                         steps=steps, tol=tol)
+                         unavailable=missing + (() if forces else _FORCE_NAMES), arm=arm,
+                         loads=loads, steps=steps, tol=tol)
 
 
 _FORCE_NAMES = ('tip_force[0]', 'tip_force[1]', 'tip_force[2]')
+#: The input steps [Pa, N] over which a fixed-plane column must stay an equilibrium (the
+#: central differences of earlier releases: a column whose tip twist outgrows the solver's
+#: acceptance within one step has no equilibrium next to the state in that direction).
+_FD_STEP = (10.0, 1e-5)
+
+
+def _twist_columns(arm, cl, out, ca, nodes, tol, n_ch, forces):
+    """The fixed plane matches two tip-moment components only; a perturbation that twists
+    the tip about its axis leaves torque unbalanced and ``solve`` rejects the state
+    (``fixed_plane_twist``).  Columns whose twist rate reaches the acceptance bound
+    (100 x tol x length, see ``_paths._fixed_plane_twist``) within one input step are NaN
+    and named."""
+    v = _views(ca, out)
+    rt, m = v['rotations'][-1], v['internal_moment'][-1]
+    d = m - (cl.qm + rt @ cl.qm_loc)
+    tip = nodes[-1]
+    d_rt = tip[3:12].reshape(3, 3, -1)                  # (column, component, input)
+    dd = tip[12:15] - np.einsum('kci,k->ci', d_rt, cl.qm_loc)
+    twist_rate = dd.T @ rt[:, 2] + d_rt[2].T @ d                   # d(twist)/d(input)
+    names = list(arm.channels) + [f'tip_force[{k}]' for k in range(3)]
+    steps = [_FD_STEP[0]] * n_ch + [_FD_STEP[1]] * 3
+    bound = 100.0 * tol * ca.length
+    nodes = nodes.copy()
+    missing = []
+    for k in range(nodes.shape[2]):
+        if not forces and k >= n_ch:
+            continue
+        if abs(twist_rate[k]) * steps[k] > bound:
+            nodes[:, :, k] = np.nan
+            missing.append(names[k])
+    return nodes, tuple(missing)
 
 
 def _at_kink(state) -> bool:
@@ -216,9 +252,11 @@ def _finite_difference(arm, state, loads, *, steps, tol, forces=True) -> Sensiti
     cols, rots = [], []
 
     tol_in, tol = tol, min(tol, 1e-12)
+    # Probe on the state's own bend plane (not the arm file's default).
+    plane = state.bend_plane if state.bend_plane in ('fixed', 'free') else None
 
     def probe(p, ld):
-        s = solve(arm, p, ld, start=state, steps=steps, tol=tol)
+        s = solve(arm, p, ld, start=state, steps=steps, tol=tol, bend_plane=plane)
         if not s.converged:
             raise InputError(s.failure)
         return s
@@ -274,7 +312,8 @@ class TipModel:
     call, with the variational equations carried along (exact Newton, and the Jacobian of
     the solution at no extra solve).  A call whose warm start fails falls back to a cold
     :func:`~softarm_model.statics.solve` (continuation included).  Not for arms solved
-    with ``bend_plane: fixed`` (no variational kernel).
+    with ``bend_plane: fixed`` (most pressure changes twist the tip there; the inverse
+    runs those through :func:`~softarm_model.statics.solve`).
     """
 
     def __init__(self, arm, loads, *, steps: int, tol: float):

@@ -178,7 +178,7 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
         try:
             sens = _sens(arm, state, loads, steps=int(steps), tol=float(tol),
                          forces=not isinstance(sensitivities, str))
-        except InputError as err:               # finite differences met a fold
+        except InputError as err:               # the fallback differences met a fold
             state = dataclasses.replace(state, warnings=state.warnings + (
                 f'sensitivities unavailable: {err}',))
         else:

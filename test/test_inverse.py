@@ -95,8 +95,8 @@ def test_channel_subsets_and_bounds():
 
 
 def test_fixed_bend_plane_arms_invert_through_solve():
-    """bend_plane: fixed has no variational kernel: the inverse runs on solve()'s
-    finite-difference sensitivities, slower but with the same answer quality.  (One
+    """bend_plane: fixed: the inverse runs through solve() and its fixed-plane
+    sensitivities (which check the tip twist), with the same answer quality.  (One
     channel: with several, most pressures leave a tip torque the fixed plane cannot
     carry, and those solves fail by design.)"""
     name, loads = SCENES['spatial']

@@ -163,20 +163,41 @@ def test_unloaded_closed_form_states_are_linearized_and_flagged_one_sided():
     assert _rel(st4.plate_jacobian, _fd(four, st4, sm.Loads()).plates) < 1e-5  # 1.2e-7
 
 
-def test_fixed_bend_plane_uses_finite_differences_and_agrees_with_free_where_they_coincide():
-    """The fixed plane has no variational kernel: its sensitivities are differences of
-    solve.  With one actuator pressurized under gravity, fixed and free describe the same
-    shape (tips 3e-8 m apart), and the free plane's variational Jacobian is an independent
-    computation of the same derivatives (measured 8e-8 and 1e-8 apart; bound 1e-5)."""
+@pytest.mark.parametrize('p, loads', [
+    ([60e3, 20e3, 20e3, 20e3, 30e3, 20e3], sm.Loads(gravity=G, tip_force=(0.0, 0.0, -0.29))),
+    ([60e3, 5e3, 5e3, 5e3, 5e3, 5e3], sm.Loads(gravity=G)),
+], ids=['two_planes', 'one_actuator'])
+def test_fixed_bend_plane_variational_jacobians_match_its_finite_differences(p, loads):
+    """The fixed plane's own variational equations (``_tangent_fixed``: the bend angle set
+    at each segment base moves with the inputs) against central differences of fixed-plane
+    solves: measured 1.5e-7 and 1.4e-6 relative (bound 1e-5).  Columns the fixed plane
+    cannot carry (a tip twist that outgrows the solver's acceptance within one
+    finite-difference step) are NaN and named, the same ones the differences find."""
+    arm = sm.load_arm('spatial_40mm')
+    st = sm.solve(arm, p, loads, bend_plane='fixed', sensitivities=True)
+    s, fd = st.sensitivities, _fd(arm, st, loads)
+    assert st.bend_plane == 'fixed' and s.method == 'variational'
+    assert s.unavailable == fd.unavailable and s.unavailable
+    ok = np.isfinite(fd.plates_force[0, 0])
+    assert _rel(s.plates, fd.plates) < 1e-5
+    assert _rel(s.tip_rotation, fd.tip_rotation) < 1e-5
+    assert _rel(s.plates_force[:, :, ok], fd.plates_force[:, :, ok]) < 1e-5
+    assert np.isnan(s.plates_force[:, :, ~ok]).all()
+
+
+def test_fixed_and_free_planes_agree_where_they_coincide():
+    """With one actuator pressurized under gravity, fixed and free describe the same
+    shape (tips 3e-8 m apart): two kernels and two sets of variational equations give the
+    same derivatives (measured 1.3e-6 and 3e-6 apart; bound 1e-5)."""
     arm = sm.load_arm('spatial_40mm')
     loads = sm.Loads(gravity=G)
     p = [60e3, 5e3, 5e3, 5e3, 5e3, 5e3]
     fixed = sm.solve(arm, p, loads, bend_plane='fixed', sensitivities=True)
     free = sm.solve(arm, p, loads, sensitivities=True)
-    assert fixed.sensitivities.method == 'finite_difference'
-    assert free.sensitivities.method == 'variational'
+    assert fixed.sensitivities.method == free.sensitivities.method == 'variational'
     assert _rel(fixed.tip_jacobian[:, 0], free.tip_jacobian[:, 0]) < 1e-5
-    assert _rel(fixed.tip_force_jacobian, free.tip_force_jacobian) < 1e-5
+    ok = np.isfinite(fixed.tip_force_jacobian[0])
+    assert _rel(fixed.tip_force_jacobian[:, ok], free.tip_force_jacobian[:, ok]) < 1e-5
 
 
 def test_no_sensitivities_unless_asked_and_typed_errors():

@@ -327,11 +327,14 @@ def test_fixed_plane_is_unchanged_from_release_0_1(arms):
             flipped += 1
             continue
         assert case['converged']
-        # Same arithmetic in the same order: equal to rounding (measured <= 1e-15 m).
-        assert np.allclose(st.plate_positions, case['plates'], rtol=0, atol=1e-12)
-        assert st.bend_angle[0] == pytest.approx(case['theta_b'], abs=1e-12)
+        # The same equations; the fixed plane now runs exact Newton (its variational
+        # equations), 0.1 ran Broyden, so the two tolerance-limited answers (tol 1e-8 N)
+        # differ by 0.1's residual error: measured 4.4e-8 m, 3.3e-7 rad and 2.4e-8 N m
+        # (today's answers equal their own tol = 1e-12 solves to 1e-11 m).
+        assert np.allclose(st.plate_positions, case['plates'], rtol=0, atol=2e-7)
+        assert st.bend_angle[0] == pytest.approx(case['theta_b'], abs=2e-6)
         assert st.validity.bend_plane_residual == pytest.approx(
-            case['bend_plane_residual'], rel=1e-9, abs=1e-15)
+            case['bend_plane_residual'], abs=1e-7)
     assert flipped == 3        # the side load, the sideways mounting, the 3-D tip force
 
 
