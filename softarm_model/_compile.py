@@ -54,6 +54,11 @@ class CompiledArm:
         return int(self.out_offsets[-1])
 
     @cached_property
+    def mass(self) -> float:
+        """The arm's total mass [kg] (``Arm.mass``, summed once)."""
+        return self.arm.mass
+
+    @cached_property
     def segment_nodes(self) -> np.ndarray:
         """Base node of each segment."""
         return self.seg_st[:-1]

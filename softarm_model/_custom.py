@@ -4,7 +4,8 @@
 
 The solver kernels call the module-level ``law_eval``.  For a :class:`CustomLaw` we rebuild
 every kernel function from its code object in a namespace where ``law_eval`` calls the
-user's kernel, and compile them (not disk-cached).  One source, no second solver.
+user's kernel, and compile them (not disk-cached: about 80 s on the 2-core VM, once per law
+and process).  One source, no second solver.
 """
 import types
 
@@ -38,9 +39,11 @@ def solve_packed_for(kernel):
     def law_eval(law_id, c, eps, p_pa):
         return user_kernel(c, eps, p_pa)  # noqa: F821 - bound in ns
     ns['law_eval'] = _compile(law_eval, ns, inline=True)
+    # The law is inlined into its callers (its call cost dominates otherwise); the other
+    # helpers are not: inlining them too made this compile 110 s instead of 77 s here.
     for name, func in _jit.REGISTRY.items():
         if name not in _SKIP:
-            ns[name] = _compile(func, ns, _jit.INLINE.get(name, False))
+            ns[name] = _compile(func, ns, False)
     _CACHE[kernel] = ns['solve_packed']
     return ns['solve_packed']
 

@@ -65,12 +65,8 @@ def njit(func=None, *, inline=False):
     if old is not None and old.__module__ != func.__module__:
         raise RuntimeError(f'two kernels named {func.__name__!r}')  # pragma: no cover
     REGISTRY[func.__name__] = func
-    INLINE[func.__name__] = inline
     if JIT_ENABLED:
         return _numba.njit(cache=True, error_model='numpy',
                            inline='always' if inline else 'never')(func)
     return func
 
-
-#: Kernel name -> whether it is inlined (``_custom`` rebuilds it the same way).
-INLINE = {}

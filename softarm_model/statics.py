@@ -92,9 +92,9 @@ def _fast_pressures(arm: Arm, pressures):
     without the general checks; None where those must run (they also raise the errors)."""
     n = len(arm.channels)
     if type(pressures) is np.ndarray:
-        if pressures.dtype == np.float64 and pressures.shape == (n,):
-            if pressures.min() >= 0.0 and pressures.max() < math.inf:    # NaN fails both
-                return pressures.copy()
+        if (pressures.dtype == np.float64 and pressures.shape == (n,)
+                and all(0.0 <= v < math.inf for v in pressures.tolist())):    # NaN fails
+            return pressures.copy()
         return None
     if type(pressures) is dict:
         chans = arm.__dict__.get('_channel_set')
@@ -191,7 +191,7 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
     ca = compile_arm(arm, int(steps))
     plane = 'planar' if arm.planar else (bend_plane or arm.bend_plane)
     out = _buffers(ca)
-    unloaded = loads.is_unloaded(arm.mass)
+    unloaded = loads.is_unloaded(ca.mass)
     if method == 'auto':
         method = 'shooting' if not unloaded else (
             'closed_form' if ca.minimal else 'constant_curvature')
