@@ -64,22 +64,29 @@ NO_TANGENT = tangent(0, 0, 0, 0, 0)      # no sensitivities: the tangent code is
 NO_TANGENT_ARGS = (NO_TANGENT.header, NO_TANGENT.buf)
 
 
+def _cross(a, b):
+    """a x b for (..., 3) arrays (np.cross's axis handling costs more than the product)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray:
     """Shooting unknowns from the loads acting on the unloaded shape in ``out``."""
     v = _views(ca, out)
     pos, rot = v['backbone'], v['rotations']
     r_pl = pos[ca.plate_index]
-    m = np.cross(r_pl, cl.point_forces).sum(axis=0) + cl.qm + rot[-1] @ cl.qm_loc
+    m = _cross(r_pl, cl.point_forces).sum(axis=0) + cl.qm + rot[-1] @ cl.qm_loc
     tip_fixed = cl.fb[-1] - cl.point_forces[-1] - ca.mass_beyond_b[-1] * cl.gravity
     ft = rot[-1] @ cl.f_loc
     for t, a in zip(cl.cab_t, cl.cab_a):
         d = a - pos[-1]
-        m = np.abs(d).max()
-        ft = ft + (t * (d / m) / np.linalg.norm(d / m) if m > 0 else 0.0)
-    m += np.cross(pos[-1], tip_fixed + ft)
+        big = np.abs(d).max()                 # scaled first: no overflow for far anchors
+        ft = ft + (t * (d / big) / np.linalg.norm(d / big) if big > 0 else 0.0)
+    m += _cross(pos[-1], tip_fixed + ft)
     mid = 0.5 * (pos[1:] + pos[:-1])
     w = (ca.mass_beyond_a - ca.mass_beyond_b)[:, None] * cl.gravity[None, :]
-    m += np.cross(mid, w).sum(axis=0)
+    m += _cross(mid, w).sum(axis=0)
     u = [m[1]] if n_m == 1 else list(m[:n_m])
     if cl.n_f == 2:
         u += [ft[0], ft[2]]

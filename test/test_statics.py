@@ -179,6 +179,28 @@ def test_warm_start_predictor_learns_the_slope_and_stays_on_the_equilibrium(arms
     assert other.converged and other.unknowns_slope is None
 
 
+def test_cold_guess_is_the_loads_moment_on_the_unloaded_shape(arms):
+    """The cold start's unknowns: the moment of the loads about the base and the cable's
+    tip force, on the unloaded shape, computed here by hand (a cable's direction once
+    overwrote the moment sum in the guess; the solve still converged, two iterations
+    later)."""
+    from softarm_model import _paths
+    from softarm_model._compile import compile_arm, compile_loads
+    arm = arms['planar_30mm']
+    cable = sm.Cable(0.67, (-0.30, 0.0, 0.235))
+    loads = sm.Loads(cables=(cable,), tip_force=(0.1, 0.0, -0.2))
+    p = sm.pressure_vector(arm, {'right': 80e3})
+    tip = sm.solve(arm, p).tip_position
+    d = np.subtract(cable.anchor, tip)
+    f = 0.67 * d / np.linalg.norm(d)
+    moment = np.cross(tip, f + loads.tip_force)
+    ca = compile_arm(arm, sm.DEFAULT_STEPS)
+    out = _paths._buffers(ca)
+    _paths._unloaded(ca, p, out, False)
+    guess = _paths._cold_guess(ca, compile_loads(ca, loads), out, 1)
+    np.testing.assert_allclose(guess, [moment[1], f[0], f[2]], rtol=1e-12, atol=1e-15)
+
+
 def test_far_warm_start_still_converges(arms):
     arm = arms['planar_30mm']
     far = sm.solve(arm, {'left': 100e3}, sm.Loads(tip_force=(0.5, 0, 0)))
