@@ -29,6 +29,7 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) bench/bench_solver.py
 	$(PY) bench/bench_release.py
+	$(PY) bench/bench_inverse.py
 
 stress: $(STAMP)
 	$(PY) bench/stress.py

@@ -5,7 +5,7 @@
 
 The previous release (git tag ``0.1.0``, checked out as a git worktree in the temporary
 directory) and this tree each time the same scenes in their own process, with
-the same virtual environment, interleaved twice (old, new, old, new) so that the shared
+the same virtual environment, interleaved (old, new, old, new, ...; ``ROUNDS``) so that the shared
 machine's drift hits both.  Per scene: median cold solve (inputs nudged by +-50 Pa), median
 warm solve along a smooth pressure path (steps up to 84 Pa, as ``bench_solver``), the tip
 error of the default settings against each version's own converged reference (240 steps,
@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / 'bench' / 'out'
 TAG = '0.1.0'
 RELEASE_COMMIT = '70bdf44'      # what 0.1.0 tags, for a clone without the tag
+ROUNDS = 4                      # old, new, old, new, ...: the best of each is kept
 
 PROBE = r'''
 import json, math, sys, time
@@ -56,16 +57,16 @@ for name, (arm_name, p, loads) in SCENES.items():
         sm.solve(arm, p, loads)
     nudged = [{k: v + (50.0 if i % 2 else -50.0) * (v > 0) for k, v in p.items()}
               for i in range(2)]
-    cold = med(lambda i: sm.solve(arm, nudged[i % 2], loads), 40)
+    cold = med(lambda i: sm.solve(arm, nudged[i % 2], loads), 100)
     # Warm solves along a smooth path (bench_solver._along_path): steps up to 84 Pa.
     path = [{k: v + 2000.0 * math.sin(2 * math.pi * i / (150.0 + 37.0 * j)) * (v > 0)
-             for j, (k, v) in enumerate(p.items())} for i in range(301)]
+             for j, (k, v) in enumerate(p.items())} for i in range(1001)]
     prev = [sm.solve(arm, path[0], loads)]
     evals = []
     def warm(i):
         prev[0] = sm.solve(arm, path[i + 1], loads, start=prev[0])
         evals.append(prev[0].evaluations)
-    w = med(warm, 300)
+    w = med(warm, 1000)
     out[name] = dict(cold_us=1e6 * cold, warm_us=1e6 * w, warm_evaluations=float(np.mean(evals)),
                      tip_error_m=float(np.linalg.norm(st.tip_position - ref.tip_position)),
                      converged=bool(st.converged))
@@ -105,13 +106,14 @@ def _probe(tree: Path, which: str) -> dict:
 def main() -> int:
     old_tree = _worktree()
     runs = {'old': [], 'new': []}
-    for _ in range(2):                       # interleaved: drift hits both versions
+    for _ in range(ROUNDS):                  # interleaved: drift hits both versions
         runs['old'].append(_probe(old_tree, 'old'))
         runs['new'].append(_probe(ROOT, 'new'))
 
     def best(which, scene, key):
         return min(r[scene][key] for r in runs[which])
-    rows, md = {}, [f'# This tree vs release {TAG} (same run, same machine; best of 2)', '',
+    rows, md = {}, [f'# This tree vs release {TAG} (same run, same machine; best of {ROUNDS} '
+                    'interleaved runs)', '',
                     '| scene | 0.1 cold µs | new cold µs | 0.1 warm µs | new warm µs | warm '
                     'speed-up | new cold/warm | 0.1 tip err | new tip err |',
                     '|---|---|---|---|---|---|---|---|---|']
