@@ -15,8 +15,9 @@ The out-of-plane tip force moves nothing in the plane (symmetry); its column is 
 kernel's for an arm with out-of-plane stiffness and zero for ``planar: true`` arms.  A
 spatial arm solved with ``bend_plane: fixed`` is linearized by the fixed-plane kernel
 (``_tangent_fixed``); the inputs that plane cannot carry (they twist the tip, which it
-leaves unbalanced) are NaN columns, named in ``unavailable``.  Where the shooting run does
-not converge, the sensitivities are central differences of
+leaves unbalanced) are NaN columns, named in ``unavailable``; a fixed-plane state with a
+straight segment base (:data:`STRAIGHT_BASE`), or one where the shooting run does not
+converge, gets central differences of
 :func:`~softarm_model.statics.solve` (``method = 'finite_difference'``).
 """
 from __future__ import annotations
@@ -55,7 +56,8 @@ class Sensitivities:
     way meets a different stiffness (measured on the unloaded 30 mm arm: 0.0222 vs 0.0174
     m/N).  ``unavailable``: inputs whose columns are NaN because no equilibrium exists
     next to the state in that direction (the fixed bend plane cannot carry the tip torque
-    that most off-plane pressure changes cause).
+    that most off-plane pressure changes cause).  ``forces``: False for
+    ``sensitivities='pressures'`` (the tip-force columns were not computed).
     """
 
     tip: np.ndarray
@@ -69,6 +71,7 @@ class Sensitivities:
     tip_offset: float = 0.0
     one_sided: bool = False
     unavailable: tuple = ()        # inputs whose column is NaN (see the fixed plane)
+    forces: bool = True            # the tip-force columns were computed (not 'pressures')
     arm: object = field(default=None, repr=False)      # what was linearized (for checks)
     loads: object = field(default=None, repr=False)
     steps: int = 0
@@ -164,6 +167,8 @@ def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
     cl = compile_loads(ca, loads)
     dirs = ((0, 2) if planar else (0, 1, 2)) if forces else ()
     n_m = 1 if planar else (2 if fixed else 3)
+    if fixed and _straight_base(state):
+        return _finite_difference(arm, state, loads, steps=steps, tol=tol, forces=forces)
     lin = _linearize(ca, cl, n_m, state, p, min(tol, 1e-12) if fixed else tol, n_ch, dirs)
     if lin is None:
         return _finite_difference(arm, state, loads, steps=steps, tol=tol, forces=forces)
@@ -195,7 +200,7 @@ def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
                          condition=cond, method='variational', tip_offset=tip_off,
                          one_sided=_at_kink(state),
                          unavailable=missing + (() if forces else _FORCE_NAMES), arm=arm,
-                         loads=loads, steps=steps, tol=tol)
+                         loads=loads, steps=steps, tol=tol, forces=forces)
 
 
 _FORCE_NAMES = ('tip_force[0]', 'tip_force[1]', 'tip_force[2]')
@@ -203,6 +208,18 @@ _FORCE_NAMES = ('tip_force[0]', 'tip_force[1]', 'tip_force[2]')
 #: central differences of earlier releases: a column whose tip twist outgrows the solver's
 #: acceptance within one step has no equilibrium next to the state in that direction).
 _FD_STEP = (10.0, 1e-5)
+
+
+#: 1/m: a fixed-plane segment base straighter than this has no bend plane of its own (the
+#: kernel keeps the previous one); a perturbation then sets the plane, which the
+#: linearization holds fixed, so such states get central differences instead (measured on
+#: the straight spatial arm at uniform pressures: the off-plane rows were 0 against
+#: +-7.7e-7 m/Pa).
+STRAIGHT_BASE = 1e-6
+
+
+def _straight_base(state) -> bool:
+    return bool(np.any(np.abs(state.s_curvature[state.segment_nodes]) < STRAIGHT_BASE))
 
 
 def _twist_columns(arm, cl, out, ca, nodes, tol, n_ch, forces):
@@ -302,7 +319,7 @@ def _finite_difference(arm, state, loads, *, steps, tol, forces=True) -> Sensiti
                          tip_rotation=omega[:, :n_ch], tip_rotation_force=omega[:, n_ch:],
                          condition=float('nan'), method='finite_difference',
                          one_sided=_at_kink(state), unavailable=tuple(missing), arm=arm,
-                         loads=loads, steps=int(steps), tol=float(tol_in))
+                         loads=loads, steps=int(steps), tol=float(tol_in), forces=forces)
 
 
 class TipModel:

@@ -142,7 +142,8 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_pl
         raise InputError(f'continuation must be True or False, got {continuation!r}')
     if not isinstance(check_branch, (bool, np.bool_)):
         raise InputError(f'check_branch must be True or False, got {check_branch!r}')
-    if not (isinstance(sensitivities, (bool, np.bool_)) or sensitivities == 'pressures'):
+    if not (isinstance(sensitivities, (bool, np.bool_))
+            or (isinstance(sensitivities, str) and sensitivities == 'pressures')):
         raise InputError(f"sensitivities must be True, False or 'pressures', got "
                          f"{sensitivities!r}")
     if start is not None and not isinstance(start, ArmState):
@@ -212,14 +213,14 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
         plane, out = 'free', _buffers(ca)
     n_m = 3 if plane == 'free' else (2 if ca.spatial else 1)
     n_u = n_m + cl.n_f
-    warm = (start is not None and start.converged and start.shooting_unknowns is not None
-            and len(start.shooting_unknowns) == n_u and start.arm_name == arm.name
-            and start.bend_plane == plane)
+    warm = (start is not None and start.converged and _usable_start(start, n_u, len(p))
+            and start.arm_name == arm.name and start.bend_plane == plane)
     slope = None
     if warm:
         u, jac, have_j = start.shooting_unknowns.copy(), start.jacobian.copy(), True
-        same_loads = start.loads is loads or start.loads == loads
-        slope = _slope(start, p, u, same_loads)
+        same_loads = start.loads is loads or (isinstance(start.loads, Loads)
+                                              and start.loads == loads)
+        slope = _slope(start, p, u, same_loads, arm.law.p_max)
     else:
         st, _node = _unloaded(ca, p, out, False)
         u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
@@ -281,10 +282,29 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
     return state
 
 
-def _slope(start: ArmState, p, u, same_loads: bool):
-    """The start state's secant slope if it applies here (same loads, same sizes)."""
+def _usable_start(start: ArmState, n_u: int, n_ch: int) -> bool:
+    """The start state's shooting data have this problem's sizes (a state edited by hand
+    with other ones is not used as a warm start)."""
+    u, j, p = start.shooting_unknowns, start.jacobian, start.pressures
+    return (isinstance(u, np.ndarray) and u.shape == (n_u,) and isinstance(j, np.ndarray)
+            and j.shape == (n_u, n_u) and isinstance(p, np.ndarray) and p.shape == (n_ch,))
+
+
+#: The predictor extrapolates a secant: it is used for pressure steps up to this fraction
+#: of the law's p_max (sensor-rate steps are well below; across larger jumps it could
+#: extrapolate onto another equilibrium, where a plain warm start fails and re-solves).
+PREDICTOR_STEP = 0.05
+
+
+def _slope(start: ArmState, p, u, same_loads: bool, p_max: float):
+    """The start state's secant slope if it applies here (same loads, same sizes, finite,
+    a small pressure step)."""
     g = start.unknowns_slope
-    if g is None or not same_loads or g.shape != (len(u), len(p)):
+    if (not same_loads or not isinstance(g, np.ndarray) or g.shape != (len(u), len(p))
+            or not np.isfinite(g).all()):
+        return None
+    step = float(np.abs(p - start.pressures).max(initial=0.0))
+    if not step <= PREDICTOR_STEP * p_max:
         return None
     return g
 
@@ -295,9 +315,11 @@ def _secant(start: ArmState, p, u, n_u: int):
     matched exactly, the other directions are kept."""
     dp = p - start.pressures
     g = start.unknowns_slope
-    g = np.zeros((n_u, len(p))) if g is None or g.shape != (n_u, len(p)) else g
+    if (not isinstance(g, np.ndarray) or g.shape != (n_u, len(p))
+            or not np.isfinite(g).all()):
+        g = np.zeros((n_u, len(p)))
     dd = float(dp @ dp)
-    if dd == 0.0:
+    if dd == 0.0 or not math.isfinite(dd):
         return g
     return g + np.outer(u - start.shooting_unknowns - g @ dp, dp / dd)
 

@@ -114,9 +114,11 @@ def tip_covariance(state, pressure_variance, load_covariance: Optional[np.ndarra
                              f'finite 3 x 3 matrix [N^2], got {load_covariance!r}')
         if not (np.all(np.isfinite(sens.plates_force))
                 and np.all(np.isfinite(sens.tip_rotation_force))):
+            why = ("solve with sensitivities=True (these are 'pressures' only)"
+                   if not sens.forces else "the fixed bend plane cannot carry those loads; "
+                   "use bend_plane='free'")
             raise InputError(f'no tip-force sensitivity ({", ".join(sens.unavailable)}): '
-                             "the fixed bend plane cannot carry those loads; use "
-                             "bend_plane='free'")
+                             f'{why}')
         jf = np.concatenate([sens.plates_force, sens.tip_rotation_force[None]], axis=0)
         cov = cov + np.einsum('kia,ab,kjb->kij', jf, lc, jf)
         jtf = np.vstack([sens.tip_force, sens.tip_rotation_force])

@@ -144,8 +144,11 @@ def test_pressure_only_sensitivities_skip_the_force_columns():
     assert lean.sensitivities.unavailable == ('tip_force[0]', 'tip_force[1]', 'tip_force[2]')
     cov = sm.tip_covariance(lean, 1e6)
     np.testing.assert_allclose(cov.tip, sm.tip_covariance(full, 1e6).tip, rtol=1e-12)
-    with pytest.raises(sm.InputError, match='no tip-force sensitivity'):
+    with pytest.raises(sm.InputError, match='no tip-force sensitivity.*sensitivities=True'):
         sm.tip_covariance(lean, 1e6, np.eye(3) * 1e-4)
+    for bad in (np.array(['pressures']), np.array('pressures'), np.array([1, 2]), 'Pressures'):
+        with pytest.raises(sm.InputError, match='sensitivities must be'):
+            sm.solve(arm, [5e3, 80e3], loads, sensitivities=bad)
 
 
 def test_unloaded_closed_form_states_are_linearized_and_flagged_one_sided():
@@ -183,6 +186,23 @@ def test_fixed_bend_plane_variational_jacobians_match_its_finite_differences(p, 
     assert _rel(s.tip_rotation, fd.tip_rotation) < 1e-5
     assert _rel(s.plates_force[:, :, ok], fd.plates_force[:, :, ok]) < 1e-5
     assert np.isnan(s.plates_force[:, :, ~ok]).all()
+
+
+def test_a_straight_fixed_plane_state_gets_finite_differences():
+    """Found by a hostile-input pass: at uniform pressures the arm is straight, the fixed
+    plane has no bend angle of its own, and its linearization (which holds the plane)
+    gave zero off-plane rows where a pressure change bends the arm out of that plane
+    (+-7.7e-7 m/Pa).  Such states get central differences, which agree with one-sided
+    ones (the response is smooth)."""
+    arm = sm.load_arm('spatial_40mm')
+    loads = sm.Loads(gravity=G)
+    st = sm.solve(arm, np.full(6, 50e3), loads, bend_plane='fixed', sensitivities=True)
+    assert st.sensitivities.method == 'finite_difference'
+    up = sm.solve(arm, np.full(6, 50e3) + [0, 10.0, 0, 0, 0, 0], loads, start=st,
+                  bend_plane='fixed', tol=1e-12)
+    forward = (up.tip_position - st.tip_position) / 10.0
+    assert abs(st.tip_jacobian[1, 1]) > 1e-7
+    assert _rel(st.tip_jacobian[:, 1], forward) < 1e-2
 
 
 def test_fixed_and_free_planes_agree_where_they_coincide():

@@ -179,6 +179,44 @@ def test_warm_start_predictor_learns_the_slope_and_stays_on_the_equilibrium(arms
     assert other.converged and other.unknowns_slope is None
 
 
+def test_predictor_never_carries_a_solve_onto_another_equilibrium(arms):
+    """Found by a hostile-input pass: after large alternating jumps the secant once
+    extrapolated onto another equilibrium (6.6 mm from the followed branch) and said
+    converged.  The predictor now acts on small steps only (<= 5 % of p_max); a jump gets
+    the plain warm start, which loses the branch and re-solves (snapped) or stays on it.
+    A non-finite or malformed slope is dropped, never carried on."""
+    arm = arms['planar_30mm']
+    loads = sm.Loads(tip_force=(0.0, 0.0, -3.0))        # compressive: several equilibria
+    rng = np.random.default_rng(3)
+    st = None
+    for i in range(6):
+        p = np.array([rng.uniform(0, 100e3), rng.uniform(0, 30e3)] if i % 2
+                     else [rng.uniform(40e3, 100e3), 0.0])
+        if st is None:
+            st = sm.solve(arm, p, loads)
+            continue
+        # The branch followed from the previous state in 100 small warm steps.
+        path = sm.solve_sequence(arm, [st.pressures + f * (p - st.pressures)
+                                       for f in np.linspace(0.01, 1.0, 100)], loads, start=st)
+        jump = sm.solve(arm, p, loads, start=st)
+        assert jump.converged
+        if not (jump.snapped or any(s.snapped for s in path)):
+            assert np.linalg.norm(jump.tip_position - path[-1].tip_position) < 1e-6
+        st = jump
+    seq = sm.solve_sequence(arm, [{'right': 60e3 + 100.0 * k} for k in range(4)], TIP_LEFT)
+    for bad in (np.full((1, 2), np.nan), np.ones((3, 3)), 'slope', [[1.0, 2.0]]):
+        st = sm.solve(arm, {'right': 60.5e3}, TIP_LEFT,
+                      start=dataclasses.replace(seq[-1], unknowns_slope=bad))
+        cold = sm.solve(arm, {'right': 60.5e3}, TIP_LEFT)
+        assert st.converged and np.linalg.norm(st.tip_position - cold.tip_position) < 1e-7
+        assert st.unknowns_slope is None or np.isfinite(st.unknowns_slope).all()
+    for field, value in (('jacobian', None), ('loads', np.zeros(3)),
+                         ('pressures', np.zeros(5))):
+        st = sm.solve(arm, {'right': 60.5e3}, TIP_LEFT,
+                      start=dataclasses.replace(seq[-1], **{field: value}))
+        assert st.converged
+
+
 def test_cold_guess_is_the_loads_moment_on_the_unloaded_shape(arms):
     """The cold start's unknowns: the moment of the loads about the base and the cable's
     tip force, on the unloaded shape, computed here by hand (a cable's direction once
