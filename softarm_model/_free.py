@@ -27,8 +27,8 @@ import numpy as np
 from ._jit import njit
 from ._kernels import ST_LOCAL_FAIL, ST_NONFINITE, ST_OK, section_solve, unit
 from ._layout import NY     # state: p, e_x, e_y, e_z, M (3 each), all in the base frame
-from ._tangent import (tangent_record, tangent_residual, tangent_rhs, tangent_start,
-                       tangent_step)
+from ._tangent import tangent_record, tangent_residual, tangent_rhs, tangent_start
+from ._tangent_common import rk_step
 
 
 @njit
@@ -71,7 +71,7 @@ def _rk_stage(law_id, lc, lo, hi, a0, a1, ax, ay, p, w, amax, y, k_in, c, yt, f,
     ok, _n = _free_rhs(law_id, lc, lo, hi, a0, a1, ax, ay, p, w, amax, yt, f[0], f[1], f[2],
                        g, k_out)
     if ok and T.nd > 0:
-        ok = tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, T.Y, c,
+        ok = tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, c,
                          T.K[stage - 1], T.K[stage])
     return ok
 
@@ -156,7 +156,7 @@ def integrate_free(u, A, O, res):
                                 f[2], g, k1)
             if ok and T.nd > 0:
                 tangent_record(T, j)
-                ok = tangent_rhs(law_id, lc, a0, a1, ax, ay, p, aw, y, f, g, T, T.Y, 0.0,
+                ok = tangent_rhs(law_id, lc, a0, a1, ax, ay, p, aw, y, f, g, T, 0.0,
                                  T.K[0], T.K[0])
             if not ok:
                 return ST_LOCAL_FAIL, j
@@ -186,7 +186,7 @@ def integrate_free(u, A, O, res):
             for i in range(NY):
                 y[i] += s6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             if T.nd > 0:
-                tangent_step(T, hj)
+                rk_step(T, hj, NY)
             _orthonormalize(y)
             g[:] = gs
         if k == n_seg - 1:

@@ -18,8 +18,8 @@ __all__ = ['njit', 'JIT_ENABLED', 'REGISTRY']
 # solve_packed in _newton's cache.  All kernel files are therefore hashed together and
 # their cache entries dropped when any of them changes.
 _KERNEL_FILES = ('_jit.py', '_layout.py', '_law_kernels.py', '_kernels.py', '_tangent.py',
-                 '_tangent_planar.py', '_tangent_fixed.py', '_free.py', '_newton.py',
-                 '_unloaded.py', '_entry.py')
+                 '_tangent_common.py', '_tangent_planar.py', '_tangent_fixed.py', '_free.py',
+                 '_newton.py', '_unloaded.py', '_entry.py')
 
 #: Every kernel decorated with :func:`njit`, by name: its plain-Python function.  A
 #: ``CustomLaw`` re-binds all of them (``_custom``), so no hand-kept list can miss one.

@@ -26,10 +26,10 @@ import numpy as np
 
 from ._jit import njit
 from ._law_kernels import law_eval
-from ._tangent_fixed import (fixed_record, fixed_residual, fixed_rhs, fixed_segment_base,
-                             fixed_segment_end, fixed_start, fixed_step)
-from ._tangent_planar import (planar_record, planar_residual, planar_rhs, planar_start,
-                              planar_step)
+from ._tangent_common import rk_step
+from ._tangent_fixed import (NF, fixed_record, fixed_residual, fixed_rhs, fixed_segment_base,
+                             fixed_segment_end, fixed_start)
+from ._tangent_planar import NP, planar_record, planar_residual, planar_rhs, planar_start
 
 LOCAL_MAX_ITER = 60
 LOCAL_TOL = 1e-10      # N (moment residual divided by the largest actuator offset)
@@ -400,10 +400,8 @@ def integrate(u, A, O, res):
             m0 += s6 * (d1m0 + 2.0 * d2m0 + 2.0 * d3m0 + d4m0)
             m1 += s6 * (d1m1 + 2.0 * d2m1 + 2.0 * d3m1 + d4m1)
             m2 += s6 * (d1m2 + 2.0 * d2m2 + 2.0 * d3m2 + d4m2)
-            if tg:
-                planar_step(T, hj)
-            if tf:
-                fixed_step(T, hj)
+            if tg or tf:
+                rk_step(T, hj, NP if tg else NF)
         lam, kap = pv[0], pv[1]
         if k == n_seg - 1:
             jt = seg_st[n_seg]

@@ -16,52 +16,24 @@ derivative of the discrete RK4 map, except for the re-projection of the frame on
 on the Jacobians below 1e-9 relative).  At a channel at exactly 0 Pa the pressure
 derivative is the right-hand one (:func:`~._law_kernels.law_eval_right`).
 """
-import math
 
 from ._jit import njit
-from ._kernels import unit
-from ._law_kernels import law_eval_right
 from ._layout import NY
+from ._tangent_common import cable_tangent, section_inverse3, stage_rows
 
 
 @njit(inline=True)
-def tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, Yin, c, Kin, Kout):
+def tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, c, Kin, Kout):
     """``Kout`` <- d(rhs)/d(direction) at the stage state ``yt`` (section solution ``g``),
-    for the stage tangent ``Yin + c Kin``.  Returns False for a singular section."""
+    for the stage tangent ``T.Y + c Kin``.  Returns False for a singular section."""
     nd = T.nd
     Yt, dF, dP, dfp = T.Yt, T.dF, T.dP, T.dfp
-    for i in range(NY):
-        for d in range(nd):
-            Yt[i, d] = Yin[i, d] + c * Kin[i, d]
+    stage_rows(T, NY, c, Kin)
     lam, kx, ky = g[0], g[1], g[2]
-    j00 = 0.0
-    j01 = 0.0
-    j02 = 0.0
-    j11 = 0.0
-    j12 = 0.0
-    j22 = 0.0
-    for i in range(a0, a1):
-        e = lam - 1.0 - ax[i] * kx - ay[i] * ky
-        _f, dfe, dfdp = law_eval_right(law_id, lc, e, p[i])
-        wd = w[i] * dfe
-        j00 += wd
-        j01 -= wd * ax[i]
-        j02 -= wd * ay[i]
-        j11 -= wd * ax[i] * ax[i]
-        j12 -= wd * ax[i] * ay[i]
-        j22 -= wd * ay[i] * ay[i]
-        dfp[i] = w[i] * dfdp
-    # J = [[j00, j01, j02], [-j01, j11, j12], [-j02, j12, j22]]: inverse by cofactors.
-    a, b, cc = j00, j01, j02
-    dd, ee, ff = -j01, j11, j12
-    gg, hh, ii = -j02, j12, j22
-    c00, c01, c02 = ee * ii - ff * hh, -(dd * ii - ff * gg), dd * hh - ee * gg
-    det = a * c00 + b * c01 + cc * c02
-    if det == 0.0 or not math.isfinite(det):
+    ok, q00, q01, q02, q10, q11, q12, q20, q21, q22 = section_inverse3(
+        law_id, lc, a0, a1, ax, ay, p, w, lam, kx, ky, dfp)
+    if not ok:
         return False
-    q00, q01, q02 = c00 / det, -(b * ii - cc * hh) / det, (b * ff - cc * ee) / det
-    q10, q11, q12 = c01 / det, (a * ii - cc * gg) / det, -(a * ff - cc * dd) / det
-    q20, q21, q22 = c02 / det, -(a * hh - b * gg) / det, (a * ee - b * dd) / det
     f0, f1, f2 = f[0], f[1], f[2]
     cx = yt[10] * f2 - yt[11] * f1
     cy = yt[11] * f0 - yt[9] * f2
@@ -121,16 +93,6 @@ def tangent_record(T, j):
             T.node[j, i, d] = T.Y[i, d]
 
 
-@njit(inline=True)
-def tangent_step(T, hj):
-    """Y += h/6 (K1 + 2 K2 + 2 K3 + K4)."""
-    K = T.K
-    s6 = hj / 6.0
-    for i in range(NY):
-        for d in range(T.nd):
-            T.Y[i, d] += s6 * (K[0, i, d] + 2.0 * K[1, i, d] + 2.0 * K[2, i, d] + K[3, i, d])
-
-
 @njit
 def tangent_residual(n_f, y, alpha, qm_loc, f_loc, cab_t, cab_a, T):
     """Tangent of ``_free._residual_free`` in every direction (into ``T.dres``)."""
@@ -154,19 +116,11 @@ def tangent_residual(n_f, y, alpha, qm_loc, f_loc, cab_t, cab_a, T):
                 dft1 += v
             else:
                 dft2 += v
-        for c in range(len(cab_t)):
-            vx, vy, vz = cab_a[c, 0] - y[0], cab_a[c, 1] - y[1], cab_a[c, 2] - y[2]
-            ln = math.sqrt(vx * vx + vy * vy + vz * vz)
-            if ln == 0.0 or not math.isfinite(ln):
-                continue
-            ux, uy, uz = unit(vx, vy, vz)
-            # d(unit(a - p)) = -(I - u u^T) dp / |a - p|
-            px, py, pz = Y[0, d], Y[1, d], Y[2, d]
-            up = ux * px + uy * py + uz * pz
-            k = -alpha * cab_t[c] / ln
-            dft0 += k * (px - ux * up)
-            dft1 += k * (py - uy * up)
-            dft2 += k * (pz - uz * up)
+        c0, c1, c2 = cable_tangent(alpha, cab_t, cab_a, y[0], y[1], y[2], Y[0, d], Y[1, d],
+                                   Y[2, d])
+        dft0 += c0
+        dft1 += c1
+        dft2 += c2
         T.dres[3, d] = T.dFV[0, d] - dft0
         T.dres[4, d] = T.dFV[1, d] - dft1
         T.dres[5, d] = T.dFV[2, d] - dft2

@@ -25,6 +25,9 @@ import math
 from ._jit import njit
 from ._law_kernels import law_eval_right
 from ._layout import NY
+from ._tangent_common import cable_tangent, section_inverse3, stage_rows
+
+NF = 6      # fixed-plane tangent rows: theta, xp, zp, M (3)
 
 
 @njit
@@ -53,32 +56,10 @@ def fixed_segment_base(T, law_id, lc, a0, a1, ax, ay, w, p, rk, m0, m1, m2, f0, 
     ``(lam, kx, ky)``), then ``dR_b = dR_k Rz + R_k dRz``; resets the in-segment rows.
     Returns False for a singular section."""
     nd, S, Y, dF, dP = T.nd, T.S, T.Y, T.dF, T.dP
-    j00 = 0.0
-    j01 = 0.0
-    j02 = 0.0
-    j11 = 0.0
-    j12 = 0.0
-    j22 = 0.0
-    for i in range(a0, a1):
-        e = lam - 1.0 - ax[i] * kx - ay[i] * ky
-        _f, dfe, dfdp = law_eval_right(law_id, lc, e, p[i])
-        wd = w[i] * dfe
-        j00 += wd
-        j01 -= wd * ax[i]
-        j02 -= wd * ay[i]
-        j11 -= wd * ax[i] * ax[i]
-        j12 -= wd * ax[i] * ay[i]
-        j22 -= wd * ay[i] * ay[i]
-        T.dfp[i] = w[i] * dfdp
-    a, b, c = j00, j01, j02
-    dd, ee, ff = -j01, j11, j12
-    gg, hh, ii = -j02, j12, j22
-    c00, c01, c02 = ee * ii - ff * hh, -(dd * ii - ff * gg), dd * hh - ee * gg
-    det = a * c00 + b * c01 + c * c02
-    if det == 0.0 or not math.isfinite(det):
+    ok, _q00, _q01, _q02, q10, q11, q12, q20, q21, q22 = section_inverse3(
+        law_id, lc, a0, a1, ax, ay, p, w, lam, kx, ky, T.dfp)
+    if not ok:
         return False
-    q10, q11, q12 = c01 / det, (a * ii - c * gg) / det, -(a * ff - c * dd) / det
-    q20, q21, q22 = c02 / det, -(a * hh - b * gg) / det, (a * ee - b * dd) / det
     k2 = kx * kx + ky * ky
     for d in range(nd):
         # dN = dF . e_z + F . de_z,  dm_x = dM . e_x + M . de_x,  dm_y likewise.
@@ -118,9 +99,7 @@ def fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, w, pv, rkb, th, m0, m1,
     ``f``, section state ``pv`` from ``_kernels._stage``) for the stage tangent
     ``T.Y + c Kin``.  Returns False for a singular section."""
     nd, S, Yt, dF, dP = T.nd, T.S, T.Yt, T.dF, T.dP
-    for i in range(6):
-        for d in range(nd):
-            Yt[i, d] = T.Y[i, d] + c * Kin[i, d]
+    stage_rows(T, NF, c, Kin)
     lam, kap, j00, j01, j11 = pv[0], pv[1], pv[2], pv[3], pv[4]
     det = j00 * j11 + j01 * j01
     if det == 0.0 or not math.isfinite(det):
@@ -175,16 +154,6 @@ def fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, w, pv, rkb, th, m0, m1,
         Kout[4, d] = -(dl * cy + lam * ((dt2 * f0 + t2 * df0) - (dt0 * f2 + t0 * df2)))
         Kout[5, d] = -(dl * cz + lam * ((dt0 * f1 + t0 * df1) - (dt1 * f0 + t1 * df0)))
     return True
-
-
-@njit
-def fixed_step(T, hj):
-    """Y += h/6 (K1 + 2 K2 + 2 K3 + K4) on the fixed-plane rows."""
-    K = T.K
-    s6 = hj / 6.0
-    for i in range(6):
-        for d in range(T.nd):
-            T.Y[i, d] += s6 * (K[0, i, d] + 2.0 * K[1, i, d] + 2.0 * K[2, i, d] + K[3, i, d])
 
 
 @njit
@@ -260,18 +229,11 @@ def fixed_residual(n_f, rt, pt, m0, m1, m2, alpha, qm, qm_loc, f_loc, cab_t, cab
         dft0 = alpha * (S[0, d] * f_loc[0] + S[3, d] * f_loc[1] + S[6, d] * f_loc[2])
         dft1 = alpha * (S[1, d] * f_loc[0] + S[4, d] * f_loc[1] + S[7, d] * f_loc[2])
         dft2 = alpha * (S[2, d] * f_loc[0] + S[5, d] * f_loc[1] + S[8, d] * f_loc[2])
-        for cc in range(len(cab_t)):
-            vx, vy, vz = cab_a[cc, 0] - pt[0], cab_a[cc, 1] - pt[1], cab_a[cc, 2] - pt[2]
-            ln = math.sqrt(vx * vx + vy * vy + vz * vz)
-            if ln == 0.0 or not math.isfinite(ln):
-                continue
-            ux, uy, uz = vx / ln, vy / ln, vz / ln
-            px, py, pz = S[9, d], S[10, d], S[11, d]
-            up = ux * px + uy * py + uz * pz
-            k = -alpha * cab_t[cc] / ln
-            dft0 += k * (px - ux * up)
-            dft1 += k * (py - uy * up)
-            dft2 += k * (pz - uz * up)
+        c0, c1, c2 = cable_tangent(alpha, cab_t, cab_a, pt[0], pt[1], pt[2], S[9, d],
+                                   S[10, d], S[11, d])
+        dft0 += c0
+        dft1 += c1
+        dft2 += c2
         T.dres[2, d] = T.dFV[0, d] - dft0
         T.dres[3, d] = T.dFV[1, d] - dft1
         T.dres[4, d] = T.dFV[2, d] - dft2

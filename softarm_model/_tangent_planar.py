@@ -22,6 +22,7 @@ import math
 from ._jit import njit
 from ._law_kernels import law_eval_right
 from ._layout import NY
+from ._tangent_common import cable_tangent, stage_rows
 
 NP = 4      # planar tangent rows: theta, x, z, M_y
 
@@ -46,9 +47,7 @@ def planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, T, c, Kin, Kout
     Returns False for a singular section."""
     nd = T.nd
     Yt, dF, dP, dfp = T.Yt, T.dF, T.dP, T.dfp
-    for i in range(NP):
-        for d in range(nd):
-            Yt[i, d] = T.Y[i, d] + c * Kin[i, d]
+    stage_rows(T, NP, c, Kin)
     lam, kap, j00, j01, j11 = pv[0], pv[1], pv[2], pv[3], pv[4]
     moves_p = nd > T.n_u
     if moves_p:
@@ -77,16 +76,6 @@ def planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, T, c, Kin, Kout
         Kout[2, d] = dl * t2 + lam * dt2
         Kout[3, d] = -(dl * cy + lam * (dt2 * f0 + t2 * dF[0, d] - dt0 * f2 - t0 * dF[2, d]))
     return True
-
-
-@njit(inline=True)
-def planar_step(T, hj):
-    """Y += h/6 (K1 + 2 K2 + 2 K3 + K4) on the planar rows."""
-    K = T.K
-    s6 = hj / 6.0
-    for i in range(NP):
-        for d in range(T.nd):
-            T.Y[i, d] += s6 * (K[0, i, d] + 2.0 * K[1, i, d] + 2.0 * K[2, i, d] + K[3, i, d])
 
 
 @njit(inline=True)
@@ -121,16 +110,8 @@ def planar_residual(n_f, t0, t2, px, pz, alpha, f_loc, cab_t, cab_a, T):
         dth = Y[0, d]
         dft0 = alpha * (-t0 * f_loc[0] + t2 * f_loc[2]) * dth
         dft2 = alpha * (-t2 * f_loc[0] - t0 * f_loc[2]) * dth
-        for c in range(len(cab_t)):
-            vx, vy, vz = cab_a[c, 0] - px, cab_a[c, 1], cab_a[c, 2] - pz
-            ln = math.sqrt(vx * vx + vy * vy + vz * vz)
-            if ln == 0.0 or not math.isfinite(ln):
-                continue
-            ux, uz = vx / ln, vz / ln
-            dpx, dpz = Y[1, d], Y[2, d]
-            up = ux * dpx + uz * dpz
-            k = -alpha * cab_t[c] / ln
-            dft0 += k * (dpx - ux * up)
-            dft2 += k * (dpz - uz * up)
+        c0, _c1, c2 = cable_tangent(alpha, cab_t, cab_a, px, 0.0, pz, Y[1, d], 0.0, Y[2, d])
+        dft0 += c0
+        dft2 += c2
         T.dres[1, d] = T.dFV[0, d] - dft0
         T.dres[2, d] = T.dFV[2, d] - dft2
