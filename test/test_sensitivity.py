@@ -193,7 +193,8 @@ def test_a_straight_fixed_plane_state_gets_finite_differences():
     plane has no bend angle of its own, and its linearization (which holds the plane)
     gave zero off-plane rows where a pressure change bends the arm out of that plane
     (+-7.7e-7 m/Pa).  Such states get central differences, which agree with one-sided
-    ones (the response is smooth)."""
+    ones (the response is smooth: measured 6.6e-4 relative to a 10 Pa forward difference,
+    whose own error is first order; bound 1e-2)."""
     arm = sm.load_arm('spatial_40mm')
     loads = sm.Loads(gravity=G)
     st = sm.solve(arm, np.full(6, 50e3), loads, bend_plane='fixed', sensitivities=True)
