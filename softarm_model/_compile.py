@@ -59,6 +59,11 @@ class CompiledArm:
         return self.arm.mass
 
     @cached_property
+    def region_shape(self) -> tuple:
+        """(nodes, actuators): the shape of a state's ``regions``."""
+        return (len(self.s), len(self.actuator_group))
+
+    @cached_property
     def segment_nodes(self) -> np.ndarray:
         """Base node of each segment."""
         return self.seg_st[:-1]

@@ -159,3 +159,61 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
                   mom, strain, force, region, bpr)
     _stats(strain, dom_lo, dom_hi, bpr, stats)
     return res
+
+
+@njit
+def cold_guess(n_m, I, LI, LF, OFF, OUT, u):
+    """``u`` <- a cold start's shooting unknowns: the moment about the base [N m] of the
+    loads acting on the shape in ``OUT`` (the unloaded one), and the shape-dependent tip
+    force [N] there (follower force and cable pulls, Eq. 12).
+
+    The moment of the fixed loads is sum_j (r_j+1 - r_j) x F_d,j (the distal force at each
+    step's midpoint, ``LF``'s ``fm``): exactly sum_i r_i x f_i for forces at the nodes
+    (Abel summation, r(0) = 0), the midpoint rule for the distributed weight.
+    """
+    n_st = I[4]
+    n = n_st + 1
+    pos = OUT[OFF[F_POS]:OFF[F_POS + 1]].reshape((n, 3))
+    rt = OUT[OFF[F_ROT]:OFF[F_ROT + 1]].reshape((n, 3, 3))[n - 1]
+    n_f, n_cab = LI[0], LI[1]
+    fm = LF[3 * n_st:6 * n_st].reshape((n_st, 3))
+    o = 9 * n_st
+    qm, qm_loc, f_loc = LF[o:o + 3], LF[o + 3:o + 6], LF[o + 6:o + 9]
+    o += 9
+    cab_t = LF[o:o + n_cab]
+    cab_a = LF[o + n_cab:o + 4 * n_cab].reshape((n_cab, 3))
+    ft = np.zeros(3)
+    m = np.zeros(3)
+    for i in range(3):
+        m[i] = qm[i]
+        for j in range(3):
+            m[i] += rt[i, j] * qm_loc[j]
+            ft[i] += rt[i, j] * f_loc[j]
+    tip = pos[n - 1]
+    for c in range(n_cab):
+        d0, d1, d2 = cab_a[c, 0] - tip[0], cab_a[c, 1] - tip[1], cab_a[c, 2] - tip[2]
+        big = max(abs(d0), abs(d1), abs(d2))     # scaled first: no overflow for far anchors
+        if big > 0.0:
+            d0, d1, d2 = d0 / big, d1 / big, d2 / big
+            ln = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            ft[0] += cab_t[c] * d0 / ln
+            ft[1] += cab_t[c] * d1 / ln
+            ft[2] += cab_t[c] * d2 / ln
+    for j in range(n_st):
+        d0 = pos[j + 1, 0] - pos[j, 0]
+        d1 = pos[j + 1, 1] - pos[j, 1]
+        d2 = pos[j + 1, 2] - pos[j, 2]
+        f0, f1, f2 = fm[j, 0] + ft[0], fm[j, 1] + ft[1], fm[j, 2] + ft[2]
+        m[0] += d1 * f2 - d2 * f1
+        m[1] += d2 * f0 - d0 * f2
+        m[2] += d0 * f1 - d1 * f0
+    if n_m == 1:
+        u[0] = m[1]
+    else:
+        for i in range(n_m):
+            u[i] = m[i]
+    if n_f == 2:
+        u[n_m], u[n_m + 1] = ft[0], ft[2]
+    elif n_f == 3:
+        u[n_m], u[n_m + 1], u[n_m + 2] = ft[0], ft[1], ft[2]
+

@@ -67,8 +67,12 @@ def out_offsets(n: int, n_a: int, n_seg: int) -> np.ndarray:
 
 
 def out_views(buf: np.ndarray, fields: tuple) -> dict:
-    """Named, shaped views into a packed output buffer laid out by :func:`out_fields`."""
-    return {name: buf[a:b].reshape(shape) for name, a, b, shape in fields}
+    """Named, shaped views into a packed output buffer laid out by :func:`out_fields`
+    (1-D fields are plain slices: every solve makes these, and a reshape costs 0.25 us)."""
+    v = {}
+    for name, a, b, shape in fields:
+        v[name] = buf[a:b] if len(shape) == 1 else buf[a:b].reshape(shape)
+    return v
 
 
 #: Inputs of one shooting integration (arm geometry, law, pressures, loads on the grid).

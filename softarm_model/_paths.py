@@ -12,7 +12,7 @@ import numpy as np
 
 from . import _entry as en
 from . import _newton as nw
-from ._compile import CompiledArm, CompiledLoads
+from ._compile import CompiledArm, CompiledLoads, compile_arm, compile_loads
 from ._layout import out_views, tangent
 from .design import Arm
 
@@ -22,14 +22,19 @@ _COLD_ITER = 10             # Newton iterations a cold start gets before continu
 
 
 def _buffers(ca: CompiledArm):
-    return np.full(ca.n_out, np.nan), np.full(ca.n_nodes * ca.n_actuators, -1, np.int64)
+    """Fresh output buffers (floats NaN, regions -1), copied from templates kept per arm."""
+    tmpl = ca.__dict__.get('_out_template')
+    if tmpl is None:
+        tmpl = ca.__dict__['_out_template'] = (
+            np.full(ca.n_out, np.nan), np.full(ca.n_nodes * ca.n_actuators, -1, np.int64))
+    return tmpl[0].copy(), tmpl[1].copy()
 
 
 def _views(ca: CompiledArm, out) -> dict:
     """Named views into the packed output buffers (:data:`._layout.OUT_FIELDS`)."""
     buf, reg = out
     v = out_views(buf, ca.out_fields)
-    v['regions'] = reg.reshape(ca.n_nodes, ca.n_actuators)
+    v['regions'] = reg.reshape(ca.region_shape)
     return v
 
 
@@ -64,35 +69,12 @@ NO_TANGENT = tangent(0, 0, 0, 0, 0)      # no sensitivities: the tangent code is
 NO_TANGENT_ARGS = (NO_TANGENT.header, NO_TANGENT.buf)
 
 
-def _cross(a, b):
-    """a x b for (..., 3) arrays (np.cross's axis handling costs more than the product)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
 def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray:
-    """Shooting unknowns from the loads acting on the unloaded shape in ``out``."""
-    v = _views(ca, out)
-    pos, rot = v['backbone'], v['rotations']
-    r_pl = pos[ca.plate_index]
-    m = _cross(r_pl, cl.point_forces).sum(axis=0) + cl.qm + rot[-1] @ cl.qm_loc
-    tip_fixed = cl.fb[-1] - cl.point_forces[-1] - ca.mass_beyond_b[-1] * cl.gravity
-    ft = rot[-1] @ cl.f_loc
-    for t, a in zip(cl.cab_t, cl.cab_a):
-        d = a - pos[-1]
-        big = np.abs(d).max()                 # scaled first: no overflow for far anchors
-        ft = ft + (t * (d / big) / np.linalg.norm(d / big) if big > 0 else 0.0)
-    m += _cross(pos[-1], tip_fixed + ft)
-    mid = 0.5 * (pos[1:] + pos[:-1])
-    w = (ca.mass_beyond_a - ca.mass_beyond_b)[:, None] * cl.gravity[None, :]
-    m += _cross(mid, w).sum(axis=0)
-    u = [m[1]] if n_m == 1 else list(m[:n_m])
-    if cl.n_f == 2:
-        u += [ft[0], ft[2]]
-    elif cl.n_f == 3:
-        u += list(ft)
-    return np.array(u, float)
+    """Shooting unknowns from the loads acting on the shape in ``out`` (the unloaded one;
+    ``_entry.cold_guess``)."""
+    u = np.zeros(n_m + cl.n_f)
+    en.cold_guess(n_m, ca.I, cl.LI, cl.LF, ca.out_offsets, out[0], u)
+    return u
 
 
 EXACT_NEWTON = True     # fresh Jacobians from the variational equations (not differences)
@@ -115,8 +97,8 @@ def _newton_tangent(ca, n_m, n_u):
     return tg
 
 
-def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None):
-    n = len(u)
+def _scales(ca, cl, n_m: int, n: int):
+    """The shooting scales (unknowns, residual) of a load case: moments per arm length."""
     key = ('_shoot_scales', n_m, n)
     scales = cl.__dict__.get(key)
     if scales is None:
@@ -127,6 +109,12 @@ def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None):
         rscale = np.ones(n)
         rscale[:n_m] /= ca.length
         scales = cl.__dict__[key] = (uscale, rscale)      # read-only in the kernel
+    return scales
+
+
+def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None):
+    n = len(u)
+    scales = _scales(ca, cl, n_m, n)
     tgn = (_newton_tangent(ca, n_m, n) if has_tangents(n_m) and EXACT_NEWTON
            else NO_TANGENT)
     return _entry(ca)(en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED, u, jac, have_j,
@@ -134,6 +122,65 @@ def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None):
                       cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2,
                       *(NO_TANGENT_ARGS if tg is None else (tg.header, tg.buf)), tgn.header,
                       tgn.buf)
+
+
+#: A cold solve first runs Newton on a grid this many times coarser (at least one RK4 step
+#: per plate interval), then on the requested grid from that answer and its Jacobian.
+COARSE_FACTOR = 3
+#: Scaled shooting residual [N] the coarse pass stops at: its answer is a start, off the
+#: fine grid's by the coarse discretization error anyway (measured: a tighter stop costs
+#: coarse iterations and saves no fine ones).
+COARSE_TOL = 1e-3
+
+
+def _coarse_grid(ca: CompiledArm) -> Optional[CompiledArm]:
+    """The grid of ``ca``'s coarse pass, or None where it would not be coarser (2/3 of the
+    nodes at most)."""
+    coarse = ca.__dict__.get('_coarse_grid', False)
+    if coarse is False:
+        coarse = compile_arm(ca.arm, max(1, ca.steps // COARSE_FACTOR), three_d=ca.spatial)
+        if 3 * coarse.n_nodes > 2 * ca.n_nodes:
+            coarse = None
+        ca.__dict__['_coarse_grid'] = coarse
+    return coarse
+
+
+def _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol, max_iter):
+    """A cold start: Newton from the loads on the unloaded shape (:func:`_cold_guess`),
+    first on the coarse grid (:func:`_coarse_grid`, to :data:`COARSE_TOL`), then on ``ca``'s
+    from the coarse answer and its exact Jacobian (Broyden updates); where either fails,
+    Newton from the guess on ``ca``'s own grid.  ``loads=None``: no coarse pass.  Each run
+    gets at most ``_COLD_ITER`` iterations (a start far from the answer may wander to
+    another branch: the caller then follows the load continuously instead).  Returns
+    (status, iterations, evaluations, norm, node, u, jac); the counts include the coarse
+    pass.
+    """
+    first = min(max_iter, _COLD_ITER)
+    iters = nfev = 0
+    coarse = _coarse_grid(ca) if loads is not None else None
+    if coarse is not None:
+        clc = compile_loads(coarse, loads)
+        key = ('_scratch_out', threading.get_ident())    # the coarse outputs never escape
+        out_c = coarse.__dict__.get(key)
+        if out_c is None:
+            out_c = coarse.__dict__[key] = _buffers(coarse)
+        st, _node = _unloaded(coarse, p, out_c, False)
+        if st == nw.SH_CONVERGED:
+            u = _cold_guess(coarse, clc, out_c, n_m)
+            jac = np.zeros((n_u, n_u))
+            status, iters, nfev, _norm, _node = _shoot(coarse, clc, p, out_c, u, jac, False, 1.0,
+                                                       n_m, max(tol, COARSE_TOL), first)
+            if status == nw.SH_CONVERGED:
+                status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, True, 1.0, n_m,
+                                                    tol, first)
+                iters, nfev = iters + it, nfev + fe
+                if status == nw.SH_CONVERGED:
+                    return status, iters, nfev, norm, node, u, jac
+    st, _node = _unloaded(ca, p, out, False)
+    u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
+    jac = np.zeros((n_u, n_u))
+    status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, tol, first)
+    return status, iters + it, nfev + fe, norm, node, u, jac
 
 
 def _fixed_plane_twist(ca, cl, out, tol) -> Optional[str]:
@@ -190,11 +237,8 @@ def _pressure_continuation(ca, cl, p, out, n_m, n_u, tol, max_iter):
 
     The zero-pressure state is found as a cold solve finds one: Newton from the loads on
     the straight arm, then load continuation."""
-    st, _node = _unloaded(ca, 0.0 * p, out, False)
-    u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
-    jac = np.zeros((n_u, n_u))
-    status, iters, nfev, norm, node = _shoot(ca, cl, 0.0 * p, out, u, jac, False, 1.0, n_m,
-                                             tol, min(max_iter, _COLD_ITER))
+    status, iters, nfev, norm, node, u, jac = _cold_solve(ca, cl, None, 0.0 * p, out, n_m, n_u,
+                                                          tol, max_iter)
     if status != nw.SH_CONVERGED:
         status, it, fe, norm, node, u, jac = _continuation(ca, cl, 0.0 * p, out, n_m, n_u,
                                                            tol, max_iter)

@@ -123,6 +123,16 @@ class ArmState:
         obj.__dict__.update(values)
         return obj
 
+    @classmethod
+    def _adopt(cls, values: dict) -> 'ArmState':
+        """:meth:`_build` from a dict of every field, which the state takes over (the
+        solver's hot path: a dict literal costs a fifth of 35 keyword arguments)."""
+        if len(values) != len(_FIELD_NAMES):
+            return cls._build(**values)             # raises, naming the missing fields
+        obj = object.__new__(cls)
+        object.__setattr__(obj, '__dict__', values)
+        return obj
+
     def _replace(self, **changes) -> 'ArmState':
         """``dataclasses.replace`` for the solver's own fields (no cached properties are
         carried over), without the frozen ``__init__``."""

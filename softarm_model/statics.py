@@ -8,9 +8,11 @@ minimal unloaded arms, constant curvature for any other unloaded arm, otherwise 
 finds no equilibrium returns a state with ``converged == False`` and a ``failure`` reason.
 
 Branches: a cold solve starts from the unloaded shape at the given pressures (pressurize,
-then load) and falls back to load continuation from zero load.  Pass ``start=`` a previous
-state to follow a branch continuously (what the node and the replay do), or use
-:func:`ramp` to reproduce a loading protocol.
+then load) and falls back to load continuation from zero load.  Its Newton runs on a coarse
+grid first (a third of the steps, at least one per plate interval: ``_paths._cold_solve``),
+then on the requested grid from that answer, which is the requested grid's equilibrium.
+Pass ``start=`` a previous state to follow a branch continuously (what the node and the
+replay do), or use :func:`ramp` to reproduce a loading protocol.
 """
 from __future__ import annotations
 
@@ -24,8 +26,8 @@ import numpy as np
 from . import _newton as nw
 from ._check import integer
 from ._compile import CompiledArm, compile_arm, compile_loads
-from ._paths import (_COLD_ITER, _buffers, _cold_guess, _continuation, _fixed_plane_twist,
-                     _has_width, _pressure_continuation, _shoot, _unloaded, _views)
+from ._paths import (_buffers, _cold_solve, _continuation, _fixed_plane_twist, _has_width,
+                     _pressure_continuation, _shoot, _unloaded, _views)
 from .design import BEND_PLANES, Arm
 from .errors import InputError
 from .loads import Loads
@@ -92,18 +94,23 @@ def _fast_pressures(arm: Arm, pressures):
     without the general checks; None where those must run (they also raise the errors)."""
     n = len(arm.channels)
     if type(pressures) is np.ndarray:
-        if (pressures.dtype == np.float64 and pressures.shape == (n,)
-                and all(0.0 <= v < math.inf for v in pressures.tolist())):    # NaN fails
-            return pressures.copy()
+        if pressures.dtype == np.float64 and pressures.shape == (n,) and n:
+            values = pressures.tolist()
+            total = sum(values)                 # NaN or inf anywhere: not finite
+            if min(values) >= 0.0 and total < math.inf and total == total:
+                return pressures.copy()
         return None
     if type(pressures) is dict:
         chans = arm.__dict__.get('_channel_set')
         if chans is None:
             chans = arm.__dict__['_channel_set'] = frozenset(arm.channels)
+        if len(pressures) > n or not chans.issuperset(pressures):
+            return None
         values = [pressures.get(c, 0.0) for c in arm.channels]
-        if (len(pressures) <= n and all(k in chans for k in pressures)
-                and all(type(v) in _PLAIN and 0.0 <= v < math.inf for v in values)):
-            return np.array(values, dtype=float)
+        for v in values:
+            if type(v) not in _PLAIN or not 0.0 <= v < math.inf:
+                return None
+        return np.array(values, dtype=float)
     return None
 
 
@@ -217,32 +224,28 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
             and start.arm_name == arm.name and start.bend_plane == plane)
     slope = None
     if warm:
-        u, jac, have_j = start.shooting_unknowns.copy(), start.jacobian.copy(), True
+        u, jac = start.shooting_unknowns.copy(), start.jacobian.copy()
         same_loads = start.loads is loads or (isinstance(start.loads, Loads)
                                               and start.loads == loads)
         slope = _slope(start, p, u, same_loads, arm.law.p_max)
-    else:
-        st, _node = _unloaded(ca, p, out, False)
-        u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
-        jac, have_j = np.zeros((n_u, n_u)), False
-    # A cold start far from the answer may wander to another branch: give it few
-    # iterations, then follow the load continuously from the unloaded shape instead.
-    first_iter = max_iter if have_j else min(max_iter, _COLD_ITER)
-    if slope is not None:
+    if not warm:
+        status, it, nfev, norm, node, u, jac = _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol,
+                                                           max_iter)
+    elif slope is not None:
         # Predictor: the secant slope of the unknowns along the path (O(dp^2) from the
         # answer instead of O(dp)); if it fails, the plain warm start follows.
         u_pred, j_pred = u + slope @ (p - start.pressures), jac.copy()
         status, it, nfev, norm, node = _shoot(ca, cl, p, out, u_pred, j_pred, True, 1.0, n_m,
-                                              tol, first_iter)
+                                              tol, max_iter)
         if status == nw.SH_CONVERGED:
             u, jac = u_pred, j_pred
         else:
-            status, it2, nfev2, norm, node = _shoot(ca, cl, p, out, u, jac, have_j, 1.0, n_m,
-                                                    tol, first_iter)
+            status, it2, nfev2, norm, node = _shoot(ca, cl, p, out, u, jac, True, 1.0, n_m,
+                                                    tol, max_iter)
             it, nfev = it + it2, nfev + nfev2
     else:
-        status, it, nfev, norm, node = _shoot(ca, cl, p, out, u, jac, have_j, 1.0, n_m, tol,
-                                              first_iter)
+        status, it, nfev, norm, node = _shoot(ca, cl, p, out, u, jac, True, 1.0, n_m, tol,
+                                              max_iter)
     path = 'shooting'
     if status != nw.SH_CONVERGED and continuation:
         status, it2, nfev2, norm, node, u, jac = _continuation(ca, cl, p, out, n_m, n_u,
@@ -262,7 +265,7 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
     if status == nw.SH_CONVERGED and plane == 'fixed':
         status = _fixed_plane_twist(ca, cl, out, tol) or status
     note = None
-    snapped = bool(have_j and path != 'shooting' and status == nw.SH_CONVERGED)
+    snapped = bool(warm and path != 'shooting' and status == nw.SH_CONVERGED)
     if snapped:
         note = ('branch lost: no equilibrium near the start state (a fold or snap-through); '
                 're-solved by load continuation from the unloaded shape')
@@ -335,18 +338,39 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         out[0][:] = np.nan
         out[1][:] = -1
     v = _views(ca, out)
-    stats = v['stats'].tolist()
-    law = ca.arm.law
-    warnings = [note] if note else []
+    warnings = (note,) if note else ()
     validity = _NO_VALIDITY                       # nothing to trust without an equilibrium
     if ca.spatial and ca.arm.planar:
         dropped = 0.0                             # solved in 3-D: nothing ignored
     if converged:
-        lo, hi = law.strain_domain
-        n_out = int(stats[2])
-        p_max = max(p.tolist(), default=0.0)
-        p_high = p_max > law.p_max
+        validity, warnings = _validity(ca.arm.law, p, v['stats'].tolist(), dropped, warnings)
+    return ArmState._adopt({
+        'converged': converged, 'method': method, 'residual': float(norm),
+        'iterations': int(iters), 'evaluations': int(nfev), 'failure': failure,
+        'pressures': p, 's': ca.s, 'backbone': v['backbone'], 'rotations': v['rotations'],
+        'stretch': v['stretch'], 's_curvature': v['s_curvature'],
+        'internal_moment': v['internal_moment'], 'axial_force': v['axial_force'],
+        'bend_angle': v['bend_angle'], 'strains': v['strains'], 'forces': v['forces'],
+        'regions': v['regions'], 'plate_index': ca.plate_index,
+        'segment_nodes': ca.segment_nodes, 'validity': validity, 'warnings': warnings,
+        'shooting_unknowns': None if u is None or not converged else u.copy(),
+        'jacobian': None if jac is None or not converged else jac.copy(),
+        'arm_name': ca.arm.name, 'curvature': v['curvature'], 'bend_plane': plane,
+        'start': start, 'snapped': snapped, 'branch': 'unchecked', 'alternate_tip': None,
+        'sensitivities': None, 'loads': loads,
+        'unknowns_slope': slope if converged else None})
+
+
+def _validity(law, p, stats, dropped, warnings):
+    """The converged state's :class:`Validity` and warnings (domain, p_max, dropped load)
+    from the kernel's ``stats`` (min strain, max strain, strains outside, max bpr)."""
+    n_out = int(stats[2])
+    p_max = max(p.tolist(), default=0.0)
+    p_high = p_max > law.p_max
+    if n_out or p_high or dropped > 1e-12:
+        warnings = list(warnings)
         if n_out:
+            lo, hi = law.strain_domain
             warnings.append(f'{n_out} actuator strains outside the characterized domain '
                             f'[{lo}, {hi}] (min {stats[0]:.3f}, max {stats[1]:.3f})')
         if p_high:
@@ -355,23 +379,11 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         if dropped > 1e-12:
             warnings.append(f'planar arm: out-of-plane load components ignored (up to '
                             f'{dropped:.3g} N or N m)')
-        validity = Validity._build(in_domain=not (n_out or p_high),
-                                   out_of_domain=n_out + int(p_high), max_strain=stats[1],
-                                   min_strain=stats[0], bend_plane_residual=stats[3],
-                                   out_of_plane_load=float(dropped))
-    return ArmState._build(
-        converged=converged, method=method, residual=float(norm), iterations=int(iters),
-        evaluations=int(nfev), failure=failure, pressures=p, s=ca.s, backbone=v['backbone'],
-        rotations=v['rotations'], stretch=v['stretch'], s_curvature=v['s_curvature'],
-        internal_moment=v['internal_moment'], axial_force=v['axial_force'],
-        bend_angle=v['bend_angle'], strains=v['strains'], forces=v['forces'],
-        regions=v['regions'], plate_index=ca.plate_index, segment_nodes=ca.segment_nodes,
-        validity=validity, warnings=tuple(warnings),
-        shooting_unknowns=None if u is None or not converged else u.copy(),
-        jacobian=None if jac is None or not converged else jac.copy(), arm_name=ca.arm.name,
-        curvature=v['curvature'], bend_plane=plane, start=start, snapped=snapped,
-        branch='unchecked', alternate_tip=None, sensitivities=None, loads=loads,
-        unknowns_slope=slope if converged else None)
+        warnings = tuple(warnings)
+    return Validity._build(in_domain=not (n_out or p_high), out_of_domain=n_out + int(p_high),
+                           max_strain=stats[1], min_strain=stats[0],
+                           bend_plane_residual=stats[3],
+                           out_of_plane_load=float(dropped)), warnings
 
 
 _NO_VALIDITY = Validity(in_domain=False)

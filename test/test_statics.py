@@ -217,6 +217,66 @@ def test_predictor_never_carries_a_solve_onto_another_equilibrium(arms):
         assert st.converged
 
 
+_COLD_SCENES = (
+    ('planar_30mm', {'right': 80e3}, TIP_LEFT, None),
+    ('planar_30mm', {'right': 80e3}, sm.Loads(cables=(sm.Cable(0.67, (-0.30, 0.0, 0.235)),)),
+     None),
+    ('planar_two_segment', {'base_right': 80e3, 'tip_right': 80e3},
+     sm.Loads(tip_force=(-0.88, 0.0, 0.0)), None),
+    ('spatial_40mm', {'a1': 60e3, 'a5': 30e3},
+     sm.Loads(tip_force=(0.0, 0.0, -0.29), gravity=(0.0, 0.0, -9.81)), 'free'),
+    ('spatial_40mm', {'a1': 60e3, 'a5': 30e3},
+     sm.Loads(tip_force=(0.0, 0.0, -0.29), gravity=(0.0, 0.0, -9.81)), 'fixed'),
+)
+
+
+def _cold_solves(monkeypatch, fail_coarse=False, tol=1e-12):
+    """Cold solves of ``_COLD_SCENES`` (fresh arms: no cached grids), and the node counts
+    of the grids each shooting run used (``fail_coarse``: runs on coarser grids than the
+    requested one fail)."""
+    from softarm_model import _newton, _paths
+    grids, fine, real = [], [], _paths._shoot
+
+    def spy(ca, *args, **kw):
+        grids[-1].append(ca.n_nodes)
+        if fail_coarse and ca.n_nodes < fine[-1]:
+            return _newton.SH_STALLED, 0, 1, 1.0, -1
+        return real(ca, *args, **kw)
+    monkeypatch.setattr(_paths, '_shoot', spy)
+    out = []
+    for name, p, loads, plane in _COLD_SCENES:
+        arm = sm.load_arm(name)
+        fine.append(len(sm.solve(arm, p).s))
+        grids.append([])
+        out.append(sm.solve(arm, p, loads, bend_plane=plane, tol=tol))
+    monkeypatch.setattr(_paths, '_shoot', real)
+    return out, grids
+
+
+def test_cold_solve_runs_a_coarse_pass_and_keeps_the_fine_grids_equilibrium(monkeypatch):
+    """A cold solve runs Newton on a coarse grid (one RK4 step per plate interval here)
+    first, then on the requested grid from that answer.  The answer must be the requested
+    grid's own equilibrium: the same as without the coarse pass (Newton from the guess on
+    the fine grid alone, COARSE_FACTOR = 1), and the same where the coarse pass fails (the
+    fallback)."""
+    from softarm_model import _paths
+    coarse, grids = _cold_solves(monkeypatch)
+    for st, g in zip(coarse, grids):
+        assert st.converged and st.start == 'cold' and st.method == 'shooting'
+        assert g[0] < g[-1] == len(st.s), g          # a coarse run, then the fine grid
+    fallback, grids = _cold_solves(monkeypatch, fail_coarse=True)
+    assert all(g[0] < g[-1] for g in grids)
+    monkeypatch.setattr(_paths, 'COARSE_FACTOR', 1)
+    direct, grids = _cold_solves(monkeypatch)
+    assert all(set(g) == {len(st.s)} for st, g in zip(direct, grids))
+    for a, b, c in zip(coarse, direct, fallback):
+        assert b.converged and c.converged
+        # All converged to tol = 1e-12 N on the same grid: one equilibrium to rounding
+        # (measured up to ~1e-13 m apart).
+        assert np.linalg.norm(a.tip_position - b.tip_position) < 1e-10
+        assert np.linalg.norm(c.tip_position - b.tip_position) < 1e-10
+
+
 def test_cold_guess_is_the_loads_moment_on_the_unloaded_shape(arms):
     """The cold start's unknowns: the moment of the loads about the base and the cable's
     tip force, on the unloaded shape, computed here by hand (a cable's direction once
@@ -242,10 +302,11 @@ def test_cold_guess_is_the_loads_moment_on_the_unloaded_shape(arms):
 def test_far_warm_start_still_converges(arms):
     arm = arms['planar_30mm']
     far = sm.solve(arm, {'left': 100e3}, sm.Loads(tip_force=(0.5, 0, 0)))
-    st = sm.solve(arm, {'right': 100e3}, TIP_LEFT, start=far)
-    cold = sm.solve(arm, {'right': 100e3}, TIP_LEFT)
-    # Measured 5e-12 m: the far start converges to the same equilibrium to rounding.
-    assert st.converged and np.linalg.norm(st.tip_position - cold.tip_position) < 1e-9
+    st = sm.solve(arm, {'right': 100e3}, TIP_LEFT, start=far, tol=1e-12)
+    cold = sm.solve(arm, {'right': 100e3}, TIP_LEFT, tol=1e-12)
+    # Both converged to tol = 1e-12 N (at the default 1e-8 N each answer is off by up to
+    # ~3e-9 m): the far start reaches the same equilibrium to 8e-14 m (measured).
+    assert st.converged and np.linalg.norm(st.tip_position - cold.tip_position) < 1e-11
 
 
 def test_result_contents(arms):
