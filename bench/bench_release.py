@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / 'bench' / 'out'
 TAG = '0.1.0'
 RELEASE_COMMIT = '70bdf44'      # what 0.1.0 tags, for a clone without the tag
-ROUNDS = 4                      # old, new, old, new, ...: the best of each is kept
+ROUNDS = 10                     # old, new, old, new, ...: the best of each is kept
 
 PROBE = r'''
 import json, math, sys, time

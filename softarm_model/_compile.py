@@ -59,9 +59,12 @@ class CompiledArm:
         return self.arm.mass
 
     @cached_property
-    def region_shape(self) -> tuple:
-        """(nodes, actuators): the shape of a state's ``regions``."""
-        return (len(self.s), len(self.actuator_group))
+    def view_plan(self) -> tuple:
+        """``out_fields`` as (name, start, stop, shape or None for 1-D), and the shape of
+        ``regions``: what ``_paths._views`` slices every state's arrays with."""
+        return (tuple((name, a, b, shape if len(shape) > 1 else None)
+                      for name, a, b, shape in self.out_fields),
+                (len(self.s), len(self.actuator_group)))
 
     @cached_property
     def segment_nodes(self) -> np.ndarray:

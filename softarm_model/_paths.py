@@ -13,7 +13,7 @@ import numpy as np
 from . import _entry as en
 from . import _newton as nw
 from ._compile import CompiledArm, CompiledLoads, compile_arm, compile_loads
-from ._layout import out_views, tangent
+from ._layout import tangent
 from .design import Arm
 
 _MAX_CONTINUATION = 200       # continuation steps
@@ -33,8 +33,11 @@ def _buffers(ca: CompiledArm):
 def _views(ca: CompiledArm, out) -> dict:
     """Named views into the packed output buffers (:data:`._layout.OUT_FIELDS`)."""
     buf, reg = out
-    v = out_views(buf, ca.out_fields)
-    v['regions'] = reg.reshape(ca.region_shape)
+    fields, regions = ca.view_plan     # out_views(buf, ca.out_fields), 1-D fields as slices
+    v = {}
+    for name, a, b, shape in fields:
+        v[name] = buf[a:b] if shape is None else buf[a:b].reshape(shape)
+    v['regions'] = reg.reshape(regions)
     return v
 
 

@@ -33,14 +33,14 @@ class Validity:
     out_of_plane_load: float = 0.0
 
     @classmethod
-    def _build(cls, *, in_domain, out_of_domain, max_strain, min_strain, bend_plane_residual,
+    def _build(cls, in_domain, out_of_domain, max_strain, min_strain, bend_plane_residual,
                out_of_plane_load) -> 'Validity':
-        """The solver's constructor (every field, one step; see ArmState._build)."""
+        """The solver's constructor (every field, in order, one step; see ArmState._adopt)."""
         obj = object.__new__(cls)
-        obj.__dict__.update(in_domain=in_domain, out_of_domain=out_of_domain,
-                            max_strain=max_strain, min_strain=min_strain,
-                            bend_plane_residual=bend_plane_residual,
-                            out_of_plane_load=out_of_plane_load)
+        object.__setattr__(obj, '__dict__', {
+            'in_domain': in_domain, 'out_of_domain': out_of_domain, 'max_strain': max_strain,
+            'min_strain': min_strain, 'bend_plane_residual': bend_plane_residual,
+            'out_of_plane_load': out_of_plane_load})
         return obj
 
 

@@ -345,6 +345,7 @@ class TipModel:
             self.tg.dP[g, self.n_u + c] = 1.0
         self.out = _buffers(self.ca)
         self.u, self.evaluations, self.seed = None, 0, None
+        self.slope = None       # (pressures [Pa], d unknowns / d p) of the last answer
 
     def _cold(self, p) -> bool:
         from .statics import solve
@@ -352,7 +353,7 @@ class TipModel:
                    bend_plane='free')
         if not st.converged:
             return False
-        self.seed = st
+        self.seed, self.slope = st, None
         u = np.asarray(st.internal_moment[0], float).copy()
         if self.cl.n_f:
             u = np.concatenate([u, _shape_dependent_tip_force(st, self.cl)])
@@ -367,25 +368,45 @@ class TipModel:
             self.u = last[3].copy()
             return True, last[1].copy(), last[2].copy()   # tracking: the previous answer
         self.evaluations += 1
-        for attempt in range(2):
+        for attempt in range(3):
             if self.u is None and not self._cold(p):
                 return False, None, None
-            u = self.u.copy()
+            u = self._predicted(p) if attempt == 0 else self.u.copy()
+            if u is None:
+                continue
             jac = np.zeros((self.n_u, self.n_u))
             status, _it, _fe, _n, _node = _shoot(self.ca, self.cl, p, self.out, u, jac, False,
                                                  1.0, 3, self.tol, _POLISH_ITER, self.tg)
             if status == nw.SH_CONVERGED:
                 break
-            self.u = None                   # lost the branch: cold solve, then once more
+            if attempt == 1:
+                self.u = None               # lost the branch: cold solve, then once more
         else:
             return False, None, None
         self.u = u
         ju, jt = self.tg.dres[:, :self.n_u], self.tg.dres[:, self.n_u:]
+        du_dp = -np.linalg.solve(ju, jt)
         node = self.tg.node[-1, 0:3]
-        jac_tip = node[:, self.n_u:] - node[:, :self.n_u] @ np.linalg.solve(ju, jt)
+        jac_tip = node[:, self.n_u:] + node[:, :self.n_u] @ du_dp
+        self.slope = (p.copy(), du_dp)
         tip = _views(self.ca, self.out)['backbone'][-1].copy()
         self._last = (p.tobytes(), tip, jac_tip, u.copy())
         return True, tip.copy(), jac_tip.copy()
+
+    def _predicted(self, p):
+        """The last answer's unknowns moved to ``p`` along their exact derivative d u / d p
+        (O(dp^2) from the answer instead of O(dp)), for small pressure steps only, as the
+        warm-start predictor of :func:`~softarm_model.statics.solve` (across large ones a
+        linear extrapolation can land on another equilibrium); None where it does not
+        apply (the plain warm start follows)."""
+        from .statics import PREDICTOR_STEP
+        if self.slope is None or self.u is None:
+            return None
+        p0, du_dp = self.slope
+        dp = p - p0
+        if not float(np.abs(dp).max(initial=0.0)) <= PREDICTOR_STEP * self.arm.law.p_max:
+            return None
+        return self.u + du_dp @ dp
 
     def snapshot(self):
         """The shooting unknowns of the last call (its branch)."""
@@ -398,6 +419,7 @@ class TipModel:
         self.u = None if snap is None else np.asarray(snap, float).copy()
         if not same:
             self.__dict__.pop('_last', None)
+            self.slope = None               # the slope belongs to the last answer
 
     def state(self, p, snap):
         """The full :class:`~softarm_model.ArmState` at ``p`` on the branch of ``snap``

@@ -380,10 +380,8 @@ def _validity(law, p, stats, dropped, warnings):
             warnings.append(f'planar arm: out-of-plane load components ignored (up to '
                             f'{dropped:.3g} N or N m)')
         warnings = tuple(warnings)
-    return Validity._build(in_domain=not (n_out or p_high), out_of_domain=n_out + int(p_high),
-                           max_strain=stats[1], min_strain=stats[0],
-                           bend_plane_residual=stats[3],
-                           out_of_plane_load=float(dropped)), warnings
+    return Validity._build(not (n_out or p_high), n_out + int(p_high), stats[1], stats[0],
+                           stats[3], float(dropped)), warnings
 
 
 _NO_VALIDITY = Validity(in_domain=False)

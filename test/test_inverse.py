@@ -57,6 +57,41 @@ def test_tracking_a_path_warm(scene):
         assert r.reachable and r.tip_error <= 1e-4 and r.evaluations <= 8
 
 
+def test_tip_model_starts_each_call_on_its_exact_slope(monkeypatch):
+    """The inverse's forward model starts each call at the last answer moved along its
+    exact d(unknowns)/d(pressures).  Along small pressure steps its tips and Jacobians
+    must equal solve()'s (the statics front end and the sensitivities module, an
+    independent path), with fewer integrations than from the last answer itself."""
+    from softarm_model import sensitivity
+    arm = sm.load_arm('spatial_40mm')
+    loads = sm.Loads(gravity=(0.0, 0.0, -9.81), tip_force=(0.0, 0.0, -0.1))
+    path = [np.array([40e3 + 300 * k, 20e3 + 150 * k, 0, 0, 10e3, 0]) for k in range(30)]
+
+    def track(predict):
+        model = sensitivity.TipModel(arm, loads, steps=sm.DEFAULT_STEPS, tol=sm.DEFAULT_TOL)
+        if not predict:
+            monkeypatch.setattr(model, '_predicted', lambda p: None)
+        count, real = [0], sensitivity._shoot
+
+        def spy(*args, **kw):
+            res = real(*args, **kw)
+            count[0] += res[2]
+            return res
+        monkeypatch.setattr(sensitivity, '_shoot', spy)
+        out = [model(p) for p in path]
+        monkeypatch.setattr(sensitivity, '_shoot', real)
+        return out, count[0]
+    predicted, n_predicted = track(True)
+    plain, n_plain = track(False)
+    assert n_predicted < 0.8 * n_plain, (n_predicted, n_plain)    # measured 59 vs 88
+    for p, (ok, tip, jac) in zip(path, predicted):
+        st = sm.solve(arm, p, loads, sensitivities='pressures')
+        assert ok and st.converged
+        # Both converged to tol = 1e-8 N: measured 6e-11 m and 8e-10 relative apart.
+        assert np.abs(tip - st.tip_position).max() < 5e-9
+        assert np.abs(jac - st.tip_jacobian).max() < 1e-7 * np.abs(st.tip_jacobian).max()
+
+
 def test_an_unreachable_target_gives_the_closest_tip_found():
     """A target 1 m away: no exception, reachable False, and the tip is at least as close
     as the best of 300 independent forward solves at random pressures (+0.1 mm)."""
