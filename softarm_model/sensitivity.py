@@ -22,7 +22,9 @@ converge, gets central differences of
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -58,6 +60,14 @@ class Sensitivities:
     next to the state in that direction (the fixed bend plane cannot carry the tip torque
     that most off-plane pressure changes cause).  ``forces``: False for
     ``sensitivities='pressures'`` (the tip-force columns were not computed).
+    ``tip_compliance_min`` [m/N]: the smallest eigenvalue of the symmetric part of
+    ``tip_force``; ``unstable``: True where it is negative under conservative loads (dead
+    forces and gravity, no cables or follower loads, a fixed tip moment in the plane only):
+    a small tip force then moves the tip against itself, which no stable equilibrium allows
+    (the compliance of a stable one is positive semi-definite; a planar arm under
+    compression past its out-of-plane buckling load shows it first).  False: no such
+    eigenvalue (a mode that does not move the tip is not seen); None: not checked (no
+    force columns, or loads that are not conservative).
     """
 
     tip: np.ndarray
@@ -72,6 +82,8 @@ class Sensitivities:
     one_sided: bool = False
     unavailable: tuple = ()        # inputs whose column is NaN (see the fixed plane)
     forces: bool = True            # the tip-force columns were computed (not 'pressures')
+    tip_compliance_min: float = float('nan')   # [m/N], see ``unstable``
+    unstable: Optional[bool] = None
     arm: object = field(default=None, repr=False)      # what was linearized (for checks)
     loads: object = field(default=None, repr=False)
     steps: int = 0
@@ -125,7 +137,30 @@ def sensitivities(arm, state, loads, *, steps: int, tol: float,
     """Sensitivities of a converged ``state`` of ``arm`` under ``loads`` (module docstring).
     ``forces=False``: the pressure columns only (the tip-force ones are NaN and listed in
     ``unavailable``): what a covariance from pressure noise alone needs."""
-    return _sensitivities(arm, state, loads, int(steps), float(tol), bool(forces))
+    sens = _sensitivities(arm, state, loads, int(steps), float(tol), bool(forces))
+    lowest, unstable = _stability(sens, loads, state.bend_plane == 'planar')
+    return dataclasses.replace(sens, tip_compliance_min=lowest, unstable=unstable)
+
+
+#: A tip compliance eigenvalue below -STABILITY_RTOL x the largest one is negative.  The
+#: compliance of conservative loads is symmetric (reciprocity): the kernels meet that to
+#: ~2e-6 of the largest eigenvalue at 18 steps, 50x inside this margin.
+STABILITY_RTOL = 1e-4
+
+
+def _stability(sens, loads, planar: bool):
+    """(smallest eigenvalue [m/N] of the symmetric tip compliance, unstable or None)."""
+    c = sens.tip_force
+    if not sens.forces or not np.isfinite(c).all():
+        return float('nan'), None
+    eig = np.linalg.eigvalsh(0.5 * (c + c.T))
+    lowest = float(eig[0])
+    conservative = not (loads.cables or np.any(loads.tip_force_local)
+                        or np.any(loads.tip_moment_local)
+                        or (np.any(loads.tip_moment) and not planar))
+    if not conservative:
+        return lowest, None
+    return lowest, bool(lowest < -STABILITY_RTOL * float(np.abs(eig).max()))
 
 
 def _linearize(ca, cl, n_m, state, pressures, tol, n_ch, force_dirs):

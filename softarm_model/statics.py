@@ -191,6 +191,13 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
                 f'sensitivities unavailable: {err}',))
         else:
             state = state._replace(sensitivities=sens)
+            if sens.unstable:
+                state = state._replace(warnings=state.warnings + (
+                    f'unstable equilibrium: the tip compliance has a negative eigenvalue '
+                    f'({sens.tip_compliance_min:.3g} m/N), a small tip force moves the tip '
+                    'against itself' + (' (out of the plane: the arm buckles sideways under '
+                                        'this compression)' if state.bend_plane == 'planar'
+                                        and sens.tip_force[1, 1] < 0 else ''),))
     return state
 
 

@@ -111,6 +111,62 @@ def test_planar_out_of_plane_compliance_matches_the_3d_solve():
     assert st.tip_force_jacobian[1, 1] > 0.5          # ~1.15 m/N sideways, not zero
 
 
+def _beam_column_compliance(ei, length, force, stretch):
+    """Lateral tip compliance [m/N] of an extensible cantilever column under the axial
+    compression ``force`` [N] (small deflection, shear-free; ``stretch`` its axial stretch,
+    bending stiffness ``ei`` [N m^2] per reference length): theta'' + k^2 theta =
+    -k^2 F / P with k^2 = stretch P / EI gives y_tip = stretch^2 F (tan kL - kL) / (k^3 EI),
+    positive below Euler's load pi^2 EI / (4 L^2) and negative above it."""
+    k = np.sqrt(stretch * force / ei)
+    return stretch ** 2 * (np.tan(k * length) - k * length) / (k ** 3 * ei)
+
+
+@pytest.mark.parametrize('fraction', [0.7, 1.3, 2.0])
+def test_compliance_is_the_beam_column_solution_and_buckling_is_flagged(fraction):
+    """A straight arm of linear-elastic actuators under axial compression: both tip
+    compliances are the classical beam-column ones (EI = k sum a^2 about each axis), the
+    out-of-plane one from the 3-D kernel, the in-plane one from the planar kernel.  Past the
+    out-of-plane Euler load the in-plane equilibrium is unstable: the state says so."""
+    base = sm.load_arm('planar_30mm')
+    k = 400.0
+    arm = dataclasses.replace(base, law=sm.LinearElasticLaw(k, -2e-6))
+    acts = arm.segments[0].actuators
+    ei_y = k * sum(a.y ** 2 for a in acts)
+    ei_x = k * sum(a.x ** 2 for a in acts)
+    force = fraction * np.pi ** 2 * ei_y / (4.0 * arm.length ** 2)
+    st = sm.solve(arm, [0.0, 0.0], sm.Loads(tip_force=(0.0, 0.0, -force)), sensitivities=True)
+    assert st.converged and np.allclose(st.tip_position[:2], 0.0)
+    c = st.tip_force_jacobian
+    lam = st.stretch[0]
+    # RK4 at 18 steps: measured 1.9e-6 to 4.9e-6 from the closed form (1.2e-7 at 36).
+    assert abs(c[1, 1] / _beam_column_compliance(ei_y, arm.length, force, lam) - 1) < 1e-4
+    assert abs(c[0, 0] / _beam_column_compliance(ei_x, arm.length, force, lam) - 1) < 1e-4
+    assert st.sensitivities.unstable is (fraction > 1.0)
+    assert any('buckles sideways' in w for w in st.warnings) is (fraction > 1.0)
+    if fraction > 1.0:
+        assert st.sensitivities.tip_compliance_min == pytest.approx(c[1, 1], rel=1e-9)
+
+
+@pytest.mark.parametrize('name, p, loads, plane', [
+    ('planar_30mm', [5e3, 80e3], sm.Loads(tip_force=(-0.67, 0.0, 0.0), gravity=G), None),
+    ('spatial_40mm', {'a1': 60e3, 'a5': 30e3}, sm.Loads(tip_force=(0.0, 0.0, -0.29), gravity=G),
+     'free'),
+], ids=['planar', 'spatial'])
+def test_tip_compliance_is_reciprocal_under_dead_loads(name, p, loads, plane):
+    """Maxwell-Betti: under conservative loads the tip compliance is symmetric (nothing in
+    the kernels imposes it); a stable state's is positive definite and not flagged.  A
+    cable is not a dead load: no verdict."""
+    arm = sm.load_arm(name)
+    st = sm.solve(arm, p, loads, sensitivities=True, bend_plane=plane)
+    c = st.tip_force_jacobian
+    # Measured 8e-7 (planar) and 3.5e-6 (spatial) of the largest entry at 18 steps.
+    assert np.abs(c - c.T).max() < 1e-4 * np.abs(c).max()
+    assert st.sensitivities.unstable is False and st.sensitivities.tip_compliance_min > 0
+    pulled = sm.solve(arm, p, dataclasses.replace(loads, cables=(
+        sm.Cable(0.2, (-0.3, 0.0, 0.235)),)), sensitivities=True, bend_plane=plane)
+    assert pulled.sensitivities.unstable is None
+
+
 # The planar kernel's own variational equations against central differences of its
 # solves: measured 2e-9 to 3.2e-7 (the finite differences' own error; bound 1e-5).  The
 # out-of-plane force column comes from the 3-D kernel and is compared with 3-D differences
