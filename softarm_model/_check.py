@@ -12,11 +12,20 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ['real', 'integer', 'vec3', 'name']
+__all__ = ['real', 'integer', 'vec3', 'name', 'as_float']
 
 
 def _is_real(value) -> bool:
     return (isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)))
+
+
+def as_float(value) -> float:
+    """``float(value)``, with integers too large for a float as +-inf (which every finite
+    check then refuses with a typed error, instead of an OverflowError)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
 
 
 def real(value, what: str, *, lo: float = -math.inf, hi: float = math.inf,
@@ -25,7 +34,7 @@ def real(value, what: str, *, lo: float = -math.inf, hi: float = math.inf,
     u = f' [{unit}]' if unit else ''
     if not _is_real(value):
         raise InputError(f'{what} must be a number{u}, got {value!r}')
-    v = float(value)
+    v = as_float(value)
     if not math.isfinite(v) or v > hi or v < lo or (lo_open and v == lo):
         left = '(' if lo_open else '['
         raise InputError(f'{what} must be finite and in {left}{lo:g}, {hi:g}]{u}, got {value!r}')
@@ -50,7 +59,7 @@ def vec3(value, what: str, unit: str = '') -> tuple:
         value, np.ndarray) else list(value)
     if len(items) != 3 or not all(_is_real(x) for x in items):
         raise InputError(f'{what} must be 3 numbers{u}, got {value!r}')
-    v = tuple(float(x) for x in items)
+    v = tuple(as_float(x) for x in items)
     if not all(math.isfinite(x) for x in v):
         raise InputError(f'{what} must be finite, got {v}')
     return v

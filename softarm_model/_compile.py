@@ -155,13 +155,17 @@ def _compile_arm(arm: Arm, steps: int, planar: bool) -> CompiledArm:
     G = np.concatenate([[*law.solver_strain_bounds, *law.strain_domain], lc, ax, ay, aw,
                         amaxs, h, fx, fy]).astype(float)
     n = n_st + 1
+    s = np.array(s)
+    plate_index = np.asarray(plate_index, np.int64)
+    seg_st = np.asarray(seg_st, np.int64)
+    for shared in (s, plate_index, seg_st):     # every state of this arm holds these
+        shared.setflags(write=False)
     return CompiledArm(I=I, G=G, out_offsets=out_offsets(n, n_a, n_seg),
         out_fields=out_fields(n, n_a, n_seg),
         arm=arm, steps=steps, spatial=not planar, law_id=law.law_id,
         seg_a=np.asarray(seg_a, np.int64), actuator_group=np.asarray(agroup, np.int64),
         group_channel=np.asarray(gch, np.int64),
-        seg_st=np.asarray(seg_st, np.int64), h=h, s=s,
-        plate_index=np.asarray(plate_index, np.int64), plate_mass=np.asarray(plate_mass),
+        seg_st=seg_st, h=h, s=s, plate_index=plate_index, plate_mass=np.asarray(plate_mass),
         mass_beyond_a=mass_a, mass_beyond_m=mass_m, mass_beyond_b=mass_b,
         plates_beyond=beyond, minimal=minimal, length=arm.length)
 

@@ -149,18 +149,27 @@ def _coarse_grid(ca: CompiledArm) -> Optional[CompiledArm]:
 
 
 def _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol, max_iter):
-    """A cold start: Newton from the loads on the unloaded shape (:func:`_cold_guess`),
-    first on the coarse grid (:func:`_coarse_grid`, to :data:`COARSE_TOL`), then on ``ca``'s
-    from the coarse answer and its exact Jacobian (Broyden updates); where either fails,
-    Newton from the guess on ``ca``'s own grid.  ``loads=None``: no coarse pass.  Each run
-    gets at most ``_COLD_ITER`` iterations (a start far from the answer may wander to
-    another branch: the caller then follows the load continuously instead).  Returns
-    (status, iterations, evaluations, norm, node, u, jac); the counts include the coarse
-    pass.
+    """A cold start: Newton from the loads on the unloaded shape (:func:`_cold_guess`) on
+    ``ca``'s grid, at most ``_COLD_ITER`` iterations (a start far from the answer may wander
+    to another branch: where Newton does not settle, the caller follows the load
+    continuously instead).
+
+    Planar arms (the planar kernel, ``n_m = 1``) run it on the coarse grid first
+    (:func:`_coarse_grid`, to :data:`COARSE_TOL`), then on ``ca``'s from the coarse answer
+    and its exact Jacobian (Broyden updates), where ``max_iter`` leaves room for all three
+    runs.  The coarse answer is taken only where every coarse Newton step was a full one
+    (the guess inside its Newton basin); otherwise, or where a run fails, Newton from the
+    guess on ``ca``'s grid follows.  Not in 3-D: there the coarse grid's basins differ
+    from the fine one's (a hostile pass found 3.8 % of random 3-D scenes on another
+    equilibrium, some unstable, and scenes without an equilibrium on the load path
+    reported converged), while in-plane scenes agreed.  ``loads=None``: no coarse pass.
+    Returns (status, iterations, evaluations, norm, node, u, jac); the counts include
+    the coarse pass.
     """
     first = min(max_iter, _COLD_ITER)
     iters = nfev = 0
-    coarse = _coarse_grid(ca) if loads is not None else None
+    coarse = (_coarse_grid(ca) if loads is not None and n_m == 1
+              and max_iter >= 3 * _COLD_ITER else None)
     if coarse is not None:
         clc = compile_loads(coarse, loads)
         key = ('_scratch_out', threading.get_ident())    # the coarse outputs never escape
@@ -173,7 +182,7 @@ def _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol, max_iter):
             jac = np.zeros((n_u, n_u))
             status, iters, nfev, _norm, _node = _shoot(coarse, clc, p, out_c, u, jac, False, 1.0,
                                                        n_m, max(tol, COARSE_TOL), first)
-            if status == nw.SH_CONVERGED:
+            if status == nw.SH_CONVERGED and nfev == iters + 1:     # full steps only
                 status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, True, 1.0, n_m,
                                                     tol, first)
                 iters, nfev = iters + it, nfev + fe

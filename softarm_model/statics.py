@@ -8,9 +8,10 @@ minimal unloaded arms, constant curvature for any other unloaded arm, otherwise 
 finds no equilibrium returns a state with ``converged == False`` and a ``failure`` reason.
 
 Branches: a cold solve starts from the unloaded shape at the given pressures (pressurize,
-then load) and falls back to load continuation from zero load.  Its Newton runs on a coarse
-grid first (a third of the steps, at least one per plate interval: ``_paths._cold_solve``),
-then on the requested grid from that answer, which is the requested grid's equilibrium.
+then load) and falls back to load continuation from zero load.  For planar arms its Newton
+runs on a coarse grid first (a third of the steps, at least one per plate interval:
+``_paths._cold_solve``), then on the requested grid from that answer, which is the
+requested grid's equilibrium.
 Pass ``start=`` a previous state to follow a branch continuously (what the node and the
 replay do), or use :func:`ramp` to reproduce a loading protocol.
 """
@@ -19,12 +20,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import sys
 from typing import Mapping, Optional, Sequence
 
 import numpy as np
 
 from . import _newton as nw
-from ._check import integer
+from ._check import as_float, integer
 from ._compile import CompiledArm, compile_arm, compile_loads
 from ._paths import (_buffers, _cold_solve, _continuation, _fixed_plane_twist, _has_width,
                      _pressure_continuation, _shoot, _unloaded, _views)
@@ -75,7 +77,7 @@ def pressure_vector(arm: Arm, pressures) -> np.ndarray:
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
             name = f'pressure of channel {where[i]!r}' if where else f'pressures[{i}]'
             raise InputError(f'{name} must be a number in Pa, got {v!r}')
-    p = np.array(values, dtype=float)
+    p = np.array([as_float(v) for v in values], dtype=float)
     if where is None and p.size != len(arm.channels):
         raise InputError(f'expected {len(arm.channels)} pressures (channels '
                          f'{list(arm.channels)}), got {p.size}')
@@ -87,6 +89,7 @@ def pressure_vector(arm: Arm, pressures) -> np.ndarray:
 
 
 _PLAIN = (float, int, np.float64)
+_MAX_FLOAT = sys.float_info.max
 
 
 def _fast_pressures(arm: Arm, pressures):
@@ -108,8 +111,8 @@ def _fast_pressures(arm: Arm, pressures):
             return None
         values = [pressures.get(c, 0.0) for c in arm.channels]
         for v in values:
-            if type(v) not in _PLAIN or not 0.0 <= v < math.inf:
-                return None
+            if type(v) not in _PLAIN or not 0.0 <= v < math.inf or v > _MAX_FLOAT:
+                return None             # (an int beyond float range: the general checks)
         return np.array(values, dtype=float)
     return None
 

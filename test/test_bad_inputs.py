@@ -204,3 +204,17 @@ def test_calibration_block_errors_name_the_field(tmp_path):
         path.write_text(yaml.safe_dump(data | {'calibration': block}))
         with pytest.raises(sm.ConfigError, match=key.replace('.', r'\.')):
             sm.load_arm(path)
+
+
+def test_integers_beyond_float_range_are_typed_errors():
+    """Python integers too large for a float (10**400) are refused as not finite, with the
+    parameter's name, not an OverflowError (found by a hostile pass)."""
+    arm = sm.load_arm('planar_30mm')
+    for make in (lambda: sm.Loads(tip_force=(10 ** 400, 0, 0)),
+                 lambda: sm.Loads(gravity=(0, 0, -10 ** 400)),
+                 lambda: sm.Cable(10 ** 400, (0.0, 0.0, 1.0)),
+                 lambda: sm.solve(arm, {'left': 10 ** 400}),
+                 lambda: sm.solve(arm, [10 ** 400, 0]),
+                 lambda: sm.solve(arm, np.array([10 ** 400, 0], dtype=object))):
+        with pytest.raises(sm.InputError, match='finite'):
+            make()

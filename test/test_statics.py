@@ -263,9 +263,12 @@ def test_cold_solve_runs_a_coarse_pass_and_keeps_the_fine_grids_equilibrium(monk
     coarse, grids = _cold_solves(monkeypatch)
     for st, g in zip(coarse, grids):
         assert st.converged and st.start == 'cold' and st.method == 'shooting'
-        assert g[0] < g[-1] == len(st.s), g          # a coarse run, then the fine grid
+        if st.bend_plane == 'planar':
+            assert g[0] < g[-1] == len(st.s), g      # a coarse run, then the fine grid
+        else:
+            assert set(g) == {len(st.s)}, g          # 3-D: the requested grid only
     fallback, grids = _cold_solves(monkeypatch, fail_coarse=True)
-    assert all(g[0] < g[-1] for g in grids)
+    assert all(g[0] < g[-1] for st, g in zip(fallback, grids) if st.bend_plane == 'planar')
     monkeypatch.setattr(_paths, 'COARSE_FACTOR', 1)
     direct, grids = _cold_solves(monkeypatch)
     assert all(set(g) == {len(st.s)} for st, g in zip(direct, grids))
@@ -275,6 +278,44 @@ def test_cold_solve_runs_a_coarse_pass_and_keeps_the_fine_grids_equilibrium(monk
         # (measured up to ~1e-13 m apart).
         assert np.linalg.norm(a.tip_position - b.tip_position) < 1e-10
         assert np.linalg.norm(c.tip_position - b.tip_position) < 1e-10
+
+
+def test_cold_3d_solves_follow_the_load_path():
+    """A cold solve means pressurize, then load.  Two 3-D scenes from a hostile pass where
+    a coarse-grid Newton once reached other equilibria and said converged: on the first
+    the cold answer must be where a 50-step load ramp at the given pressures ends (the
+    coarse pass gave an unstable one 0.38 m away); on the second (where the adaptive load
+    continuation stops at 90.7 % of the load) it must not be an unstable equilibrium
+    reported as converged."""
+    arm = sm.load_arm('planar_40mm')
+    p = [7155.261253672574, 10640.450348380336]
+    loads = sm.Loads(tip_force=(-0.21571118816248808, 0.1548820099520991,
+                                -0.14588982142657111))
+    st = sm.solve(arm, p, loads)
+    ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=50)
+    assert st.converged and ramp.converged
+    # Both converged to tol = 1e-8 N on one branch: measured 2e-9 m apart.
+    assert np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
+    arm = sm.load_arm('planar_20mm')
+    p = [86513.12613146708, 33719.53419552334]
+    loads = sm.Loads(tip_force=(1.0206226191469405, 0.15287074301470294, -0.6319146202503566),
+                     gravity=(0.0, 0.0, -9.81))
+    st = sm.solve(arm, p, loads, sensitivities=True)
+    assert not st.converged or st.sensitivities.unstable is not True
+
+
+def test_cold_solves_keep_within_max_iter():
+    """``max_iter`` bounds a cold solve's Newton iterations (the coarse pass runs only where
+    the budget holds all its runs): without continuation, a budget too small is an
+    iteration limit, not an answer after more iterations than allowed."""
+    arm = sm.load_arm('planar_30mm')
+    p, loads = [63500.65, 1355.06], sm.Loads(gravity=(0.0, 0.0, -9.81))
+    full = sm.solve(arm, p, loads)
+    assert full.converged
+    for max_iter in (1, 2, 5, 29, 30):
+        st = sm.solve(arm, p, loads, max_iter=max_iter, continuation=False)
+        assert st.iterations <= max_iter
+        assert st.converged or st.failure.startswith('iteration_limit')
 
 
 def test_cold_guess_is_the_loads_moment_on_the_unloaded_shape(arms):
