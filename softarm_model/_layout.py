@@ -68,7 +68,8 @@ def out_offsets(n: int, n_a: int, n_seg: int) -> np.ndarray:
 
 def out_views(buf: np.ndarray, fields: tuple) -> dict:
     """Named, shaped views into a packed output buffer laid out by :func:`out_fields`
-    (1-D fields are plain slices: every solve makes these, and a reshape costs 0.25 us)."""
+    (1-D fields are plain slices; the solver's own views come from
+    ``CompiledArm.view_plan``, the same slicing precomputed per arm)."""
     v = {}
     for name, a, b, shape in fields:
         v[name] = buf[a:b] if len(shape) == 1 else buf[a:b].reshape(shape)
