@@ -144,7 +144,7 @@ def sensitivities(arm, state, loads, *, steps: int, tol: float,
 
 #: A tip compliance eigenvalue below -STABILITY_RTOL x the largest one is negative.  The
 #: compliance of conservative loads is symmetric (reciprocity): the kernels meet that to
-#: ~2e-6 of the largest eigenvalue at 18 steps, 50x inside this margin.
+#: 8e-7 (planar) and 3.5e-6 (spatial) of the largest entry at 18 steps, 25x inside this.
 STABILITY_RTOL = 1e-4
 
 
