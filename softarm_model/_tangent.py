@@ -19,7 +19,7 @@ derivative is the right-hand one (:func:`~._law_kernels.law_eval_right`).
 
 from ._jit import njit
 from ._layout import NY
-from ._tangent_common import cable_tangent, section_inverse3, stage_rows
+from ._tangent_common import cable_tangent, pressure_terms3, section_inverse3, stage_rows
 
 
 @njit(inline=True)
@@ -46,13 +46,7 @@ def tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, c, Kin, Kout):
         for i in range(3):
             dmx += Yt[12 + i, d] * yt[3 + i] + yt[12 + i] * Yt[3 + i, d]
             dmy += Yt[12 + i, d] * yt[6 + i] + yt[12 + i] * Yt[6 + i, d]
-        b0, b1, b2 = dn, -dmy, dmx
-        for i in range(a0, a1):
-            q = dfp[i] * dP[i, d]
-            if q != 0.0:
-                b0 -= q
-                b1 -= q * ax[i]
-                b2 -= q * ay[i]
+        b0, b1, b2 = pressure_terms3(dfp, dP, d, a0, a1, ax, ay, dn, -dmy, dmx)
         dl = q00 * b0 + q01 * b1 + q02 * b2
         dkx = q10 * b0 + q11 * b1 + q12 * b2
         dky = q20 * b0 + q21 * b1 + q22 * b2

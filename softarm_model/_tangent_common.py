@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Pieces the three variational kernels share (``_tangent``, ``_tangent_planar``,
 ``_tangent_fixed``): the stage tangent, the RK4 step on the tangent rows, the inverse 3 x 3
-section Jacobian (Eqs. 13-15) and the cable's tip-force tangent."""
+section Jacobian (Eqs. 13-15), the section equations' pressure terms, the in-plane section
+tangent and the cable's tip-force tangent."""
 import math
 
 from ._jit import njit
@@ -60,6 +61,35 @@ def section_inverse3(law_id, lc, a0, a1, ax, ay, p, w, lam, kx, ky, dfp):
     return (True, c00 / det, -(b * ii - cc * hh) / det, (b * ff - cc * ee) / det,
             c01 / det, (a * ii - cc * gg) / det, -(a * ff - cc * dd) / det,
             c02 / det, -(a * hh - b * gg) / det, (a * ee - b * dd) / det)
+
+
+@njit(inline=True)
+def pressure_terms3(dfp, dP, d, a0, a1, ax, ay, b0, b1, b2):
+    """``(b0, b1, b2)`` less the pressure terms of direction ``d`` in the tangent of the
+    section equations (Eqs. 13-15: rows sum F, sum F ax, sum F ay): ``dfp`` holds w dF/dP
+    per actuator group, ``dP`` the groups' pressure tangents."""
+    for i in range(a0, a1):
+        q = dfp[i] * dP[i, d]
+        if q != 0.0:
+            b0 -= q
+            b1 -= q * ax[i]
+            b2 -= q * ay[i]
+    return b0, b1, b2
+
+
+@njit(inline=True)
+def inplane_section_tangent(dfp, dP, d, a0, a1, an, moves_p, j00, j01, j11, det, b0, b1):
+    """``(d lam, d kappa)`` of an in-plane section (Eqs. 13, 14) from the right-hand side
+    ``(b0, b1)``, less the pressure terms where a direction moves a pressure (``an``: the
+    offsets in the bend plane), with J = [[j00, j01], [-j01, j11]]: J^-1 = [[j11, -j01],
+    [j01, j00]] / det."""
+    if moves_p:
+        for i in range(a0, a1):
+            q = dfp[i] * dP[i, d]
+            if q != 0.0:
+                b0 -= q
+                b1 -= q * an[i]
+    return (j11 * b0 - j01 * b1) / det, (j01 * b0 + j00 * b1) / det
 
 
 @njit

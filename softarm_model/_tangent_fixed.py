@@ -25,7 +25,8 @@ import math
 from ._jit import njit
 from ._law_kernels import law_eval_right
 from ._layout import NY
-from ._tangent_common import cable_tangent, section_inverse3, stage_rows
+from ._tangent_common import (cable_tangent, inplane_section_tangent, pressure_terms3,
+                              section_inverse3, stage_rows)
 
 NF = 6      # fixed-plane tangent rows: theta, xp, zp, M (3)
 
@@ -69,13 +70,7 @@ def fixed_segment_base(T, law_id, lc, a0, a1, ax, ay, w, p, rk, m0, m1, m2, f0, 
                + _dot3(m0, m1, m2, S[0, d], S[1, d], S[2, d]))
         dmy = (_dot3(Y[3, d], Y[4, d], Y[5, d], rk[0, 1], rk[1, 1], rk[2, 1])
                + _dot3(m0, m1, m2, S[3, d], S[4, d], S[5, d]))
-        b0, b1, b2 = dn, -dmy, dmx
-        for i in range(a0, a1):
-            q = T.dfp[i] * dP[i, d]
-            if q != 0.0:
-                b0 -= q
-                b1 -= q * ax[i]
-                b2 -= q * ay[i]
+        b0, b1, b2 = pressure_terms3(T.dfp, dP, d, a0, a1, ax, ay, dn, -dmy, dmx)
         dkx = q10 * b0 + q11 * b1 + q12 * b2
         dky = q20 * b0 + q21 * b1 + q22 * b2
         dtb = (kx * dky - ky * dkx) / k2 if math.sqrt(k2) > 1e-12 else 0.0
@@ -136,16 +131,8 @@ def fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, w, pv, rkb, th, m0, m1,
         dmb = (_dot3(Yt[3, d], Yt[4, d], Yt[5, d], rkb[0, 1], rkb[1, 1], rkb[2, 1])
                + _dot3(m0, m1, m2, S[15, d], S[16, d], S[17, d]))
         dtb = S[21, d]
-        b0 = dn - g0 * dtb
-        b1 = -dmb - g1 * dtb
-        if moves_p:
-            for i in range(a0, a1):
-                q = T.dfp[i] * dP[i, d]
-                if q != 0.0:
-                    b0 -= q
-                    b1 -= q * an[i]
-        dl = (j11 * b0 - j01 * b1) / det
-        dk = (j01 * b0 + j00 * b1) / det
+        dl, dk = inplane_section_tangent(T.dfp, dP, d, a0, a1, an, moves_p, j00, j01, j11,
+                                         det, dn - g0 * dtb, -dmb - g1 * dtb)
         Kout[0, d] = dk
         Kout[1, d] = dl * s + lam * co * dth
         Kout[2, d] = dl * co - lam * s * dth

@@ -22,7 +22,7 @@ import math
 from ._jit import njit
 from ._law_kernels import law_eval_right
 from ._layout import NY
-from ._tangent_common import cable_tangent, stage_rows
+from ._tangent_common import cable_tangent, inplane_section_tangent, stage_rows
 
 NP = 4      # planar tangent rows: theta, x, z, M_y
 
@@ -53,7 +53,6 @@ def planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, T, c, Kin, Kout
     if moves_p:
         for i in range(a0, a1):
             dfp[i] = w[i] * law_eval_right(law_id, lc, lam - 1.0 - an[i] * kap, p[i])[2]
-    # J = [[j00, j01], [-j01, j11]] in (lam, kap): J^-1 = [[j11, -j01], [j01, j00]] / det.
     det = j00 * j11 + j01 * j01
     if det == 0.0 or not math.isfinite(det):
         return False
@@ -62,15 +61,8 @@ def planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, T, c, Kin, Kout
         dth = Yt[0, d]
         dt0, dt2 = t2 * dth, -t0 * dth
         b0 = f0 * dt0 + f2 * dt2 + dF[0, d] * t0 + dF[2, d] * t2
-        b1 = -Yt[3, d]
-        if moves_p:
-            for i in range(a0, a1):
-                q = dfp[i] * dP[i, d]
-                if q != 0.0:
-                    b0 -= q
-                    b1 -= q * an[i]
-        dl = (j11 * b0 - j01 * b1) / det
-        dk = (j01 * b0 + j00 * b1) / det
+        dl, dk = inplane_section_tangent(dfp, dP, d, a0, a1, an, moves_p, j00, j01, j11, det,
+                                         b0, -Yt[3, d])
         Kout[0, d] = dk
         Kout[1, d] = dl * t0 + lam * dt0
         Kout[2, d] = dl * t2 + lam * dt2
