@@ -67,6 +67,15 @@ class CompiledArm:
                 (len(self.s), len(self.actuator_group)))
 
     @cached_property
+    def view_index(self) -> dict:
+        """``view_plan`` by name: (start, stop, shape) of each output field, and
+        ``'regions'``'s shape (what a state makes its arrays with, on first access)."""
+        fields, regions = self.view_plan
+        index = {name: (a, b, shape or (b - a,)) for name, a, b, shape in fields}
+        index['regions'] = (0, 0, regions)
+        return index
+
+    @cached_property
     def segment_nodes(self) -> np.ndarray:
         """Base node of each segment."""
         return self.seg_st[:-1]

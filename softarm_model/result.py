@@ -94,6 +94,7 @@ class ArmState:
     strains: np.ndarray
     forces: np.ndarray
     regions: np.ndarray
+    curvature: np.ndarray
     plate_index: np.ndarray
     segment_nodes: np.ndarray
     validity: Validity = field(default_factory=Validity)
@@ -101,7 +102,6 @@ class ArmState:
     shooting_unknowns: Optional[np.ndarray] = None
     jacobian: Optional[np.ndarray] = field(default=None, repr=False)
     arm_name: str = ''
-    curvature: Optional[np.ndarray] = None
     bend_plane: str = 'planar'
     start: str = 'cold'
     snapped: bool = False
@@ -125,23 +125,51 @@ class ArmState:
 
     @classmethod
     def _adopt(cls, values: dict) -> 'ArmState':
-        """:meth:`_build` from a dict of every field, which the state takes over (the
-        solver's hot path: a dict literal costs a fifth of 35 keyword arguments)."""
-        if len(values) != len(_FIELD_NAMES):
-            return cls._build(**values)             # raises, naming the missing fields
+        """The solver's constructor: the state takes over ``values``, a dict of every field
+        but the arrays of :data:`_VIEW_FIELDS`, plus ``'_packed'``: (``view_index``, float
+        buffer, region buffer) of its compiled arm's outputs.  Those arrays are made on first
+        access (:meth:`__getattr__`): a dict literal costs a fifth of 35 keyword arguments,
+        and the eleven views half of what is left (an unloaded solve read whole)."""
+        if len(values) != _N_ADOPT or '_packed' not in values:
+            missing = sorted(set(_FIELD_NAMES) - _VIEW_FIELDS - set(values))
+            raise TypeError(f'ArmState._adopt: missing fields {missing} or _packed')
         obj = object.__new__(cls)
         object.__setattr__(obj, '__dict__', values)
         return obj
 
+    def __getattr__(self, name):
+        # Called only where the normal lookup fails: an array field not made yet.
+        packed = self.__dict__.get('_packed') if name in _VIEW_FIELDS else None
+        if packed is None:
+            prop = getattr(type(self), name, None)
+            if isinstance(prop, (property, cached_property)):
+                return prop.__get__(self, type(self))   # raises the property's own error
+            raise AttributeError(f'{type(self).__name__!r} object has no attribute {name!r}')
+        index, buf, reg = packed
+        a, b, shape = index[name]
+        view = (reg if name == 'regions' else buf[a:b]).reshape(shape)
+        self.__dict__[name] = view
+        return view
+
     def _replace(self, **changes) -> 'ArmState':
         """``dataclasses.replace`` for the solver's own fields (no cached properties are
-        carried over), without the frozen ``__init__``."""
-        values = {name: self.__dict__[name] for name in _FIELD_NAMES}
-        unknown = set(changes) - set(values)
+        carried over; arrays not made yet stay so), without the frozen ``__init__``."""
+        unknown = set(changes) - set(_FIELD_NAMES)
         if unknown:
             raise TypeError(f'ArmState._replace: unknown fields {sorted(unknown)}')
-        values.update(changes)
-        return ArmState._build(**values)
+        own = self.__dict__
+        if '_packed' not in own:
+            values = {name: getattr(self, name) for name in _FIELD_NAMES}
+            values.update(changes)
+            return ArmState._build(**values)
+        values = {name: own[name] for name in _FIELD_NAMES if name not in _VIEW_FIELDS}
+        values['_packed'] = own['_packed']
+        values.update({k: v for k, v in changes.items() if k not in _VIEW_FIELDS})
+        obj = ArmState._adopt(values)
+        for name in _VIEW_FIELDS:                   # made already, or given
+            if name in changes or name in own:
+                obj.__dict__[name] = changes.get(name, own.get(name))
+        return obj
 
     def _sens(self):
         if self.sensitivities is None:
@@ -229,3 +257,8 @@ class ArmState:
 
 
 _FIELD_NAMES = tuple(f.name for f in fields(ArmState))
+#: A solved state's per-node arrays: views into its packed outputs, made on first access.
+_VIEW_FIELDS = frozenset({'backbone', 'rotations', 'stretch', 's_curvature', 'internal_moment',
+                          'axial_force', 'bend_angle', 'strains', 'forces', 'regions',
+                          'curvature'})
+_N_ADOPT = len(_FIELD_NAMES) - len(_VIEW_FIELDS) + 1

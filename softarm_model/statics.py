@@ -29,7 +29,7 @@ from . import _newton as nw
 from ._check import as_float, integer
 from ._compile import CompiledArm, compile_arm, compile_loads
 from ._paths import (_buffers, _cold_solve, _continuation, _fixed_plane_twist, _has_width,
-                     _pressure_continuation, _shoot, _unloaded, _views)
+                     _pressure_continuation, _shoot, _unloaded)
 from .design import BEND_PLANES, Arm
 from .errors import InputError
 from .loads import Loads
@@ -347,25 +347,23 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         failure = reason + where
         out[0][:] = np.nan
         out[1][:] = -1
-    v = _views(ca, out)
+    index = ca.view_index
     warnings = (note,) if note else ()
     validity = _NO_VALIDITY                       # nothing to trust without an equilibrium
     if ca.spatial and ca.arm.planar:
         dropped = 0.0                             # solved in 3-D: nothing ignored
     if converged:
-        validity, warnings = _validity(ca.arm.law, p, v['stats'].tolist(), dropped, warnings)
+        a, b, _shape = index['stats']
+        validity, warnings = _validity(ca.arm.law, p, out[0][a:b].tolist(), dropped, warnings)
     return ArmState._adopt({
         'converged': converged, 'method': method, 'residual': float(norm),
         'iterations': int(iters), 'evaluations': int(nfev), 'failure': failure,
-        'pressures': p, 's': ca.s, 'backbone': v['backbone'], 'rotations': v['rotations'],
-        'stretch': v['stretch'], 's_curvature': v['s_curvature'],
-        'internal_moment': v['internal_moment'], 'axial_force': v['axial_force'],
-        'bend_angle': v['bend_angle'], 'strains': v['strains'], 'forces': v['forces'],
-        'regions': v['regions'], 'plate_index': ca.plate_index,
+        'pressures': p, 's': ca.s, '_packed': (index, out[0], out[1]),
+        'plate_index': ca.plate_index,
         'segment_nodes': ca.segment_nodes, 'validity': validity, 'warnings': warnings,
         'shooting_unknowns': None if u is None or not converged else u.copy(),
         'jacobian': None if jac is None or not converged else jac.copy(),
-        'arm_name': ca.arm.name, 'curvature': v['curvature'], 'bend_plane': plane,
+        'arm_name': ca.arm.name, 'bend_plane': plane,
         'start': start, 'snapped': snapped, 'branch': 'unchecked', 'alternate_tip': None,
         'sensitivities': None, 'loads': loads,
         'unknowns_slope': slope if converged else None})

@@ -194,3 +194,37 @@ print(json.dumps(out))
     for ok, ma, mb, a, b in json.loads(out.stdout):
         # Same source, same arithmetic: equal to rounding (measured 0).
         assert ok and ma == mb and np.allclose(a, b, atol=1e-12)
+
+
+ARRAY_FIELDS = ('backbone', 'rotations', 'stretch', 's_curvature', 'internal_moment',
+                'axial_force', 'bend_angle', 'strains', 'forces', 'regions', 'curvature')
+
+
+def test_state_arrays_made_on_access_survive_later_solves_copies_and_replace():
+    """A state makes its per-node arrays on first access, from its own output buffers: later
+    solves must not touch them, and pickles (``solve_batch`` workers), copies and
+    ``replace`` must carry them, whether made yet or not."""
+    import copy
+    import dataclasses
+    import pickle
+    loads = sm.Loads(tip_force=(-0.3, 0.0, 0.0))
+    for arm, p, other in ((ARM, [20e3, 60e3], [70e3, 0.0]),
+                          (SPATIAL, [60e3, 0, 0, 0, 30e3, 0], [0, 50e3, 0, 0, 0, 10e3])):
+        eager = sm.solve(arm, p, loads)
+        want = {name: getattr(eager, name).copy() for name in ARRAY_FIELDS}
+        lazy = [sm.solve(arm, p, loads) for _ in range(5)]
+        sm.solve(arm, other, loads)             # another answer, before any array is read
+        made = lazy[4]
+        made.backbone                           # noqa: B018 - one made, the others not yet
+        copies = [pickle.loads(pickle.dumps(lazy[0])), copy.deepcopy(lazy[1]),
+                  dataclasses.replace(lazy[2], warnings=('edited',)),
+                  lazy[3]._replace(warnings=('edited',)), made._replace(branch='unique'),
+                  lazy[3]]
+        for state in copies:
+            for name in ARRAY_FIELDS:
+                np.testing.assert_array_equal(getattr(state, name), want[name], err_msg=name)
+        assert copies[2].warnings == copies[3].warnings == ('edited',)
+        assert copies[4].branch == 'unique' and not np.shares_memory(eager.backbone,
+                                                                       copies[4].backbone)
+    with pytest.raises(AttributeError, match="no attribute 'backbones'"):
+        eager.backbones                         # noqa: B018
