@@ -20,6 +20,10 @@ MODE_SHOOT_FIXED = 0
 MODE_CONSTANT_CURVATURE = 1
 MODE_CLOSED_FORM = 2
 MODE_SHOOT_FREE = 3
+#: Added to a shooting mode: a cold start in 3-D drops its variational equations once the
+#: residual is below ``_newton.EXACT_UNTIL`` (a direct cold solve; not a continuation step,
+#: whose Jacobian the next step starts from).
+MODE_FINISH_PLAIN = 8
 
 
 @njit
@@ -124,6 +128,9 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     force = OUT[OFF[F_FORCE]:OFF[F_FORCE + 1]].reshape((n, n_a))
     stats = OUT[OFF[F_STATS]:OFF[F_STATS + 1]]
     region = REG.reshape((n, n_a))
+    finish_plain = mode >= MODE_FINISH_PLAIN
+    if finish_plain:
+        mode -= MODE_FINISH_PLAIN
     free = mode == MODE_SHOOT_FREE
     if mode == MODE_CLOSED_FORM and not closed_form_sections(law_id, lc, lo, hi, seg_a, ax, ay,
                                                              p, spatial, guess):
@@ -154,7 +161,7 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     An = ShootIn(n_m, n_f, free, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
                  fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, A.an,
                  unpack_tangent(TGNH, TGNB))
-    res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An)
+    res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain)
     actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, curv,
                   mom, strain, force, region, bpr)
     _stats(strain, dom_lo, dom_hi, bpr, stats)

@@ -2,11 +2,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """Shooting driver: Newton with backtracking and Broyden updates.
 
-Where the integration has variational equations (the free bend plane, ``An.tg``), a cold
-start runs plain Newton on the exact Jacobian that every evaluation then carries (quadratic
-final approach), and a warm start keeps its Broyden-updated Jacobian (cheaper evaluations)
-and takes a fresh exact one when a step fails.  Elsewhere fresh Jacobians are forward
-differences.  With ``A.tg`` set (sensitivities asked for) every evaluation carries its
+Where the integration has variational equations (every kernel, ``An.tg``), a cold start
+runs plain Newton on the exact Jacobian that each evaluation carries until the residual is
+below :data:`EXACT_UNTIL`, then Broyden updates on plain evaluations; a warm start keeps
+its Broyden-updated Jacobian and takes a fresh exact one when a step fails.  Elsewhere
+fresh Jacobians are forward differences.  With ``A.tg`` set (sensitivities asked for) every evaluation carries its
 tangents.
 ``A`` is a :class:`~._layout.ShootIn` and ``O`` a :class:`~._layout.NodeOut`; ``A.free``
 picks the integrator (free bend plane or the paper's fixed plane).
@@ -27,6 +27,17 @@ SH_NONFINITE = 4
 SH_SINGULAR = 5
 SH_REASONS = ('converged', 'no_section_equilibrium', 'iteration_limit', 'stalled',
               'non_finite', 'singular_jacobian')
+#: Scaled residual [N] below which a direct cold solve's exact Newton in 3-D (``n_m >= 2``,
+#: ``finish_plain``) drops the variational equations, after a full step that cut the
+#: residual tenfold: from the exact Jacobian there, Broyden updates on plain evaluations
+#: finish, and the first step they fail brings exact Newton back.  Inside Newton's
+#: quadratic region the iterates stay on the same root; an evaluation with tangents costs 1.5 plain ones; 60
+#: random 3-D scenes took 13 % less (measured).  Not planar: there the cold start hands its
+#: Jacobian from the coarse grid to the fine one (:func:`~._paths._cold_solve`), and a
+#: Broyden-updated one cost the fine pass an evaluation more.  Not in a continuation step
+#: either: the next step starts from its Jacobian, and with a Broyden-updated one a load
+#: continuation once stepped past a fold onto an unstable equilibrium.
+EXACT_UNTIL = 1e-2
 
 
 @njit
@@ -90,14 +101,19 @@ def _fresh_jacobian(u, r, uscale, rscale, A, An, O, J):
 
 
 @njit
-def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An):
+def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=False):
     """Drive the shooting residual to ``tol`` (scaled norm); ``u`` and ``J`` update in place.
+    ``finish_plain``: see :data:`EXACT_UNTIL`.
 
     Returns (status, iterations, evaluations, residual norm, failed node).
     """
     n = len(u)
+    plain = A
+    dropped = True          # no variational equations to drop later
+    switched = False        # dropped them, and no step has failed since
     if not have_j and A.tg.nd < n and An.tg.nd >= n:
-        A = An              # cold start: exact Newton (measured 3 iterations, 4 evaluations)
+        dropped = A.n_m < 2 or not finish_plain     # cold start: exact Newton
+        A = An
     r = np.empty(n)
     r_new = np.empty(n)
     st, node = _run(u, A, O, r)
@@ -155,9 +171,14 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An):
             if not ok:
                 return SH_LOCAL_FAIL, it, nfev, norm, -1
             fresh = True
+            if switched:                  # not quadratic after all: exact Newton again
+                A, exact, switched = An, True, False
             continue
         if exact:                         # the accepted evaluation carried its Jacobian
             _exact_jacobian(A.tg.dres, uscale, rscale, J)
+            fresh = True
+            if not dropped and nn <= EXACT_UNTIL and nn <= 0.1 * norm and t == 1.0:
+                A, exact, dropped, switched = plain, False, True, True
         else:
             # Broyden's good update in scaled variables.
             sh = t * dh

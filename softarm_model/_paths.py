@@ -115,12 +115,15 @@ def _scales(ca, cl, n_m: int, n: int):
     return scales
 
 
-def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None):
+def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None,
+           finish_plain=False):
     n = len(u)
     scales = _scales(ca, cl, n_m, n)
     tgn = (_newton_tangent(ca, n_m, n) if has_tangents(n_m) and EXACT_NEWTON
            else NO_TANGENT)
-    return _entry(ca)(en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED, u, jac, have_j,
+    mode = ((en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED)
+            + (en.MODE_FINISH_PLAIN if finish_plain else 0))
+    return _entry(ca)(mode, u, jac, have_j,
                       scales[0], scales[1], tol, max_iter, float(alpha), p, ca.I, ca.G, cl.LI,
                       cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2,
                       *(NO_TANGENT_ARGS if tg is None else (tg.header, tg.buf)), tgn.header,
@@ -162,7 +165,8 @@ def _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol, max_iter):
     guess on ``ca``'s grid follows.  Not in 3-D: there the coarse grid's basins differ
     from the fine one's (a hostile pass found 3.8 % of random 3-D scenes on another
     equilibrium, some unstable, and scenes without an equilibrium on the load path
-    reported converged), while in-plane scenes agreed.  ``loads=None``: no coarse pass.
+    reported converged), while in-plane scenes agreed.  In 3-D the direct solve finishes on
+    plain evaluations (``_newton.EXACT_UNTIL``).  ``loads=None``: no coarse pass.
     Returns (status, iterations, evaluations, norm, node, u, jac); the counts include
     the coarse pass.
     """
@@ -191,7 +195,8 @@ def _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol, max_iter):
     st, _node = _unloaded(ca, p, out, False)
     u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
     jac = np.zeros((n_u, n_u))
-    status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, tol, first)
+    status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, tol, first,
+                                        finish_plain=True)
     return status, iters + it, nfev + fe, norm, node, u, jac
 
 

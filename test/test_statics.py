@@ -304,6 +304,48 @@ def test_cold_3d_solves_follow_the_load_path():
     assert not st.converged or st.sensitivities.unstable is not True
 
 
+# Scenes where a plain finish started at residual 1e-2 without the tenfold-cut test, and
+# never went back to exact Newton, stalled where exact Newton converges (found over 600
+# random 3-D scenes, 2026-12-15).
+PLAIN_FINISH_SCENES = [
+    ('planar_40mm', [66200.03487166186, 22172.89002022189],
+     (0.2761967258312756, 0.43047073201583674, -0.29784162463546815), (0.0, 0.0, 0.0)),
+    ('planar_20mm', [0.0, 83542.19932517978],
+     (-0.868509720919162, 0.19781936196758101, 0.1665018077972646), (0.0, 0.0, -9.81)),
+    ('planar_20mm', [0.0, 41192.35510934367],
+     (0.057289164326217216, 0.29126679596752675, 0.014579208196247495), (0.0, 0.0, 0.0)),
+    ('planar_20mm', [53444.365811891446, 10588.280778466542],
+     (0.031788672302296275, 0.4784014538451669, 0.19801877404009524), (0.0, 0.0, 0.0)),
+    ('planar_40mm', [0.0, 0.0],
+     (0.01972988392170101, 0.02333422487191141, -0.3185571911844861), (0.0, 0.0, -9.81)),
+]
+
+
+@pytest.mark.parametrize('name, p, force, gravity', PLAIN_FINISH_SCENES)
+def test_3d_cold_solve_finishing_on_plain_evaluations_keeps_exact_newtons_root(
+        name, p, force, gravity):
+    """A direct 3-D cold solve drops the variational equations near the root (Broyden on
+    plain evaluations, ``_newton.EXACT_UNTIL``) and takes exact Newton back when a step
+    fails: it must end where exact Newton throughout ends, without continuation."""
+    from softarm_model import _paths
+    from softarm_model._compile import compile_arm, compile_loads
+    arm = sm.load_arm(name)
+    loads = sm.Loads(tip_force=force, gravity=gravity)
+    st = sm.solve(arm, p, loads)
+    ca = compile_arm(arm, sm.DEFAULT_STEPS, three_d=True)
+    cl = compile_loads(ca, loads)
+    out = _paths._buffers(ca)
+    pv = np.asarray(p, float)
+    _paths._unloaded(ca, pv, out, False)
+    u = _paths._cold_guess(ca, cl, out, 3)
+    status, _it, _fe, _norm, _node = _paths._shoot(ca, cl, pv, out, u, np.zeros((3, 3)),
+                                                   False, 1.0, 3, sm.DEFAULT_TOL, 10)
+    assert status == 0 and st.converged and st.method == 'shooting'
+    # Both stop within tol = 1e-8 N of one root: ~1e-8 m apart at ~1 m/N compliance.
+    tip = _paths._views(ca, out)['backbone'][-1]
+    assert np.linalg.norm(st.tip_position - tip) < 1e-7
+
+
 def test_cold_solves_keep_within_max_iter():
     """``max_iter`` bounds a cold solve's Newton iterations (the coarse pass runs only where
     the budget holds all its runs): without continuation, a budget too small is an
