@@ -19,6 +19,11 @@ from .design import Arm
 _MAX_CONTINUATION = 200       # continuation steps
 _MAX_EVALUATIONS = 3000        # arm integrations one continuation may spend
 _COLD_ITER = 10             # Newton iterations a cold start gets before continuation
+#: Largest continuation step [fraction of the load or pressures] whose Newton may need
+#: damping: a longer one is halved instead (a damped step has left the neighbourhood of
+#: the path and may land on another branch).  Measured over 600 random 3-D scenes: cold
+#: answers off a 400-step load ramp's end 168 -> 65, at twice the solve time there.
+FOLLOW_DAMPED_STEP = 0.02
 
 
 def _buffers(ca: CompiledArm):
@@ -222,7 +227,8 @@ def _has_width(arm: Arm) -> bool:
 
 
 def _follow(shoot_at, u, jac, have_j):
-    """Adaptive natural-parameter continuation of a fraction 0 -> 1 (bounded).
+    """Adaptive natural-parameter continuation of a fraction 0 -> 1 (bounded); a step
+    longer than :data:`FOLLOW_DAMPED_STEP` counts only where its Newton took full steps.
 
     ``shoot_at(frac, u, jac, have_j)`` solves at ``frac`` from ``u``/``jac`` in place and
     returns (status, iterations, evaluations, norm, node).  Returns (status, fraction
@@ -235,6 +241,8 @@ def _follow(shoot_at, u, jac, have_j):
         u_try, j_try = u.copy(), jac.copy()
         status, it, fe, norm, node = shoot_at(f_try, u_try, j_try, have_j)
         iters, nfev = iters + it, nfev + fe
+        if status == nw.SH_CONVERGED and fe > it + 1 and f_try - frac > FOLLOW_DAMPED_STEP:
+            status = nw.SH_STALLED          # damped: try a shorter step (see the constant)
         if status == nw.SH_CONVERGED:
             frac, u, jac, have_j = f_try, u_try, j_try, True
             if frac >= 1.0:

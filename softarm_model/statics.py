@@ -241,6 +241,10 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
     if not warm:
         status, it, nfev, norm, node, u, jac = _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol,
                                                            max_iter)
+        if (status == nw.SH_CONVERGED and n_m >= 2 and nfev > it + 1 and continuation
+                and _unstable(arm, ca, p, out, norm, it, nfev, u, jac, cl.dropped, plane,
+                              loads, steps, tol)):
+            status = nw.SH_STALLED              # follow the load instead
     elif slope is not None:
         # Predictor: the secant slope of the unknowns along the path (O(dp^2) from the
         # answer instead of O(dp)); if it fails, the plain warm start follows.
@@ -293,6 +297,24 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
         state = dataclasses.replace(state, branch='multiple' if multiple else 'unique',
                                     alternate_tip=alt if multiple else None)
     return state
+
+
+def _unstable(arm, ca, p, out, norm, it, nfev, u, jac, dropped, plane, loads, steps,
+              tol) -> bool:
+    """Whether the equilibrium in ``out`` that a damped 3-D Newton reached from the cold
+    guess is unstable (a negative tip compliance; False where that cannot be told).  Such a
+    Newton went far, and often elsewhere than the load path's end: over 600 random 3-D
+    scenes (the bundled planar arms under 0.4 N out-of-plane loads, and the spatial arm),
+    23 % of the cold answers were unstable equilibria, 10 % once those damped ones follow
+    the load (measured 2026-12-15).  A stable one is kept: following the load from a
+    symmetric start can end on an unstable branch where Newton found the stable one."""
+    from .sensitivity import sensitivities as _sens
+    trial = _state(ca, p, out, nw.SH_CONVERGED, 'shooting', norm, it, nfev, u, jac, dropped,
+                   -1, plane=plane, loads=loads)
+    try:
+        return _sens(arm, trial, loads, steps=steps, tol=tol).unstable is True
+    except InputError:
+        return False
 
 
 def _usable_start(start: ArmState, n_u: int, n_ch: int) -> bool:

@@ -304,10 +304,11 @@ def test_cold_3d_solves_follow_the_load_path():
     assert not st.converged or st.sensitivities.unstable is not True
 
 
-# Scenes where a plain finish started at residual 1e-2 without the tenfold-cut test, and
-# never went back to exact Newton, stalled where exact Newton converges (found over 600
-# random 3-D scenes, 2026-12-15).
-PLAIN_FINISH_SCENES = [
+# Random 3-D scenes (600 drawn, 2026-12-15) where Newton from the cold guess needed damping
+# and, accepted so, ended 0.008-0.21 m from where the load path ends, four of the five on
+# unstable equilibria.  Those four now follow the load (the last one's path meets a fold);
+# the stable one (k = 1) is kept.
+DAMPED_COLD_SCENES = [
     ('planar_40mm', [66200.03487166186, 22172.89002022189],
      (0.2761967258312756, 0.43047073201583674, -0.29784162463546815), (0.0, 0.0, 0.0)),
     ('planar_20mm', [0.0, 83542.19932517978],
@@ -321,30 +322,63 @@ PLAIN_FINISH_SCENES = [
 ]
 
 
-@pytest.mark.parametrize('name, p, force, gravity', PLAIN_FINISH_SCENES)
-def test_3d_cold_solve_finishing_on_plain_evaluations_keeps_exact_newtons_root(
-        name, p, force, gravity):
-    """A direct 3-D cold solve drops the variational equations near the root (Broyden on
-    plain evaluations, ``_newton.EXACT_UNTIL``) and takes exact Newton back when a step
-    fails: it must end where exact Newton throughout ends, without continuation."""
-    from softarm_model import _paths
-    from softarm_model._compile import compile_arm, compile_loads
+@pytest.mark.parametrize('k', range(len(DAMPED_COLD_SCENES)))
+def test_3d_cold_newton_that_needed_damping_follows_the_load_instead(k):
+    """A cold 3-D Newton that needed damping and reached an unstable equilibrium is not
+    taken: the load is followed from the unloaded shape, and the answer is where a 400-step
+    load ramp at these pressures ends (or, past a fold on that path, a failure).  A stable
+    one is kept, with its tip compliance positive."""
+    name, p, force, gravity = DAMPED_COLD_SCENES[k]
     arm = sm.load_arm(name)
     loads = sm.Loads(tip_force=force, gravity=gravity)
     st = sm.solve(arm, p, loads)
-    ca = compile_arm(arm, sm.DEFAULT_STEPS, three_d=True)
-    cl = compile_loads(ca, loads)
-    out = _paths._buffers(ca)
-    pv = np.asarray(p, float)
-    _paths._unloaded(ca, pv, out, False)
-    u = _paths._cold_guess(ca, cl, out, 3)
-    status, _it, _fe, _norm, _node = _paths._shoot(ca, cl, pv, out, u, np.zeros((3, 3)),
-                                                   False, 1.0, 3, sm.DEFAULT_TOL, 10)
-    assert status == 0 and st.converged and st.method == 'shooting'
-    # Both stop within tol = 1e-8 N of one root: ~1e-8 m apart at ~1 m/N compliance.
-    tip = _paths._views(ca, out)['backbone'][-1]
-    assert np.linalg.norm(st.tip_position - tip) < 1e-7
+    if k == 1:
+        assert st.method == 'shooting' and st.converged
+        assert sm.solve(arm, p, loads, sensitivities=True).sensitivities.unstable is False
+        return
+    assert st.method == 'shooting+continuation'
+    assert st.converged or k == 4, st.failure
+    if st.converged:
+        ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
+        # Both to tol = 1e-8 N on one branch: measured 2e-10 to 4e-9 m apart.
+        assert ramp.converged and np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
+    else:
+        assert st.failure.startswith('load_beyond_capacity')
 
+
+def test_3d_cold_solve_finishing_on_plain_evaluations_keeps_exact_newtons_root():
+    """A direct 3-D cold solve drops the variational equations near the root (Broyden on
+    plain evaluations, ``_newton.EXACT_UNTIL``) and takes exact Newton back when a step
+    fails: it must end where exact Newton throughout ends."""
+    from softarm_model import _paths
+    from softarm_model._compile import compile_arm, compile_loads
+    rng = np.random.default_rng(5)
+    direct = plain = 0
+    for k in range(40):
+        name = ('spatial_40mm', 'planar_20mm', 'planar_40mm')[k % 3]
+        arm = sm.load_arm(name)
+        n = len(arm.channels)
+        p = rng.uniform(0.0, arm.law.p_max, n) * (rng.random(n) < 0.7)
+        loads = sm.Loads(tip_force=tuple(rng.normal(0.0, 0.2, 3)), gravity=(0.0, 0.0, -9.81))
+        st = sm.solve(arm, p, loads)
+        if st.method != 'shooting':
+            continue
+        direct += 1
+        ca = compile_arm(arm, sm.DEFAULT_STEPS, three_d=True)
+        cl = compile_loads(ca, loads)
+        out = _paths._buffers(ca)
+        _paths._unloaded(ca, p, out, False)
+        u = _paths._cold_guess(ca, cl, out, 3)
+        jac = np.zeros((3, 3))
+        status, _it, _fe, _norm, _node = _paths._shoot(ca, cl, p, out, u, jac, False, 1.0, 3,
+                                                       sm.DEFAULT_TOL, 10)
+        assert status == 0
+        # Both stop within tol = 1e-8 N of one root: ~1e-8 m apart at ~1 m/N compliance.
+        tip = _paths._views(ca, out)['backbone'][-1]
+        assert np.linalg.norm(st.tip_position - tip) < 1e-7, (name, p, loads)
+        # A plain finish leaves a Broyden-updated Jacobian, exact Newton the exact one.
+        plain += not np.allclose(st.jacobian, jac, rtol=1e-6, atol=0.0)
+    assert direct >= 20 and plain >= 0.8 * direct      # measured: 26 direct, 26 plain
 
 def test_cold_solves_keep_within_max_iter():
     """``max_iter`` bounds a cold solve's Newton iterations (the coarse pass runs only where
