@@ -20,10 +20,14 @@ _MAX_CONTINUATION = 200       # continuation steps
 _MAX_EVALUATIONS = 3000        # arm integrations one continuation may spend
 _COLD_ITER = 10             # Newton iterations a cold start gets before continuation
 #: Largest continuation step [fraction of the load or pressures] whose Newton may need
-#: damping: a longer one is halved instead (a damped step has left the neighbourhood of
-#: the path and may land on another branch).  Measured over 600 random 3-D scenes: cold
-#: answers off a 400-step load ramp's end 168 -> 65, at twice the solve time there.
+#: damping or more than :data:`FOLLOW_MAX_ITER` iterations: a longer one is halved instead.
+#: Such a step has left the neighbourhood of the path and may land on another branch (one
+#: 25 % step of full Newton steps once jumped across an imperfect sideways bifurcation at
+#: 13.5 % of the load, onto a branch that folds at 90.7 %).  Measured over 600 random 3-D
+#: scenes (2026-12-15): cold answers off a 400-step load ramp's end 168 -> 67, unstable
+#: ones 135 -> 52, at about twice the solve time there.
 FOLLOW_DAMPED_STEP = 0.02
+FOLLOW_MAX_ITER = 4
 
 
 def _buffers(ca: CompiledArm):
@@ -228,7 +232,8 @@ def _has_width(arm: Arm) -> bool:
 
 def _follow(shoot_at, u, jac, have_j):
     """Adaptive natural-parameter continuation of a fraction 0 -> 1 (bounded); a step
-    longer than :data:`FOLLOW_DAMPED_STEP` counts only where its Newton took full steps.
+    longer than :data:`FOLLOW_DAMPED_STEP` counts only where its Newton took full steps,
+    at most :data:`FOLLOW_MAX_ITER` of them.
 
     ``shoot_at(frac, u, jac, have_j)`` solves at ``frac`` from ``u``/``jac`` in place and
     returns (status, iterations, evaluations, norm, node).  Returns (status, fraction
@@ -241,8 +246,9 @@ def _follow(shoot_at, u, jac, have_j):
         u_try, j_try = u.copy(), jac.copy()
         status, it, fe, norm, node = shoot_at(f_try, u_try, j_try, have_j)
         iters, nfev = iters + it, nfev + fe
-        if status == nw.SH_CONVERGED and fe > it + 1 and f_try - frac > FOLLOW_DAMPED_STEP:
-            status = nw.SH_STALLED          # damped: try a shorter step (see the constant)
+        if (status == nw.SH_CONVERGED and f_try - frac > FOLLOW_DAMPED_STEP
+                and (fe > it + 1 or it > FOLLOW_MAX_ITER)):
+            status = nw.SH_STALLED          # left the path: a shorter step (the constant)
         if status == nw.SH_CONVERGED:
             frac, u, jac, have_j = f_try, u_try, j_try, True
             if frac >= 1.0:

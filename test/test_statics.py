@@ -284,9 +284,8 @@ def test_cold_3d_solves_follow_the_load_path():
     """A cold solve means pressurize, then load.  Two 3-D scenes from a hostile pass where
     a coarse-grid Newton once reached other equilibria and said converged: on the first
     the cold answer must be where a 50-step load ramp at the given pressures ends (the
-    coarse pass gave an unstable one 0.38 m away); on the second (where the adaptive load
-    continuation stops at 90.7 % of the load) it must not be an unstable equilibrium
-    reported as converged."""
+    coarse pass gave an unstable one 0.38 m away); on the second, where a 400-step ramp
+    ends (a stable equilibrium)."""
     arm = sm.load_arm('planar_40mm')
     p = [7155.261253672574, 10640.450348380336]
     loads = sm.Loads(tip_force=(-0.21571118816248808, 0.1548820099520991,
@@ -301,7 +300,12 @@ def test_cold_3d_solves_follow_the_load_path():
     loads = sm.Loads(tip_force=(1.0206226191469405, 0.15287074301470294, -0.6319146202503566),
                      gravity=(0.0, 0.0, -9.81))
     st = sm.solve(arm, p, loads, sensitivities=True)
-    assert not st.converged or st.sensitivities.unstable is not True
+    # The load path passes an imperfect sideways bifurcation at 13.5 % of the load: one
+    # 25 % continuation step across it (full Newton steps, 5 iterations) landed on a branch
+    # that folds at 90.7 %, and the solve failed.  Short steps there follow the ramp.
+    ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
+    assert st.converged and st.sensitivities.unstable is False and ramp.converged
+    assert np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
 
 
 # Random 3-D scenes (600 drawn, 2026-12-15) where Newton from the cold guess needed damping
