@@ -3,11 +3,11 @@
 """Shooting driver: Newton with backtracking and Broyden updates.
 
 Where the integration has variational equations (every kernel, ``An.tg``), a cold start
-runs plain Newton on the exact Jacobian that each evaluation carries until the residual is
-below :data:`EXACT_UNTIL`, then Broyden updates on plain evaluations; a warm start keeps
-its Broyden-updated Jacobian and takes a fresh exact one when a step fails.  Elsewhere
-fresh Jacobians are forward differences.  With ``A.tg`` set (sensitivities asked for) every evaluation carries its
-tangents.
+runs plain Newton on the exact Jacobian that each evaluation carries (in 3-D until the
+residual is below :data:`EXACT_UNTIL`, then Broyden updates on plain evaluations); a warm
+start keeps its Broyden-updated Jacobian and takes a fresh exact one when a step fails.
+Elsewhere fresh Jacobians are forward differences.  With ``A.tg`` set (sensitivities
+asked for) every evaluation carries its tangents.
 ``A`` is a :class:`~._layout.ShootIn` and ``O`` a :class:`~._layout.NodeOut`; ``A.free``
 picks the integrator (free bend plane or the paper's fixed plane).
 """
@@ -31,10 +31,11 @@ SH_REASONS = ('converged', 'no_section_equilibrium', 'iteration_limit', 'stalled
 #: ``finish_plain``) drops the variational equations, after a full step that cut the
 #: residual tenfold: from the exact Jacobian there, Broyden updates on plain evaluations
 #: finish, and the first step they fail brings exact Newton back.  Inside Newton's
-#: quadratic region the iterates stay on the same root; an evaluation with tangents costs 1.5 plain ones; 60
-#: random 3-D scenes took 13 % less (measured).  Not planar: there the cold start hands its
-#: Jacobian from the coarse grid to the fine one (:func:`~._paths._cold_solve`), and a
-#: Broyden-updated one cost the fine pass an evaluation more.  Not in a continuation step
+#: quadratic region the iterates stay on the same root; an evaluation with tangents costs
+#: 1.5 plain ones; 60 random 3-D scenes took 13 % less (measured).  Not planar: there
+#: the cold start hands its Jacobian from the coarse grid to the fine one
+#: (:func:`~._paths._cold_solve`), and a Broyden-updated one cost the fine pass an
+#: evaluation more.  Not in a continuation step
 #: either: the next step starts from its Jacobian, and with a Broyden-updated one a load
 #: continuation once stepped past a fold onto an unstable equilibrium.
 EXACT_UNTIL = 1e-2
