@@ -284,8 +284,8 @@ def test_cold_3d_solves_follow_the_load_path():
     """A cold solve means pressurize, then load.  Two 3-D scenes from a hostile pass where
     a coarse-grid Newton once reached other equilibria and said converged: on the first
     the cold answer must be where a 50-step load ramp at the given pressures ends (the
-    coarse pass gave an unstable one 0.38 m away); on the second, where a 400-step ramp
-    ends (a stable equilibrium)."""
+    coarse pass gave an unstable one 0.38 m away); on the second and third, where a
+    400-step ramp ends (continuation steps that left the path are halved)."""
     arm = sm.load_arm('planar_40mm')
     p = [7155.261253672574, 10640.450348380336]
     loads = sm.Loads(tip_force=(-0.21571118816248808, 0.1548820099520991,
@@ -305,6 +305,15 @@ def test_cold_3d_solves_follow_the_load_path():
     # that folds at 90.7 %, and the solve failed.  Short steps there follow the ramp.
     ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
     assert st.converged and st.sensitivities.unstable is False and ramp.converged
+    assert np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
+    # Where a continuation step needed damping but took at most 4 iterations: accepted,
+    # it ended 0.13 m from the ramp's end; now the step is halved instead.
+    arm = sm.load_arm('planar_40mm')
+    p = [0.0, 17017.71301137579]
+    loads = sm.Loads(tip_force=(0.5717585150482831, -0.6115147817051502, -0.1358161945333712))
+    st = sm.solve(arm, p, loads)
+    ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
+    assert st.method == 'shooting+continuation' and st.converged and ramp.converged
     assert np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
 
 
