@@ -73,7 +73,8 @@ class ArmState:
     Solver diagnostics: ``converged``,
     ``failure`` (None or a reason), ``residual`` (scaled, N), ``iterations``,
     ``evaluations`` (integrations of the arm), ``method`` (the path that computed it) and
-    ``warnings``.
+    ``warnings``.  The per-node arrays are views into the state's own output buffers, made
+    on first access (a solve that reads only the tip pays for no others).
     """
 
     converged: bool
