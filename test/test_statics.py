@@ -567,3 +567,35 @@ def test_independent_scipy_integration_confirms_the_equilibrium(arms):
     th, x, z, m_tip = sol.y[:, -1]
     assert abs(m_tip) < 1e-8                    # the tip is moment-free
     assert np.hypot(x - st.tip_position[0], z - st.tip_position[2]) < 1e-7
+
+
+def test_3d_cold_plain_finish_keeps_within_exact_newtons_iteration_budget():
+    """The plain finish converges superlinearly, not quadratically: it may take more
+    iterations than exact Newton, so it runs only where the budget has room and for two
+    steps at most.  Wherever exact Newton meets a small ``max_iter`` from the cold guess,
+    the solve must too (unbounded, it missed a budget of 4 in 25 of 600 random scenes)."""
+    from softarm_model import _paths
+    from softarm_model._compile import compile_arm, compile_loads
+    rng = np.random.default_rng(11)
+    arms = [sm.load_arm(n) for n in ('spatial_40mm', 'planar_20mm', 'planar_40mm')]
+    met = 0
+    for k in range(150):
+        arm = arms[k % 3]
+        n = len(arm.channels)
+        p = rng.uniform(0.0, arm.law.p_max, n) * (rng.random(n) < 0.7)
+        loads = sm.Loads(tip_force=tuple(rng.normal(0.0, 0.4, 3)),
+                         gravity=(0.0, 0.0, -9.81) if rng.random() < 0.5 else (0.0, 0.0, 0.0))
+        ca = compile_arm(arm, sm.DEFAULT_STEPS, three_d=True)
+        cl = compile_loads(ca, loads)
+        for max_iter in (4, 5):
+            out = _paths._buffers(ca)
+            _paths._unloaded(ca, p, out, False)
+            u = _paths._cold_guess(ca, cl, out, 3)
+            status = _paths._shoot(ca, cl, p, out, u, np.zeros((3, 3)), False, 1.0, 3,
+                                   sm.DEFAULT_TOL, max_iter)[0]
+            if status != 0:
+                continue
+            met += 1
+            st = sm.solve(arm, p, loads, max_iter=max_iter, continuation=False)
+            assert st.converged and st.iterations <= max_iter, (arm.name, p, loads, max_iter)
+    assert met >= 120       # measured: exact Newton met the budget in 134 of 300 runs
