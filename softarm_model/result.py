@@ -174,6 +174,9 @@ class ArmState:
 
     def _sens(self):
         if self.sensitivities is None:
+            if not self.converged:
+                raise AttributeError(f'no sensitivities: the solve did not converge '
+                                     f'({self.failure})')
             raise AttributeError('no sensitivities: solve(..., sensitivities=True)')
         return self.sensitivities
 

@@ -287,6 +287,11 @@ def test_no_sensitivities_unless_asked_and_typed_errors():
         sm.tip_covariance(st, 1e4)
     with pytest.raises(sm.InputError, match="sensitivities must be True, False or 'pressures'"):
         sm.solve(arm, [0, 50e3], sensitivities='yes')
+    failed = sm.solve(arm, [0, 50e3], sm.Loads(tip_force=(0.0, 0.0, -50.0)),
+                      sensitivities=True)
+    assert not failed.converged
+    with pytest.raises(AttributeError, match='the solve did not converge'):
+        failed.tip_jacobian
     good = sm.solve(arm, [0, 50e3], sensitivities=True)
     for bad in (-1.0, [1.0], [np.nan, 1.0]):
         with pytest.raises(sm.InputError, match='pressure_variance'):
