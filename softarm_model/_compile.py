@@ -59,20 +59,11 @@ class CompiledArm:
         return self.arm.mass
 
     @cached_property
-    def view_plan(self) -> tuple:
-        """``out_fields`` as (name, start, stop, shape or None for 1-D), and the shape of
-        ``regions``: what ``_paths._views`` slices every state's arrays with."""
-        return (tuple((name, a, b, shape if len(shape) > 1 else None)
-                      for name, a, b, shape in self.out_fields),
-                (len(self.s), len(self.actuator_group)))
-
-    @cached_property
     def view_index(self) -> dict:
-        """``view_plan`` by name: (start, stop, shape) of each output field, and
-        ``'regions'``'s shape (what a state makes its arrays with, on first access)."""
-        fields, regions = self.view_plan
-        index = {name: (a, b, shape or (b - a,)) for name, a, b, shape in fields}
-        index['regions'] = (0, 0, regions)
+        """``out_fields`` by name: (start, stop, shape) of each output field, and
+        ``'regions'``'s shape (``_layout.packed_view``)."""
+        index = {name: (a, b, shape) for name, a, b, shape in self.out_fields}
+        index['regions'] = (0, 0, (len(self.s), len(self.actuator_group)))
         return index
 
     @cached_property

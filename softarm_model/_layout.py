@@ -17,7 +17,7 @@ import numpy as np
 
 __all__ = ['OUT_FIELDS', 'out_fields', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut',
            'Tangent', 'NY', 'NS', 'tangent', 'tip_force_components', 'PackedTangent',
-           'TANGENT_ARRAYS', 'tangent_shapes']
+           'packed_view', 'TANGENT_ARRAYS', 'tangent_shapes']
 
 OUT_FIELDS = (
     ('backbone', ('n', 3)),         # base-curve points [m]
@@ -67,13 +67,15 @@ def out_offsets(n: int, n_a: int, n_seg: int) -> np.ndarray:
 
 
 def out_views(buf: np.ndarray, fields: tuple) -> dict:
-    """Named, shaped views into a packed output buffer laid out by :func:`out_fields`
-    (1-D fields are plain slices; the solver's own views come from
-    ``CompiledArm.view_plan``, the same slicing precomputed per arm)."""
-    v = {}
-    for name, a, b, shape in fields:
-        v[name] = buf[a:b] if len(shape) == 1 else buf[a:b].reshape(shape)
-    return v
+    """Named, shaped views into a packed output buffer laid out by :func:`out_fields`."""
+    return {name: buf[a:b].reshape(shape) for name, a, b, shape in fields}
+
+
+def packed_view(index: dict, buf: np.ndarray, reg: np.ndarray, name: str) -> np.ndarray:
+    """One named, shaped view into the packed outputs (``buf`` floats, ``reg`` regions),
+    by ``index`` = ``CompiledArm.view_index``: what the solver and a state's arrays use."""
+    a, b, shape = index[name]
+    return (reg if name == 'regions' else buf[a:b]).reshape(shape)
 
 
 #: Inputs of one shooting integration (arm geometry, law, pressures, loads on the grid).

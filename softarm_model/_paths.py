@@ -13,7 +13,7 @@ import numpy as np
 from . import _entry as en
 from . import _newton as nw
 from ._compile import CompiledArm, CompiledLoads, compile_arm, compile_loads
-from ._layout import tangent
+from ._layout import packed_view, tangent
 from .design import Arm
 
 _MAX_CONTINUATION = 200       # continuation steps
@@ -39,15 +39,14 @@ def _buffers(ca: CompiledArm):
     return tmpl[0].copy(), tmpl[1].copy()
 
 
+def _view(ca: CompiledArm, out, name: str) -> np.ndarray:
+    """One named view into the packed output buffers (:data:`._layout.OUT_FIELDS`)."""
+    return packed_view(ca.view_index, out[0], out[1], name)
+
+
 def _views(ca: CompiledArm, out) -> dict:
-    """Named views into the packed output buffers (:data:`._layout.OUT_FIELDS`)."""
-    buf, reg = out
-    fields, regions = ca.view_plan     # out_views(buf, ca.out_fields), 1-D fields as slices
-    v = {}
-    for name, a, b, shape in fields:
-        v[name] = buf[a:b] if shape is None else buf[a:b].reshape(shape)
-    v['regions'] = reg.reshape(regions)
-    return v
+    """Every named view into the packed output buffers."""
+    return {name: _view(ca, out, name) for name in ca.view_index}
 
 
 _NO_LOADS = (np.zeros(2, np.int64), np.zeros(0))
@@ -213,9 +212,8 @@ def _fixed_plane_twist(ca, cl, out, tol) -> Optional[str]:
     """The fixed plane shoots on two base-moment components and matches the tip moment
     across the tip section only: a tip torque about the arm axis is left unbalanced.  Say
     so (not converged) instead of returning that answer."""
-    v = _views(ca, out)
-    rt = v['rotations'][-1]
-    d = v['internal_moment'][-1] - (cl.qm + rt @ cl.qm_loc)
+    rt = _view(ca, out, 'rotations')[-1]
+    d = _view(ca, out, 'internal_moment')[-1] - (cl.qm + rt @ cl.qm_loc)
     twist = abs(float(d @ rt[:, 2]))
     # In-plane loads leave ~1e-8 N m here (the base moment is met to tol); loads out of the
     # plane leave 1e-3 N m and more.  100 x tol separates the two by four decades.

@@ -9,6 +9,7 @@ from typing import Optional
 
 import numpy as np
 
+from ._layout import packed_view
 from .actuators import REGION_NAMES
 from .kinematics import bend_direction, rotation_to_quaternion
 
@@ -146,9 +147,7 @@ class ArmState:
             if isinstance(prop, (property, cached_property)):
                 return prop.__get__(self, type(self))   # raises the property's own error
             raise AttributeError(f'{type(self).__name__!r} object has no attribute {name!r}')
-        index, buf, reg = packed
-        a, b, shape = index[name]
-        view = (reg if name == 'regions' else buf[a:b]).reshape(shape)
+        view = packed_view(*packed, name)
         self.__dict__[name] = view
         return view
 

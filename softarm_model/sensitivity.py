@@ -31,7 +31,7 @@ import numpy as np
 from . import _newton as nw
 from ._compile import compile_arm, compile_loads
 from ._layout import tangent
-from ._paths import _buffers, _shoot, _views
+from ._paths import _buffers, _shoot, _view
 from .errors import InputError
 
 __all__ = ['Sensitivities', 'sensitivities']
@@ -225,9 +225,9 @@ def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
     missing = ()
     if fixed:
         nodes, missing = _twist_columns(arm, cl, out, ca, nodes, tol, n_ch, forces)
-    rot = _views(ca, out)['rotations'][-1]
+    rot = _view(ca, out, 'rotations')[-1]
     omega = _rotation_vector_tangent(rot, nodes[-1, 3:12])
-    tip_off = float(np.linalg.norm(_views(ca, out)['backbone'][-1] - state.tip_position))
+    tip_off = float(np.linalg.norm(_view(ca, out, 'backbone')[-1] - state.tip_position))
     tip, plates = nodes[-1, 0:3], nodes[ca.plate_index, 0:3]
     return Sensitivities(tip=tip[:, :n_ch], plates=plates[:, :, :n_ch],
                          tip_force=tip[:, n_ch:], plates_force=plates[:, :, n_ch:],
@@ -263,8 +263,7 @@ def _twist_columns(arm, cl, out, ca, nodes, tol, n_ch, forces):
     (``fixed_plane_twist``).  Columns whose twist rate reaches the acceptance bound
     (100 x tol x length, see ``_paths._fixed_plane_twist``) within one input step are NaN
     and named."""
-    v = _views(ca, out)
-    rt, m = v['rotations'][-1], v['internal_moment'][-1]
+    rt, m = _view(ca, out, 'rotations')[-1], _view(ca, out, 'internal_moment')[-1]
     d = m - (cl.qm + rt @ cl.qm_loc)
     tip = nodes[-1]
     d_rt = tip[3:12].reshape(3, 3, -1)                  # (column, component, input)
@@ -424,7 +423,7 @@ class TipModel:
         node = self.tg.node[-1, 0:3]
         jac_tip = node[:, self.n_u:] + node[:, :self.n_u] @ du_dp
         self.slope = (p.copy(), du_dp)
-        tip = _views(self.ca, self.out)['backbone'][-1].copy()
+        tip = _view(self.ca, self.out, 'backbone')[-1].copy()
         self._last = (p.tobytes(), tip, jac_tip, u.copy())
         return True, tip.copy(), jac_tip.copy()
 
