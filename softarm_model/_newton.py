@@ -117,8 +117,7 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=Fa
     n = len(u)
     plain = A
     dropped = True          # no variational equations to drop later
-    switched = False        # dropped them, and no step has failed since
-    plain_left = 0          # plain steps the finish has left
+    plain_left = 0          # plain steps the finish has left (> 0: it runs)
     if not have_j and A.tg.nd < n and An.tg.nd >= n:
         dropped = A.n_m < 2 or not finish_plain     # cold start: exact Newton
         A = An
@@ -179,16 +178,15 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=Fa
             if not ok:
                 return SH_LOCAL_FAIL, it, nfev, norm, -1
             fresh = True
-            if switched:                  # not quadratic after all: exact Newton again
-                A, exact, switched = An, True, False
+            if plain_left > 0:            # not quadratic after all: exact Newton again
+                A, exact, plain_left = An, True, 0
             continue
         if exact:                         # the accepted evaluation carried its Jacobian
             _exact_jacobian(A.tg.dres, uscale, rscale, J)
             fresh = True
             if (not dropped and nn <= EXACT_UNTIL and nn <= 0.1 * norm and t == 1.0
                     and max_iter - it - 1 >= PLAIN_STEPS + 2):
-                A, exact, dropped, switched = plain, False, True, True
-                plain_left = PLAIN_STEPS
+                A, exact, dropped, plain_left = plain, False, True, PLAIN_STEPS
         else:
             # Broyden's good update in scaled variables.
             sh = t * dh
@@ -204,10 +202,10 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=Fa
                     for j in range(n):
                         J[i, j] += corr[i] * sh[j] / ss
             fresh = False
-            if switched:
+            if plain_left > 0:
                 plain_left -= 1
                 if plain_left == 0:       # the finish had its steps: exact Newton again
-                    A, exact, switched = An, True, False
+                    A, exact = An, True
         u[:] = u_try
         r[:] = r_new
         norm = nn
