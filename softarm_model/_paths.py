@@ -28,6 +28,15 @@ _COLD_ITER = 10             # Newton iterations a cold start gets before continu
 #: ones 135 -> 52, at about twice the solve time there.
 FOLLOW_DAMPED_STEP = 0.02
 FOLLOW_MAX_ITER = 4
+#: The first continuation step and the longest one (fractions).  A first step of 0.25 from
+#: the unloaded shape once took four full Newton steps onto another branch that folds at
+#: 79 % of the load, while the load path goes on to 100 % (``planar_20mm`` nearly
+#: unpressurized under 1.2 N sideways).  Over 600 random 3-D scenes (2026-12-15) a first
+#: step of 0.125 took the continuation answers off a 400-step ramp's end 32 -> 4, unstable
+#: ones 12 -> 1, false load_beyond_capacity 23 -> 16; 0.0625 gave the same counts, and a
+#: longest step of 0.25 instead of 0.5 changed none.
+FOLLOW_FIRST_STEP = 0.125
+FOLLOW_MAX_STEP = 0.5
 
 
 def _buffers(ca: CompiledArm):
@@ -237,7 +246,7 @@ def _follow(shoot_at, u, jac, have_j):
     returns (status, iterations, evaluations, norm, node).  Returns (status, fraction
     reached, iterations, evaluations, norm, node, u, jac, budget_spent).
     """
-    frac, d, iters, nfev = 0.0, 0.25, 0, 0
+    frac, d, iters, nfev = 0.0, FOLLOW_FIRST_STEP, 0, 0
     status, norm, node = nw.SH_CONVERGED, 0.0, -1
     for _ in range(_MAX_CONTINUATION):
         f_try = min(1.0, frac + d)
@@ -251,7 +260,7 @@ def _follow(shoot_at, u, jac, have_j):
             frac, u, jac, have_j = f_try, u_try, j_try, True
             if frac >= 1.0:
                 return status, frac, iters, nfev, norm, node, u, jac, False
-            d = min(0.5, 1.5 * d)
+            d = min(FOLLOW_MAX_STEP, 1.5 * d)
         else:
             d *= 0.5
             if d < 1.0 / 4096:

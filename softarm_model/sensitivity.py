@@ -148,6 +148,14 @@ def sensitivities(arm, state, loads, *, steps: int, tol: float,
 STABILITY_RTOL = 1e-4
 
 
+def conservative(loads, planar: bool) -> bool:
+    """Whether ``loads`` are dead loads (no cable, follower force or follower moment; in 3-D
+    no tip moment either, whose work depends on the rotation path): where an equilibrium's
+    stability can be read off its tangents."""
+    return not (loads.cables or np.any(loads.tip_force_local) or np.any(loads.tip_moment_local)
+                or (np.any(loads.tip_moment) and not planar))
+
+
 def _stability(sens, loads, planar: bool):
     """(smallest eigenvalue [m/N] of the symmetric tip compliance, unstable or None)."""
     c = sens.tip_force
@@ -155,10 +163,7 @@ def _stability(sens, loads, planar: bool):
         return float('nan'), None
     eig = np.linalg.eigvalsh(0.5 * (c + c.T))
     lowest = float(eig[0])
-    conservative = not (loads.cables or np.any(loads.tip_force_local)
-                        or np.any(loads.tip_moment_local)
-                        or (np.any(loads.tip_moment) and not planar))
-    if not conservative:
+    if not conservative(loads, planar):
         return lowest, None
     return lowest, bool(lowest < -STABILITY_RTOL * float(np.abs(eig).max()))
 
@@ -307,7 +312,11 @@ def _finite_difference(arm, state, loads, *, steps, tol, forces=True) -> Sensiti
     plane = state.bend_plane if state.bend_plane in ('fixed', 'free') else None
 
     def probe(p, ld):
-        s = solve(arm, p, ld, start=state, steps=steps, tol=tol, bend_plane=plane)
+        # Local: Newton near the state only, never a load followed to another branch (a
+        # planar state's out-of-plane probe starts cold in 3-D, where a negative Jacobian
+        # determinant would send a solve along the load).
+        s = solve(arm, p, ld, start=state, steps=steps, tol=tol, bend_plane=plane,
+                  continuation=False)
         if not s.converged:
             raise InputError(s.failure)
         return s

@@ -319,8 +319,10 @@ def test_cold_3d_solves_follow_the_load_path():
 
 # Random 3-D scenes (600 drawn, 2026-12-15) where Newton from the cold guess needed damping
 # and, accepted so, ended 0.008-0.21 m from where the load path ends, four of the five on
-# unstable equilibria.  Those four now follow the load (the last one's path meets a fold);
-# the stable one (k = 1) is kept.
+# unstable equilibria by the tip-compliance test.  All five now follow the load (the last
+# one's path meets a fold).  The fifth (k = 1) passes the tip-compliance test but its
+# shooting Jacobian's determinant is negative (FLIPPED_COLD_SCENES below): it was kept,
+# 0.10 m from the ramp's end, before that test.
 DAMPED_COLD_SCENES = [
     ('planar_40mm', [66200.03487166186, 22172.89002022189],
      (0.2761967258312756, 0.43047073201583674, -0.29784162463546815), (0.0, 0.0, 0.0)),
@@ -339,16 +341,11 @@ DAMPED_COLD_SCENES = [
 def test_3d_cold_newton_that_needed_damping_follows_the_load_instead(k):
     """A cold 3-D Newton that needed damping and reached an unstable equilibrium is not
     taken: the load is followed from the unloaded shape, and the answer is where a 400-step
-    load ramp at these pressures ends (or, past a fold on that path, a failure).  A stable
-    one is kept, with its tip compliance positive."""
+    load ramp at these pressures ends (or, past a fold on that path, a failure)."""
     name, p, force, gravity = DAMPED_COLD_SCENES[k]
     arm = sm.load_arm(name)
     loads = sm.Loads(tip_force=force, gravity=gravity)
     st = sm.solve(arm, p, loads)
-    if k == 1:
-        assert st.method == 'shooting' and st.converged
-        assert sm.solve(arm, p, loads, sensitivities=True).sensitivities.unstable is False
-        return
     assert st.method == 'shooting+continuation'
     assert st.converged or k == 4, st.failure
     if st.converged:
@@ -357,6 +354,56 @@ def test_3d_cold_newton_that_needed_damping_follows_the_load_instead(k):
         assert ramp.converged and np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
     else:
         assert st.failure.startswith('load_beyond_capacity')
+
+
+# Random 3-D scenes (600 drawn, 2026-12-15) where Newton from the cold guess took full steps
+# to an equilibrium whose shooting Jacobian has a negative determinant, 0.08 and 0.27 m from
+# where a 400-step load ramp ends.
+FLIPPED_COLD_SCENES = [
+    ('spatial_40mm', [73919.86862704332, 53965.955946451795, 0.0, 55110.29073876187,
+                      28354.903455152802, 0.0],
+     (-0.2014679961996091, -0.17220642435781008, -0.45391603228160227)),
+    ('planar_50mm', [83007.35489670576, 0.0],
+     (0.30916796745892305, -0.05924350959624755, -0.009369159309268066)),
+]
+
+
+@pytest.mark.parametrize('k', range(len(FLIPPED_COLD_SCENES)))
+def test_3d_cold_answer_with_a_flipped_jacobian_follows_the_load_instead(k):
+    """A free-plane cold answer under dead loads whose shooting Jacobian has a negative
+    determinant (the unloaded arm's is +1) is not taken, even where Newton took full steps:
+    the load is followed instead, to where a 400-step load ramp ends.  The premise is
+    checked independently: that direct answer (``continuation=False``) is unstable by the
+    tip-compliance test of the variational equations, and the answer taken is stable."""
+    name, p, force = FLIPPED_COLD_SCENES[k]
+    arm = sm.load_arm(name)
+    loads = sm.Loads(tip_force=force, gravity=(0.0, 0.0, -9.81))
+    direct = sm.solve(arm, p, loads, continuation=False, sensitivities=True)
+    assert direct.converged and direct.method == 'shooting'
+    assert np.linalg.det(direct.jacobian) < 0 and direct.sensitivities.unstable is True
+    st = sm.solve(arm, p, loads, sensitivities=True)
+    assert st.converged and st.method == 'shooting+continuation'
+    assert np.linalg.det(st.jacobian) > 0 and st.sensitivities.unstable is False
+    ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
+    # Both to tol = 1e-8 N on one branch: measured 1e-10 and 3e-10 m apart.
+    assert ramp.converged and np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
+    assert np.linalg.norm(direct.tip_position - ramp.tip_position) > 0.05
+
+
+def test_load_continuation_first_step_stays_on_the_load_path():
+    """A nearly unpressurized 20 mm arm under 1.2 N mostly sideways: a first continuation
+    step of 25 % of the load took four full Newton steps onto another branch, which folds at
+    79 % of the load, and the solve reported load_beyond_capacity.  The load path itself
+    goes on smoothly (a 400-step ramp, each step converging from the previous one); the
+    solve must end where it does."""
+    arm = sm.load_arm('planar_20mm')
+    p = [0.0, 2470.04]
+    loads = sm.Loads(tip_force=(-0.93453, 0.70661, 0.16122), gravity=(0.0, 0.0, -9.81))
+    st = sm.solve(arm, p, loads)
+    assert st.converged and st.method == 'shooting+continuation', st.failure
+    ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
+    # Both to tol = 1e-8 N on one branch: measured 1.4e-9 m apart.
+    assert ramp.converged and np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
 
 
 def test_3d_cold_solve_finishing_on_plain_evaluations_keeps_exact_newtons_root():
