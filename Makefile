@@ -33,6 +33,7 @@ bench: $(STAMP)
 
 stress: $(STAMP)
 	$(PY) bench/stress.py
+	$(PY) bench/load_path.py
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache
