@@ -309,11 +309,15 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
 def _jacobian_flipped(jac: np.ndarray, loads: Loads) -> bool:
     """Whether the shooting Jacobian of a free-plane equilibrium under dead loads has a
     negative determinant (the unloaded arm's is positive: d(tip moment)/d(base moment) = I
-    there).  The Jacobi fields of the base moment then met the tip condition an odd number of
-    times along the arm (conjugate points): the equilibrium is not the stable one the load
-    path from the unloaded shape leads to.  Over 600 random 3-D scenes (2026-12-15), none of
-    the 42 direct cold answers with a negative determinant was a stable one where a 400-step
-    load ramp ends (36 were unstable); of 220 with a positive one, 201 were."""
+    there).  The rule rests on a measurement: over 600 random 3-D scenes (2026-12-15,
+    ``bench/load_path.py``) none of the 42 direct cold answers with a negative determinant
+    was a stable one where a 400-step load ramp ends (36 were unstable by the tip
+    compliance); of 220 with a positive one, 201 were.  The motivation, not proven for this
+    formulation: for a clamped-free rod under dead loads the sign would be the parity of
+    the conjugate points along the arm.  It is no stability test on its own: in-plane
+    states of planar arms, solved in 3-D, can show a negative determinant with a positive
+    tip compliance where a ramp stays in the plane (``planar_30mm`` at (5, 80) kPa under its
+    weight and 0.67 N); the load is then followed there, at some cost in time."""
     (a, b, c), (d, e, f), (g, h, i) = jac.tolist()      # 3 x 3: by hand, 1 us not 8
     if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) >= 0.0:
         return False
