@@ -240,7 +240,12 @@ def _has_width(arm: Arm) -> bool:
 def _follow(shoot_at, u, jac, have_j):
     """Adaptive natural-parameter continuation of a fraction 0 -> 1 (bounded); a step
     longer than :data:`FOLLOW_DAMPED_STEP` counts only where its Newton took full steps,
-    at most :data:`FOLLOW_MAX_ITER` of them.
+    at most :data:`FOLLOW_MAX_ITER` of them.  Each step starts at the last answer, not at
+    a prediction: a secant predictor (session 7) halved the continuation's time and put 3
+    more of 600 random 3-D answers on the load path, but it stepped over folds: 50 of the
+    stress run's 1184 beyond-capacity scenes then converged where 400-step warm ramps on
+    both protocols fail, and a corrector-distance test (half the predictor's step) did not
+    catch them.
 
     ``shoot_at(frac, u, jac, have_j)`` solves at ``frac`` from ``u``/``jac`` in place and
     returns (status, iterations, evaluations, norm, node).  Returns (status, fraction
