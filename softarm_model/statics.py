@@ -13,7 +13,8 @@ runs on a coarse grid first (a third of the steps, at least one per plate interv
 ``_paths._cold_solve``), then on the requested grid from that answer, which is the
 requested grid's equilibrium.
 Pass ``start=`` a previous state to follow a branch continuously (what the node and the
-replay do), or use :func:`ramp` to reproduce a loading protocol.
+replay do), or use :func:`ramp` to reproduce a loading protocol; a warm start that finds
+no equilibrium near its start state is re-solved as a cold solve is (``snapped``).
 """
 from __future__ import annotations
 
