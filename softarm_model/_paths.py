@@ -53,11 +53,6 @@ def _view(ca: CompiledArm, out, name: str) -> np.ndarray:
     return packed_view(ca.view_index, out[0], out[1], name)
 
 
-def _views(ca: CompiledArm, out) -> dict:
-    """Every named view into the packed output buffers."""
-    return {name: _view(ca, out, name) for name in ca.view_index}
-
-
 _NO_LOADS = (np.zeros(2, np.int64), np.zeros(0))
 
 

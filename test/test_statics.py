@@ -281,7 +281,7 @@ def test_cold_solve_runs_a_coarse_pass_and_keeps_the_fine_grids_equilibrium(monk
 
 
 def test_cold_3d_solves_follow_the_load_path():
-    """A cold solve means pressurize, then load.  Two 3-D scenes from a hostile pass where
+    """A cold solve means pressurize, then load.  Three 3-D scenes from hostile passes where
     a coarse-grid Newton once reached other equilibria and said converged: on the first
     the cold answer must be where a 50-step load ramp at the given pressures ends (the
     coarse pass gave an unstable one 0.38 m away); on the second and third, where a
@@ -386,6 +386,8 @@ def test_3d_cold_answer_with_a_flipped_jacobian_follows_the_load_instead(k):
     assert np.linalg.det(st.jacobian) > 0 and st.sensitivities.unstable is False
     ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
     # Both to tol = 1e-8 N on one branch: measured 1e-10 and 3e-10 m apart.
+    # The bound: tol = 1e-8 N at up to ~10 m/N of tip compliance (a different branch is
+    # centimetres away).
     assert ramp.converged and np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
     assert np.linalg.norm(direct.tip_position - ramp.tip_position) > 0.05
 
@@ -403,6 +405,8 @@ def test_load_continuation_first_step_stays_on_the_load_path():
     assert st.converged and st.method == 'shooting+continuation', st.failure
     ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
     # Both to tol = 1e-8 N on one branch: measured 1.4e-9 m apart.
+    # The bound: tol = 1e-8 N at up to ~10 m/N of tip compliance (a different branch is
+    # centimetres away).
     assert ramp.converged and np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
 
 
@@ -434,7 +438,7 @@ def test_3d_cold_solve_finishing_on_plain_evaluations_keeps_exact_newtons_root()
                                                        sm.DEFAULT_TOL, 10)
         assert status == 0
         # Both stop within tol = 1e-8 N of one root: ~1e-8 m apart at ~1 m/N compliance.
-        tip = _paths._views(ca, out)['backbone'][-1]
+        tip = _paths._view(ca, out, 'backbone')[-1]
         assert np.linalg.norm(st.tip_position - tip) < 1e-7, (name, p, loads)
         # A plain finish leaves a Broyden-updated Jacobian, exact Newton the exact one.
         plain += not np.allclose(st.jacobian, jac, rtol=1e-6, atol=0.0)
