@@ -15,10 +15,11 @@ _SKIP = ('law_eval', 'mckibben_eval', 'mckibben_unscaled', 'linear_eval', 'evalu
 _CACHE = {}
 
 
-def _compile(func, ns, inline=False):
+def _compile(func, ns, inline=False, allocates=False):
     g = types.FunctionType(func.__code__, ns, func.__name__, func.__defaults__)
     if _jit.JIT_ENABLED:
-        return _jit._numba.njit(error_model='numpy', inline='always' if inline else 'never')(g)
+        return _jit._numba.njit(error_model='numpy', inline='always' if inline else 'never',
+                                _nrt=allocates)(g)
     return g
 
 
@@ -34,7 +35,8 @@ def solve_packed_for(kernel):
     ns = {}
     for func in _jit.REGISTRY.values():
         ns.update(__import__(func.__module__, fromlist=['_']).__dict__)
-    ns['user_kernel'] = _compile(getattr(kernel, 'py_func', kernel), ns)
+    # The user's code may create arrays: it keeps numba's reference-counted runtime.
+    ns['user_kernel'] = _compile(getattr(kernel, 'py_func', kernel), ns, allocates=True)
 
     def law_eval(law_id, c, eps, p_pa):
         return user_kernel(c, eps, p_pa)  # noqa: F821 - bound in ns
@@ -43,7 +45,7 @@ def solve_packed_for(kernel):
     # helpers are not: inlining them too made this compile 110 s instead of 77 s here.
     for name, func in _jit.REGISTRY.items():
         if name not in _SKIP:
-            ns[name] = _compile(func, ns, False)
+            ns[name] = _compile(func, ns, False, name in _jit.ALLOCATES)
     _CACHE[kernel] = ns['solve_packed']
     return ns['solve_packed']
 

@@ -12,7 +12,7 @@ import numpy as np
 from ._jit import njit
 from ._kernels import ST_OK, actuator_pass
 from ._layout import (F_BPR, F_CURV, F_FORCE, F_KAP, F_LAM, F_MOM, F_NAX, F_POS, F_ROT,
-                      F_STATS, F_STRAIN, F_THB, NS, NY, NodeOut, ShootIn, Tangent)
+                      F_STATS, F_STRAIN, F_THB, NS, NY, SCRATCH, NodeOut, ShootIn, Tangent)
 from ._newton import SH_CONVERGED, SH_LOCAL_FAIL, shoot
 from ._unloaded import closed_form_sections, constant_curvature
 
@@ -41,7 +41,7 @@ def _stats(strain, dom_lo, dom_hi, bpr, stats):
     stats[0], stats[1], stats[2], stats[3] = lo, hi, n_out, b
 
 
-@njit
+@njit(allocates=True)
 def unpack_tangent(H, B):
     """The :class:`~._layout.Tangent` of a :class:`~._layout.PackedTangent` (header ``H``,
     buffer ``B``; the layout of ``_layout.tangent_shapes``)."""
@@ -69,7 +69,7 @@ def unpack_tangent(H, B):
     return Tangent(nd, n_u, dP, dF, dFV, Y, Yt, K, node, dres, dfp, S)
 
 
-@njit
+@njit(allocates=True)
 def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, I, G, LI, LF,
                  OFF, OUT, REG, guess, TGH, TGB, TGNH, TGNB):
     """Single entry point over packed arrays.
@@ -154,13 +154,14 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     o += 9
     cab_t = LF[o:o + n_cab]
     cab_a = LF[o + n_cab:o + 4 * n_cab].reshape((n_cab, 3))
+    scr = np.empty(SCRATCH)     # shared: the two records never integrate at once
     A = ShootIn(n_m, n_f, free, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
                 fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, np.empty(n_g),
-                unpack_tangent(TGH, TGB))
+                unpack_tangent(TGH, TGB), scr)
     O = NodeOut(pos, rot, lam_o, kap_o, curv, mom, nax_o, thb)
     An = ShootIn(n_m, n_f, free, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
                  fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, A.an,
-                 unpack_tangent(TGNH, TGNB))
+                 unpack_tangent(TGNH, TGNB), scr)
     res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain)
     actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, curv,
                   mom, strain, force, region, bpr)
@@ -168,7 +169,7 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     return res
 
 
-@njit
+@njit(allocates=True)
 def cold_guess(n_m, I, LI, LF, OFF, OUT, u):
     """``u`` <- a cold start's shooting unknowns: the moment about the base [N m] of the
     loads acting on the shape in ``OUT`` (the unloaded one), and the shape-dependent tip

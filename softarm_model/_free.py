@@ -22,8 +22,6 @@ tip-moment mismatch (torque about the axis included) and the tip-force mismatch.
 """
 import math
 
-import numpy as np
-
 from ._jit import njit
 from ._kernels import ST_LOCAL_FAIL, ST_NONFINITE, ST_OK, section_solve, unit
 from ._layout import NY     # state: p, e_x, e_y, e_z, M (3 each), all in the base frame
@@ -129,22 +127,23 @@ def integrate_free(u, A, O, res):
     fa, fm, fb = A.fa, A.fm, A.fb
     pos, rot, lam_o, kap_o, curv, mom, nax_o, thb = (O.pos, O.rot, O.lam, O.kap, O.curv,
                                                      O.mom, O.nax, O.thb)
-    fv = np.zeros(3)
-    if n_f == 3:
-        fv[0], fv[1], fv[2] = u[3], u[4], u[5]
-    y = np.zeros(NY)
+    S = A.scr                 # the state, its stages and scratch: no arrays created here
+    y, yt = S[0:NY], S[NY:2 * NY]
+    k1, k2, k3, k4 = S[2 * NY:3 * NY], S[3 * NY:4 * NY], S[4 * NY:5 * NY], S[5 * NY:6 * NY]
+    o = 6 * NY
+    fv, f, g = S[o:o + 3], S[o + 3:o + 6], S[o + 6:o + 9]
+    gs, g1 = S[o + 9:o + 12], S[o + 12:o + 15]
+    gm = S[o + 15:o + 18]     # section state at the previous step's midpoint
+    for i in range(3):
+        fv[i] = u[3 + i] if n_f == 3 else 0.0
+    for i in range(NY):
+        y[i] = 0.0
     y[3], y[7], y[11] = 1.0, 1.0, 1.0
     y[12], y[13], y[14] = u[0], u[1], u[2]
     if T.nd > 0:
         tangent_start(T)
-    k1, k2, k3, k4 = np.empty(NY), np.empty(NY), np.empty(NY), np.empty(NY)
-    yt = np.empty(NY)
-    g = np.array([1.0, 0.0, 0.0])
-    gs = np.empty(3)
-    g1 = np.empty(3)
-    gm = np.empty(3)          # section state at the previous step's midpoint
+    g[0], g[1], g[2] = 1.0, 0.0, 0.0
     have_mid = False
-    f = np.empty(3)
     n_seg = len(seg_a) - 1
     for k in range(n_seg):
         a0, a1, amax = seg_a[k], seg_a[k + 1], amaxs[k]
@@ -188,7 +187,8 @@ def integrate_free(u, A, O, res):
             if T.nd > 0:
                 rk_step(T, hj, NY)
             _orthonormalize(y)
-            g[:] = gs
+            for i in range(3):
+                g[i] = gs[i]
         if k == n_seg - 1:
             jt = seg_st[n_seg]
             _force_at(fb, jt - 1, alpha, fv, f)
@@ -216,13 +216,14 @@ def _residual_free(n_f, y, fv, alpha, qm, qm_loc, f_loc, cab_t, cab_a, res):
                                       + y[9 + i] * qm_loc[2])
     if n_f == 0:
         return
-    ft = np.empty(3)
-    for i in range(3):
-        ft[i] = alpha * (y[3 + i] * f_loc[0] + y[6 + i] * f_loc[1] + y[9 + i] * f_loc[2])
+    ft0 = alpha * (y[3] * f_loc[0] + y[6] * f_loc[1] + y[9] * f_loc[2])
+    ft1 = alpha * (y[4] * f_loc[0] + y[7] * f_loc[1] + y[10] * f_loc[2])
+    ft2 = alpha * (y[5] * f_loc[0] + y[8] * f_loc[1] + y[11] * f_loc[2])
     for c in range(len(cab_t)):
         ux, uy, uz = unit(cab_a[c, 0] - y[0], cab_a[c, 1] - y[1], cab_a[c, 2] - y[2])
-        ft[0] += alpha * cab_t[c] * ux
-        ft[1] += alpha * cab_t[c] * uy
-        ft[2] += alpha * cab_t[c] * uz
-    for i in range(3):
-        res[3 + i] = fv[i] - ft[i]
+        ft0 += alpha * cab_t[c] * ux
+        ft1 += alpha * cab_t[c] * uy
+        ft2 += alpha * cab_t[c] * uz
+    res[3] = fv[0] - ft0
+    res[4] = fv[1] - ft1
+    res[5] = fv[2] - ft2

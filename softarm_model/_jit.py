@@ -11,7 +11,7 @@ import hashlib
 import os
 from pathlib import Path
 
-__all__ = ['njit', 'JIT_ENABLED', 'REGISTRY']
+__all__ = ['njit', 'JIT_ENABLED', 'REGISTRY', 'ALLOCATES']
 
 # numba validates a cached function against its own source file only, not against the
 # functions it calls in other modules: a change to _kernels.py would leave a stale
@@ -24,6 +24,8 @@ _KERNEL_FILES = ('_jit.py', '_layout.py', '_law_kernels.py', '_kernels.py', '_ta
 #: Every kernel decorated with :func:`njit`, by name: its plain-Python function.  A
 #: ``CustomLaw`` re-binds all of them (``_custom``), so no hand-kept list can miss one.
 REGISTRY = {}
+#: Names of the kernels that create arrays (``njit(allocates=True)``).
+ALLOCATES = set()
 
 JIT_ENABLED = False
 if os.environ.get('SOFTARM_NO_JIT', '') not in ('1', 'true', 'yes'):
@@ -56,17 +58,26 @@ if JIT_ENABLED:
     _drop_stale_cache()
 
 
-def njit(func=None, *, inline=False):
+def njit(func=None, *, inline=False, allocates=False):
     """Register ``func`` and compile it with ``numba.njit(cache=True)`` when available.
-    ``inline=True``: numba inlines it into its callers (small hot helpers)."""
+    ``inline=True``: numba inlines it into its callers (small hot helpers).
+
+    ``allocates``: the kernel creates arrays (or calls one that returns an array), so it
+    runs on numba's reference-counted runtime.  The others are compiled without it: each
+    array a compiled function takes, slices or reads from a record otherwise costs an
+    atomic increment and decrement, which took half of an integration's time on the
+    2-core VM (measured with perf: 25 -> 15 us a planar integration).  Such a kernel must
+    not return an array nor keep one that a callee returns (it would never be freed);
+    numba refuses to compile one that allocates."""
     if func is None:
-        return lambda f: njit(f, inline=inline)
+        return lambda f: njit(f, inline=inline, allocates=allocates)
     old = REGISTRY.get(func.__name__)
     if old is not None and old.__module__ != func.__module__:
         raise RuntimeError(f'two kernels named {func.__name__!r}')  # pragma: no cover
     REGISTRY[func.__name__] = func
+    if allocates:
+        ALLOCATES.add(func.__name__)
     if JIT_ENABLED:
         return _numba.njit(cache=True, error_model='numpy',
-                           inline='always' if inline else 'never')(func)
+                           inline='always' if inline else 'never', _nrt=allocates)(func)
     return func
-

@@ -22,7 +22,6 @@ Formulation (base curve, Section 3.1):
 """
 import math
 
-import numpy as np
 
 from ._jit import njit
 from ._law_kernels import law_eval
@@ -145,14 +144,12 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
 
 
 @njit
-def _rot_bend(rk, cb, sb):
-    """rk @ Rz(theta_b): the bend-plane frame {e_n0, e_b, e_t0} of a segment."""
-    out = np.empty((3, 3))
+def _rot_bend(rk, cb, sb, out):
+    """``out`` <- rk @ Rz(theta_b): the bend-plane frame {e_n0, e_b, e_t0} of a segment."""
     for i in range(3):
         out[i, 0] = rk[i, 0] * cb + rk[i, 1] * sb
         out[i, 1] = -rk[i, 0] * sb + rk[i, 1] * cb
         out[i, 2] = rk[i, 2]
-    return out
 
 
 @njit
@@ -279,7 +276,12 @@ def integrate(u, A, O, res):
     T = A.tg
     tg = T.nd > 0 and not spatial       # planar tangents
     tf = T.nd > 0 and spatial           # fixed-plane tangents
-    scr = np.empty(9)
+    S = A.scr                           # frames and scratch: no arrays created here
+    scr = S[0:9]
+    rk = S[9:18].reshape((3, 3))        # the segment's base frame
+    rkb = S[18:27].reshape((3, 3))      # its bend-plane frame
+    tmp = S[27:36].reshape((3, 3))      # the next segment's base frame
+    pk = S[36:39]                       # the segment's base point
     if tg:
         planar_start(T)
     if tf:
@@ -294,8 +296,10 @@ def integrate(u, A, O, res):
         fv0, fv2 = u[n_m], u[n_m + 1]
     elif n_f == 3:
         fv0, fv1, fv2 = u[n_m], u[n_m + 1], u[n_m + 2]
-    rk = np.eye(3)
-    pk = np.zeros(3)
+    for i in range(3):
+        pk[i] = 0.0
+        for k in range(3):
+            rk[i, k] = 1.0 if i == k else 0.0
     lam, kap = 1.0, 0.0
     tb = 0.0
     n_seg = len(seg_a) - 1
@@ -326,7 +330,7 @@ def integrate(u, A, O, res):
         thb[k] = tb
         for i in range(a0, a1):
             an[i] = ax[i] * cb + ay[i] * sb
-        rkb = _rot_bend(rk, cb, sb)
+        _rot_bend(rk, cb, sb, rkb)
         th, xp, zp = 0.0, 0.0, 0.0
         pv = (lam, kap, 0.0, 0.0, 0.0, 0.0, 0.0)
         for j in range(j0, seg_st[k + 1]):
@@ -423,11 +427,10 @@ def integrate(u, A, O, res):
         # Next segment's base frame and origin.
         if tf:
             fixed_segment_end(T, rkb, cb, sb, th, xp, zp, scr)
-        tmp = np.empty((3, 3))
         _section_frame(rkb, cb, sb, th, tmp)
         for i in range(3):
             pk[i] = pk[i] + rkb[i, 0] * xp + rkb[i, 2] * zp
-        rk = tmp
+        rk, tmp = tmp, rk
     _residual(n_m, n_f, rk, pk, m0, m1, m2, fv0, fv1, fv2, alpha, A.qm, A.qm_loc, A.f_loc,
               A.cab_t, A.cab_a, res)
     if tg:
@@ -458,29 +461,30 @@ def unit(dx, dy, dz):
 def _residual(n_m, n_f, rt, pt, m0, m1, m2, fv0, fv1, fv2, alpha, qm, qm_loc, f_loc,
               cab_t, cab_a, res):
     """Shooting residual: tip moment mismatch, then shape-dependent tip force mismatch."""
-    d = np.empty(3)
-    for i in range(3):
-        d[i] = (m0, m1, m2)[i] - alpha * (qm[i] + rt[i, 0] * qm_loc[0] + rt[i, 1] * qm_loc[1]
-                                          + rt[i, 2] * qm_loc[2])
+    d0 = m0 - alpha * (qm[0] + rt[0, 0] * qm_loc[0] + rt[0, 1] * qm_loc[1]
+                       + rt[0, 2] * qm_loc[2])
+    d1 = m1 - alpha * (qm[1] + rt[1, 0] * qm_loc[0] + rt[1, 1] * qm_loc[1]
+                       + rt[1, 2] * qm_loc[2])
+    d2 = m2 - alpha * (qm[2] + rt[2, 0] * qm_loc[0] + rt[2, 1] * qm_loc[1]
+                       + rt[2, 2] * qm_loc[2])
     if n_m == 1:
-        res[0] = d[1]
+        res[0] = d1
     else:
-        res[0] = d[0] * rt[0, 0] + d[1] * rt[1, 0] + d[2] * rt[2, 0]
-        res[1] = d[0] * rt[0, 1] + d[1] * rt[1, 1] + d[2] * rt[2, 1]
+        res[0] = d0 * rt[0, 0] + d1 * rt[1, 0] + d2 * rt[2, 0]
+        res[1] = d0 * rt[0, 1] + d1 * rt[1, 1] + d2 * rt[2, 1]
     if n_f == 0:
         return
-    ft = np.empty(3)
-    for i in range(3):
-        ft[i] = alpha * (rt[i, 0] * f_loc[0] + rt[i, 1] * f_loc[1] + rt[i, 2] * f_loc[2])
+    ft0 = alpha * (rt[0, 0] * f_loc[0] + rt[0, 1] * f_loc[1] + rt[0, 2] * f_loc[2])
+    ft1 = alpha * (rt[1, 0] * f_loc[0] + rt[1, 1] * f_loc[1] + rt[1, 2] * f_loc[2])
+    ft2 = alpha * (rt[2, 0] * f_loc[0] + rt[2, 1] * f_loc[1] + rt[2, 2] * f_loc[2])
     for c in range(len(cab_t)):
         ux, uy, uz = unit(cab_a[c, 0] - pt[0], cab_a[c, 1] - pt[1], cab_a[c, 2] - pt[2])
-        ft[0] += alpha * cab_t[c] * ux
-        ft[1] += alpha * cab_t[c] * uy
-        ft[2] += alpha * cab_t[c] * uz
+        ft0 += alpha * cab_t[c] * ux
+        ft1 += alpha * cab_t[c] * uy
+        ft2 += alpha * cab_t[c] * uz
+    res[n_m] = fv0 - ft0
     if n_f == 2:
-        res[n_m] = fv0 - ft[0]
-        res[n_m + 1] = fv2 - ft[2]
+        res[n_m + 1] = fv2 - ft2
     else:
-        res[n_m] = fv0 - ft[0]
-        res[n_m + 1] = fv1 - ft[1]
-        res[n_m + 2] = fv2 - ft[2]
+        res[n_m + 1] = fv1 - ft1
+        res[n_m + 2] = fv2 - ft2

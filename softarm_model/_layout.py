@@ -16,7 +16,7 @@ from collections import namedtuple
 import numpy as np
 
 __all__ = ['OUT_FIELDS', 'out_fields', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut',
-           'Tangent', 'NY', 'NS', 'tangent', 'tip_force_components', 'PackedTangent',
+           'Tangent', 'NY', 'NS', 'SCRATCH', 'tangent', 'tip_force_components', 'PackedTangent',
            'packed_view', 'TANGENT_ARRAYS', 'tangent_shapes']
 
 OUT_FIELDS = (
@@ -94,6 +94,7 @@ ShootIn = namedtuple('ShootIn', [
     'spatial',      # the arm has a bend plane to resolve
     'an',           # scratch: in-plane normal offsets per group
     'tg',           # a Tangent: forward sensitivities to integrate alongside (nd = 0: none)
+    'scr',          # scratch: the integrators' states and frames (SCRATCH floats)
 ])
 
 #: Per-node outputs written by an integration.
@@ -102,6 +103,9 @@ NodeOut = namedtuple('NodeOut', ['pos', 'rot', 'lam', 'kap', 'curv', 'mom', 'nax
 
 NY = 15     # free-plane state: p, e_x, e_y, e_z, M (3 each, base frame)
 NS = 22     # fixed-plane segment tangents: dR_k (9), dp_k (3), dR_b (9), dtheta_b
+#: Floats of ``ShootIn.scr``: the free kernel's state, stage state, four stages and six
+#: 3-vectors (``_free.integrate_free``); the fixed plane's frames need fewer.
+SCRATCH = 6 * NY + 18
 
 #: Forward sensitivities of the free-plane integration (variational equations).  ``nd``
 #: directions: the first ``n_u`` are the shooting unknowns; each direction sets how the

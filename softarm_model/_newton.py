@@ -62,7 +62,7 @@ def _norm(r, rscale):
     return out
 
 
-@njit
+@njit(allocates=True)
 def _fd_jacobian(u, r, uscale, rscale, A, O, J):
     """Forward-difference Jacobian in scaled variables; returns (ok, evaluations)."""
     n = len(u)
@@ -92,7 +92,7 @@ def _exact_jacobian(dres, uscale, rscale, J):
             J[i, j] = dres[i, j] * rscale[i] * uscale[j]
 
 
-@njit
+@njit(allocates=True)
 def _fresh_jacobian(u, r, uscale, rscale, A, An, O, J):
     """A new Jacobian at ``u``: variational through ``An`` if it carries the unknowns'
     tangents, else forward differences.  Returns (ok, evaluations)."""
@@ -107,7 +107,7 @@ def _fresh_jacobian(u, r, uscale, rscale, A, An, O, J):
     return _fd_jacobian(u, r, uscale, rscale, A, O, J)
 
 
-@njit
+@njit(allocates=True)
 def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=False):
     """Drive the shooting residual to ``tol`` (scaled norm); ``u`` and ``J`` update in place.
     ``finish_plain``: see :data:`EXACT_UNTIL`.

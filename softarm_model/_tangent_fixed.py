@@ -199,18 +199,20 @@ def fixed_residual(n_f, rt, pt, m0, m1, m2, alpha, qm, qm_loc, f_loc, cab_t, cab
     frame's e_x, e_y, then the tip-force mismatch; uses the tip frame and origin tangents
     in ``T.S`` (rows 0-8, 9-11, after the last segment)."""
     S, Y = T.S, T.Y
-    dv = [0.0, 0.0, 0.0]
-    for i in range(3):
-        dv[i] = (m0, m1, m2)[i] - alpha * (qm[i] + rt[i, 0] * qm_loc[0] + rt[i, 1] * qm_loc[1]
-                                           + rt[i, 2] * qm_loc[2])
+    v0 = m0 - alpha * (qm[0] + rt[0, 0] * qm_loc[0] + rt[0, 1] * qm_loc[1]
+                       + rt[0, 2] * qm_loc[2])
+    v1 = m1 - alpha * (qm[1] + rt[1, 0] * qm_loc[0] + rt[1, 1] * qm_loc[1]
+                       + rt[1, 2] * qm_loc[2])
+    v2 = m2 - alpha * (qm[2] + rt[2, 0] * qm_loc[0] + rt[2, 1] * qm_loc[1]
+                       + rt[2, 2] * qm_loc[2])
     for d in range(T.nd):
         dd0 = Y[3, d] - alpha * (S[0, d] * qm_loc[0] + S[3, d] * qm_loc[1] + S[6, d] * qm_loc[2])
         dd1 = Y[4, d] - alpha * (S[1, d] * qm_loc[0] + S[4, d] * qm_loc[1] + S[7, d] * qm_loc[2])
         dd2 = Y[5, d] - alpha * (S[2, d] * qm_loc[0] + S[5, d] * qm_loc[1] + S[8, d] * qm_loc[2])
         T.dres[0, d] = (_dot3(dd0, dd1, dd2, rt[0, 0], rt[1, 0], rt[2, 0])
-                        + _dot3(dv[0], dv[1], dv[2], S[0, d], S[1, d], S[2, d]))
+                        + _dot3(v0, v1, v2, S[0, d], S[1, d], S[2, d]))
         T.dres[1, d] = (_dot3(dd0, dd1, dd2, rt[0, 1], rt[1, 1], rt[2, 1])
-                        + _dot3(dv[0], dv[1], dv[2], S[3, d], S[4, d], S[5, d]))
+                        + _dot3(v0, v1, v2, S[3, d], S[4, d], S[5, d]))
         if n_f == 0:
             continue
         dft0 = alpha * (S[0, d] * f_loc[0] + S[3, d] * f_loc[1] + S[6, d] * f_loc[2])

@@ -11,7 +11,7 @@ from ._kernels import ST_LOCAL_FAIL, ST_OK, _record, _rot_bend, _section_frame, 
 from ._law_kernels import free_contraction_strain
 
 
-@njit
+@njit(allocates=True)
 def constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h, spatial,
                        pos, rot, lam_o, kap_o, mom, nax_o, thb, guess):
     """Unloaded arm: one section solve per segment, exact arcs between nodes (Sec. 3.3).
@@ -37,7 +37,8 @@ def constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, 
         tb = math.atan2(k2, k1) if spatial and kap > 1e-12 else 0.0
         cb, sb = math.cos(tb), math.sin(tb)
         thb[k] = tb
-        rkb = _rot_bend(rk, cb, sb)
+        rkb = np.empty((3, 3))
+        _rot_bend(rk, cb, sb, rkb)
         s = 0.0
         last = j1 + 1 if k == n_seg - 1 else j1
         for j in range(j0, last + 1):
@@ -62,7 +63,7 @@ def constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, 
     return ST_OK, -1
 
 
-@njit
+@njit(allocates=True)
 def closed_form_sections(law_id, lc, lo, hi, seg_a, ax, ay, p, spatial, guess):
     """Structurally minimal unloaded sections (Eqs. 16-28): zero force in every actuator.
 

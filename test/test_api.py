@@ -44,6 +44,50 @@ def test_pure_python_path_gives_the_same_answers():
     assert np.allclose(tip, ref.tip_position, atol=1e-12)
 
 
+_LEAK_PROBE = r"""
+import json, softarm_model as sm
+from numba.core.runtime import rtsys
+G = (0.0, 0.0, -9.81)
+planar, two, spatial = (sm.load_arm(n) for n in ('planar_30mm', 'planar_two_segment',
+                                                  'spatial_40mm'))
+tip = sm.Loads(tip_force=(-0.67, 0, 0))
+cable = sm.Loads(cables=(sm.Cable(0.67, (-0.30, 0.0, 0.235)),))
+out_of_plane = sm.Loads(tip_force=(-0.2, 0.3, 0), gravity=G)
+def paths():
+    s = sm.solve(planar, {'right': 8e4}, tip)                       # cold, coarse then fine
+    sm.solve(planar, {'right': 8.1e4}, tip, start=s)                # warm, predictor
+    sm.solve(planar, {'right': 8e4}, cable, sensitivities=True)     # planar tangents
+    sm.solve(two, [8e4, 0, 8e4, 0], tip)
+    sm.solve(planar, {'right': 5e4}, out_of_plane)                  # 3-D, continuation
+    sm.solve(planar, {'right': 8e4}, sm.Loads(tip_force=(0, 0, -40.0)))   # fails
+    sm.solve(planar, {'right': 8e4})                                # closed form
+    sm.solve(spatial, {'a1': 6e4, 'a5': 3e4}, sm.Loads(tip_force=(0, 0, -0.29), gravity=G),
+             sensitivities=True)                                    # free plane
+    sm.solve(spatial, {'a1': 6e4, 'a5': 3e4}, sm.Loads(tip_force=(0, 0, -0.29)),
+             bend_plane='fixed', sensitivities=True)                # fixed plane
+paths()                                 # compiled and warmed
+before = rtsys.get_allocation_stats()
+for _ in range(3):
+    paths()
+after = rtsys.get_allocation_stats()
+print(json.dumps([before.alloc, after.alloc - before.alloc, after.free - before.free,
+                  after.mi_alloc - before.mi_alloc, after.mi_free - before.mi_free]))
+"""
+
+
+def test_kernels_free_every_array_they_create():
+    """The kernels that run without numba's reference counting (``_jit.njit``) must not
+    hold an array a callee created: each solve path, run three times, frees what it
+    allocates (numba's allocation counters, on in the subprocess)."""
+    env = dict(os.environ, NUMBA_NRT_STATS='1')
+    out = subprocess.run([sys.executable, '-c', _LEAK_PROBE], cwd=ROOT, capture_output=True,
+                         text=True, env=env, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+    warm_up, alloc, free, mi_alloc, mi_free = json.loads(out.stdout.strip().splitlines()[-1])
+    assert warm_up > 0 and alloc > 100          # the counters are on and count something
+    assert (alloc, mi_alloc) == (free, mi_free)
+
+
 @pytest.mark.parametrize('pressures,pattern', [
     ({'middle': 1.0}, r"unknown channel\(s\) \['middle'\].*\['left', 'right'\]"),
     ([1.0], r'expected 2 pressures'),
