@@ -20,10 +20,17 @@ MODE_SHOOT_FIXED = 0
 MODE_CONSTANT_CURVATURE = 1
 MODE_CLOSED_FORM = 2
 MODE_SHOOT_FREE = 3
-#: Added to a shooting mode: a cold start in 3-D drops its variational equations once the
-#: residual is below ``_newton.EXACT_UNTIL`` (a direct cold solve; not a continuation step,
-#: whose Jacobian the next step starts from).
+#: Flags added to a shooting mode.  ``MODE_FINISH_PLAIN``: a cold start in 3-D drops its
+#: variational equations once the residual is below ``_newton.EXACT_UNTIL`` (a direct cold
+#: solve; not a continuation step, whose Jacobian the next step starts from).
+#: ``MODE_COLD_START``: the shooting starts from the unloaded shape's cold guess, computed
+#: here (:func:`constant_curvature` with the section guesses in ``guess``, then
+#: :func:`cold_guess`; zero where the unloaded shape fails), in the same call.
+#: ``MODE_EXACT_FIRST``: a start with a Jacobian takes the exact one at its first
+#: evaluation instead (``_newton.shoot``).
 MODE_FINISH_PLAIN = 8
+MODE_COLD_START = 16
+MODE_EXACT_FIRST = 32
 
 
 @njit
@@ -128,9 +135,10 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     force = OUT[OFF[F_FORCE]:OFF[F_FORCE + 1]].reshape((n, n_a))
     stats = OUT[OFF[F_STATS]:OFF[F_STATS + 1]]
     region = REG.reshape((n, n_a))
-    finish_plain = mode >= MODE_FINISH_PLAIN
-    if finish_plain:
-        mode -= MODE_FINISH_PLAIN
+    finish_plain = (mode & MODE_FINISH_PLAIN) != 0
+    cold = (mode & MODE_COLD_START) != 0
+    exact_first = (mode & MODE_EXACT_FIRST) != 0
+    mode = mode & 7
     free = mode == MODE_SHOOT_FREE
     if mode == MODE_CLOSED_FORM and not closed_form_sections(law_id, lc, lo, hi, seg_a, ax, ay,
                                                              p, spatial, guess):
@@ -162,7 +170,17 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     An = ShootIn(n_m, n_f, free, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
                  fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, A.an,
                  unpack_tangent(TGNH, TGNB), scr)
-    res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain)
+    if cold:
+        st, _node = constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st,
+                                       h, spatial, pos, rot, lam_o, kap_o, mom, nax_o, thb,
+                                       guess)
+        if st == ST_OK:
+            cold_guess(n_m, I, LI, LF, OFF, OUT, u)
+        else:
+            for i in range(len(u)):
+                u[i] = 0.0
+    res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain,
+                exact_first)
     actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, curv,
                   mom, strain, force, region, bpr)
     _stats(strain, dom_lo, dom_hi, bpr, stats)

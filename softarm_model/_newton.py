@@ -84,6 +84,44 @@ def _fd_jacobian(u, r, uscale, rscale, A, O, J):
 
 
 @njit
+def solve_small(J, b, W, x):
+    """``x`` <- J^-1 b by Gaussian elimination with partial pivoting (``W``: n x n scratch):
+    the shooting systems have 1-6 unknowns, where LAPACK's call (and its threads) cost more
+    than the arithmetic.  Returns False for an exactly singular or non-finite ``J``."""
+    n = len(b)
+    for i in range(n):
+        x[i] = b[i]
+        for j in range(n):
+            W[i, j] = J[i, j]
+    for k in range(n):
+        piv, big = k, abs(W[k, k])
+        for i in range(k + 1, n):
+            if abs(W[i, k]) > big:
+                piv, big = i, abs(W[i, k])
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        if piv != k:
+            for j in range(n):
+                W[k, j], W[piv, j] = W[piv, j], W[k, j]
+            x[k], x[piv] = x[piv], x[k]
+        for i in range(k + 1, n):
+            f = W[i, k] / W[k, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    W[i, j] -= f * W[k, j]
+                x[i] -= f * x[k]
+    for k in range(n - 1, -1, -1):
+        acc = x[k]
+        for j in range(k + 1, n):
+            acc -= W[k, j] * x[j]
+        x[k] = acc / W[k, k]
+    for i in range(n):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+@njit
 def _exact_jacobian(dres, uscale, rscale, J):
     """J <- the variational Jacobian of the residual in the unknowns (scaled)."""
     n = J.shape[0]
@@ -108,9 +146,12 @@ def _fresh_jacobian(u, r, uscale, rscale, A, An, O, J):
 
 
 @njit(allocates=True)
-def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=False):
+def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=False,
+          exact_first=False):
     """Drive the shooting residual to ``tol`` (scaled norm); ``u`` and ``J`` update in place.
-    ``finish_plain``: see :data:`EXACT_UNTIL`.
+    ``finish_plain``: see :data:`EXACT_UNTIL`.  ``exact_first``: a start with a Jacobian
+    (``have_j``) replaces it by the exact one at its first evaluation, then goes on with
+    Broyden updates on plain evaluations.
 
     Returns (status, iterations, evaluations, residual norm, failed node).
     """
@@ -121,17 +162,18 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=Fa
     if not have_j and A.tg.nd < n and An.tg.nd >= n:
         dropped = A.n_m < 2 or not finish_plain     # cold start: exact Newton
         A = An
+    first_exact = exact_first and have_j and A.tg.nd < n and An.tg.nd >= n
     r = np.empty(n)
     r_new = np.empty(n)
-    st, node = _run(u, A, O, r)
+    st, node = _run(u, An if first_exact else A, O, r)
     nfev = 1
     if st != ST_OK:
         return SH_LOCAL_FAIL if st == ST_LOCAL_FAIL else SH_NONFINITE, 0, nfev, math.inf, node
     norm = _norm(r, rscale)
     fresh = False
     exact = A.tg.nd >= n
-    if exact:
-        _exact_jacobian(A.tg.dres, uscale, rscale, J)
+    if exact or first_exact:
+        _exact_jacobian(An.tg.dres if first_exact else A.tg.dres, uscale, rscale, J)
         fresh = True
     elif not have_j:
         ok, k = _fresh_jacobian(u, r, uscale, rscale, A, An, O, J)
@@ -144,24 +186,21 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=Fa
             _run(u, A, O, r)
             return SH_CONVERGED, 0, nfev + 1, norm, -1
     rh = np.empty(n)
+    dh = np.empty(n)
+    u_try = np.empty(n)
+    W = np.empty((n, n))
     for it in range(max_iter):
         if norm <= tol:
             return SH_CONVERGED, it, nfev, norm, -1
         for i in range(n):
-            rh[i] = r[i] * rscale[i]
-        try:
-            dh = np.linalg.solve(J, -rh)
-        except Exception:  # noqa: B902 - numba raises a generic error for singular J
-            dh = np.full(n, math.nan)
-        good = True
-        for i in range(n):
-            if not math.isfinite(dh[i]):
-                good = False
+            rh[i] = -r[i] * rscale[i]
+        good = solve_small(J, rh, W, dh)
         t = 1.0
         accepted = False
         if good:
             for _ls in range(12):
-                u_try = u + t * dh * uscale
+                for i in range(n):
+                    u_try[i] = u[i] + t * dh[i] * uscale[i]
                 st, node = _run(u_try, A, O, r_new)
                 nfev += 1
                 if st == ST_OK:
@@ -188,26 +227,25 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=Fa
                     and max_iter - it - 1 >= PLAIN_STEPS + 2):
                 A, exact, dropped, plain_left = plain, False, True, PLAIN_STEPS
         else:
-            # Broyden's good update in scaled variables.
-            sh = t * dh
+            # Broyden's good update in scaled variables (step t dh, residual change y).
             ss = 0.0
             for i in range(n):
-                ss += sh[i] * sh[i]
+                ss += (t * dh[i]) * (t * dh[i])
             if ss > 0.0:
-                y = np.empty(n)
                 for i in range(n):
-                    y[i] = (r_new[i] - r[i]) * rscale[i]
-                corr = y - J @ sh
-                for i in range(n):
+                    corr = (r_new[i] - r[i]) * rscale[i]
                     for j in range(n):
-                        J[i, j] += corr[i] * sh[j] / ss
+                        corr -= J[i, j] * (t * dh[j])
+                    for j in range(n):
+                        J[i, j] += corr * (t * dh[j]) / ss
             fresh = False
             if plain_left > 0:
                 plain_left -= 1
                 if plain_left == 0:       # the finish had its steps: exact Newton again
                     A, exact = An, True
-        u[:] = u_try
-        r[:] = r_new
+        for i in range(n):
+            u[i] = u_try[i]
+            r[i] = r_new[i]
         norm = nn
     if norm <= tol:
         return SH_CONVERGED, max_iter, nfev, norm, -1

@@ -56,13 +56,19 @@ def _view(ca: CompiledArm, out, name: str) -> np.ndarray:
 _NO_LOADS = (np.zeros(2, np.int64), np.zeros(0))
 
 
-def _unloaded(ca: CompiledArm, p, out, closed_form: bool):
-    """Constant-curvature shape; the section state from the closed form when asked."""
+def _section_guess(ca: CompiledArm) -> np.ndarray:
+    """Starting sections (lam, k1, k2) = (1, 0, 0) per segment for the unloaded shape: a
+    fresh copy (the kernel writes its solutions there)."""
     guess = ca.__dict__.get('_unloaded_guess')
     if guess is None:
         guess = ca.__dict__['_unloaded_guess'] = np.zeros((len(ca.seg_a) - 1, 3))
         guess[:, 0] = 1.0
-    guess = guess.copy()                # the closed form writes its sections here
+    return guess.copy()
+
+
+def _unloaded(ca: CompiledArm, p, out, closed_form: bool):
+    """Constant-curvature shape; the section state from the closed form when asked."""
+    guess = _section_guess(ca)
     st, _it, _fe, _norm, node = _entry(ca)(
         en.MODE_CLOSED_FORM if closed_form else en.MODE_CONSTANT_CURVATURE, _EMPTY, _EMPTY2,
         False, _EMPTY, _EMPTY, 0.0, 0, 0.0, p, ca.I, ca.G, *_NO_LOADS, ca.out_offsets, out[0],
@@ -128,16 +134,22 @@ def _scales(ca, cl, n_m: int, n: int):
 
 
 def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None,
-           finish_plain=False):
+           finish_plain=False, cold=False, exact_first=False):
+    """One shooting run through the kernel entry (``u``, ``jac`` in place).  ``cold``: from
+    the cold guess on the unloaded shape, both computed in the same call (``u`` is
+    overwritten; ``_entry.MODE_COLD_START``); ``finish_plain``, ``exact_first``: the
+    flags ``_entry.MODE_FINISH_PLAIN``, ``MODE_EXACT_FIRST``."""
     n = len(u)
     scales = _scales(ca, cl, n_m, n)
     tgn = (_newton_tangent(ca, n_m, n) if has_tangents(n_m) and EXACT_NEWTON
            else NO_TANGENT)
     mode = ((en.MODE_SHOOT_FREE if n_m == 3 else en.MODE_SHOOT_FIXED)
-            + (en.MODE_FINISH_PLAIN if finish_plain else 0))
+            + (en.MODE_FINISH_PLAIN if finish_plain else 0)
+            + (en.MODE_COLD_START if cold else 0) + (en.MODE_EXACT_FIRST if exact_first else 0))
     return _entry(ca)(mode, u, jac, have_j,
                       scales[0], scales[1], tol, max_iter, float(alpha), p, ca.I, ca.G, cl.LI,
-                      cl.LF, ca.out_offsets, out[0], out[1], _EMPTY2,
+                      cl.LF, ca.out_offsets, out[0], out[1],
+                      _section_guess(ca) if cold else _EMPTY2,
                       *(NO_TANGENT_ARGS if tg is None else (tg.header, tg.buf)), tgn.header,
                       tgn.buf)
 
@@ -149,6 +161,15 @@ COARSE_FACTOR = 3
 #: fine grid's by the coarse discretization error anyway (measured: a tighter stop costs
 #: coarse iterations and saves no fine ones).
 COARSE_TOL = 1e-3
+
+
+#: The fine pass of a planar cold solve takes the exact Jacobian at its first evaluation
+#: (then Broyden updates on plain ones) instead of the coarse grid's: that one was 10 % off
+#: the fine grid's (``planar_30mm`` at 80 kPa under 0.67 N: 0.343 against 0.380), so
+#: the first step only cut the error tenfold.  Measured on the bench scenes (best of 4
+#: interleaved runs): two segments 176 -> 155 us, tip load 112 -> 113 us, cable 100 ->
+#: 102 us; an evaluation with tangents costs 1.3 plain ones.
+FINE_EXACT_FIRST = True
 
 
 def _coarse_grid(ca: CompiledArm) -> Optional[CompiledArm]:
@@ -169,11 +190,13 @@ def _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol, max_iter):
     to another branch: where Newton does not settle, the caller follows the load
     continuously instead).
 
-    Planar arms (the planar kernel, ``n_m = 1``) run it on the coarse grid first
-    (:func:`_coarse_grid`, to :data:`COARSE_TOL`), then on ``ca``'s from the coarse answer
-    and its exact Jacobian (Broyden updates), where ``max_iter`` leaves room for all three
-    runs.  The coarse answer is taken only where every coarse Newton step was a full one
-    (the guess inside its Newton basin); otherwise, or where a run fails, Newton from the
+    The unloaded shape and the guess are computed in the kernel call that shoots
+    (``_shoot(cold=True)``).  Planar arms (the planar kernel, ``n_m = 1``) run it on the
+    coarse grid first (:func:`_coarse_grid`, to :data:`COARSE_TOL`), then on ``ca``'s from
+    the coarse answer (the exact Jacobian at its first evaluation, :data:`FINE_EXACT_FIRST`,
+    then Broyden updates), where ``max_iter`` leaves room for all three runs.  The coarse
+    answer is taken only where every coarse Newton step was a full one (the guess inside
+    its Newton basin); otherwise, or where a run fails, Newton from the
     guess on ``ca``'s grid follows.  Not in 3-D: there the coarse grid's basins differ
     from the fine one's (a hostile pass found 3.8 % of random 3-D scenes on another
     equilibrium, some unstable, and scenes without an equilibrium on the load path
@@ -192,23 +215,18 @@ def _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol, max_iter):
         out_c = coarse.__dict__.get(key)
         if out_c is None:
             out_c = coarse.__dict__[key] = _buffers(coarse)
-        st, _node = _unloaded(coarse, p, out_c, False)
-        if st == nw.SH_CONVERGED:
-            u = _cold_guess(coarse, clc, out_c, n_m)
-            jac = np.zeros((n_u, n_u))
-            status, iters, nfev, _norm, _node = _shoot(coarse, clc, p, out_c, u, jac, False, 1.0,
-                                                       n_m, max(tol, COARSE_TOL), first)
-            if status == nw.SH_CONVERGED and nfev == iters + 1:     # full steps only
-                status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, True, 1.0, n_m,
-                                                    tol, first)
-                iters, nfev = iters + it, nfev + fe
-                if status == nw.SH_CONVERGED:
-                    return status, iters, nfev, norm, node, u, jac
-    st, _node = _unloaded(ca, p, out, False)
-    u = _cold_guess(ca, cl, out, n_m) if st == nw.SH_CONVERGED else np.zeros(n_u)
-    jac = np.zeros((n_u, n_u))
+        u, jac = np.zeros(n_u), np.zeros((n_u, n_u))
+        status, iters, nfev, _norm, _node = _shoot(coarse, clc, p, out_c, u, jac, False, 1.0,
+                                                   n_m, max(tol, COARSE_TOL), first, cold=True)
+        if status == nw.SH_CONVERGED and nfev == iters + 1:     # full steps only
+            status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, True, 1.0, n_m,
+                                                tol, first, exact_first=FINE_EXACT_FIRST)
+            iters, nfev = iters + it, nfev + fe
+            if status == nw.SH_CONVERGED:
+                return status, iters, nfev, norm, node, u, jac
+    u, jac = np.zeros(n_u), np.zeros((n_u, n_u))
     status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, tol, first,
-                                        finish_plain=True)
+                                        finish_plain=True, cold=True)
     return status, iters + it, nfev + fe, norm, node, u, jac
 
 

@@ -478,6 +478,36 @@ def test_cold_guess_is_the_loads_moment_on_the_unloaded_shape(arms):
     _paths._unloaded(ca, p, out, False)
     guess = _paths._cold_guess(ca, compile_loads(ca, loads), out, 1)
     np.testing.assert_allclose(guess, [moment[1], f[0], f[2]], rtol=1e-12, atol=1e-15)
+    # The solver computes the unloaded shape and this guess inside its shooting call
+    # (cold=True): with no Newton iteration allowed, it stops at the guess.
+    u = np.full(3, np.nan)
+    _paths._shoot(ca, compile_loads(ca, loads), p, _paths._buffers(ca), u, np.zeros((3, 3)),
+                  False, 1.0, 1, sm.DEFAULT_TOL, 0, cold=True)
+    np.testing.assert_allclose(u, [moment[1], f[0], f[2]], rtol=1e-12, atol=1e-15)
+
+
+def test_fine_pass_takes_the_exact_jacobian_at_its_first_evaluation(arms):
+    """``exact_first``: a start with a Jacobian (the coarse pass's) replaces it by the exact
+    one at its first evaluation; the exact one comes from the cold start's own path (no
+    Jacobian given), and the one handed in is off the fine grid's by ~10 %."""
+    from softarm_model import _paths
+    from softarm_model._compile import compile_arm, compile_loads
+    arm = arms['planar_30mm']
+    p = sm.pressure_vector(arm, {'right': 80e3})
+    ca = compile_arm(arm, sm.DEFAULT_STEPS)
+    cl = compile_loads(ca, TIP_LEFT)
+    u0 = sm.solve(arm, p, TIP_LEFT).shooting_unknowns + 1e-3
+    exact = np.zeros((1, 1))
+    _paths._shoot(ca, cl, p, _paths._buffers(ca), u0.copy(), exact, False, 1.0, 1,
+                  sm.DEFAULT_TOL, 0)
+    handed = 0.9 * exact
+    _paths._shoot(ca, cl, p, _paths._buffers(ca), u0.copy(), handed, True, 1.0, 1,
+                  sm.DEFAULT_TOL, 0, exact_first=True)
+    assert handed[0, 0] == exact[0, 0] != 0.0
+    kept = 0.9 * exact
+    _paths._shoot(ca, cl, p, _paths._buffers(ca), u0.copy(), kept, True, 1.0, 1,
+                  sm.DEFAULT_TOL, 0)
+    assert kept[0, 0] == 0.9 * exact[0, 0]
 
 
 def test_far_warm_start_still_converges(arms):
@@ -650,3 +680,31 @@ def test_3d_cold_plain_finish_keeps_within_exact_newtons_iteration_budget():
             st = sm.solve(arm, p, loads, max_iter=max_iter, continuation=False)
             assert st.converged and st.iterations <= max_iter, (arm.name, p, loads, max_iter)
     assert met >= 120       # measured: exact Newton met the budget in 134 of 300 runs
+
+
+def test_small_dense_solve_matches_lapack():
+    """``_newton.solve_small`` (Gaussian elimination with partial pivoting, the shooting
+    step) against LAPACK's solve on random systems of the shooting sizes, one that needs
+    a row swap, and singular or non-finite ones (refused)."""
+    from softarm_model._newton import solve_small
+    rng = np.random.default_rng(7)
+    eps = np.finfo(float).eps
+    worst = 0.0
+    for n in range(1, 7):
+        for _ in range(200):
+            J = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-3, 3, size=(1, n))
+            b = rng.normal(size=n)
+            x = np.empty(n)
+            assert solve_small(J, b, np.empty((n, n)), x)
+            ref = np.linalg.solve(J, b)
+            # Both backward stable: they agree to ~cond(J) eps (measured: up to 0.46 of it).
+            err = np.linalg.norm(x - ref) / (np.linalg.norm(ref) * np.linalg.cond(J) * eps)
+            worst = max(worst, err)
+    assert worst < 10.0
+    x = np.empty(2)
+    assert solve_small(np.array([[0.0, 2.0], [3.0, 1.0]]), np.array([4.0, 5.0]),
+                       np.empty((2, 2)), x)
+    np.testing.assert_array_equal(x, [1.0, 2.0])
+    for bad in ([[1.0, 2.0], [2.0, 4.0]], [[0.0, 0.0], [0.0, 1.0]], [[np.nan, 0.0], [0.0, 1.0]],
+                [[np.inf, 0.0], [0.0, 1.0]]):
+        assert not solve_small(np.array(bad), np.ones(2), np.empty((2, 2)), np.empty(2))
