@@ -25,7 +25,8 @@ MODE_SHOOT_FREE = 3
 #: solve; not a continuation step, whose Jacobian the next step starts from).
 #: ``MODE_COLD_START``: the shooting starts from the unloaded shape's cold guess, computed
 #: here (:func:`constant_curvature` with the section guesses in ``guess``, then
-#: :func:`cold_guess`; zero where the unloaded shape fails), in the same call.
+#: :func:`cold_guess`), in the same call; where the unloaded shape fails it returns
+#: ``SH_LOCAL_FAIL`` with no evaluation (``u`` zero).
 #: ``MODE_EXACT_FIRST``: a start with a Jacobian takes the exact one at its first
 #: evaluation instead (``_newton.shoot``).
 MODE_FINISH_PLAIN = 8
@@ -171,14 +172,16 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
                  fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, A.an,
                  unpack_tangent(TGNH, TGNB), scr)
     if cold:
-        st, _node = constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st,
-                                       h, spatial, pos, rot, lam_o, kap_o, mom, nax_o, thb,
-                                       guess)
-        if st == ST_OK:
-            cold_guess(n_m, I, LI, LF, OFF, OUT, u)
-        else:
-            for i in range(len(u)):
-                u[i] = 0.0
+        if guess.shape[0] != n_seg or guess.shape[1] != 3:
+            raise ValueError('a cold start needs one section guess (lam, k1, k2) per segment')
+        for i in range(len(u)):
+            u[i] = 0.0
+        st, node = constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st,
+                                      h, spatial, pos, rot, lam_o, kap_o, mom, nax_o, thb,
+                                      guess)
+        if st != ST_OK:             # no unloaded shape to start from: no evaluation made
+            return SH_LOCAL_FAIL, 0, 0, math.inf, node
+        cold_guess(n_m, I, LI, LF, OFF, OUT, u)
     res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain,
                 exact_first)
     actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, curv,

@@ -137,9 +137,11 @@ def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None,
            finish_plain=False, cold=False, exact_first=False):
     """One shooting run through the kernel entry (``u``, ``jac`` in place).  ``cold``: from
     the cold guess on the unloaded shape, both computed in the same call (``u`` is
-    overwritten; ``_entry.MODE_COLD_START``); ``finish_plain``, ``exact_first``: the
-    flags ``_entry.MODE_FINISH_PLAIN``, ``MODE_EXACT_FIRST``."""
+    overwritten; ``_entry.MODE_COLD_START``: no evaluation where the unloaded shape fails);
+    ``finish_plain``, ``exact_first``: the flags ``_entry.MODE_FINISH_PLAIN``,
+    ``MODE_EXACT_FIRST``."""
     n = len(u)
+    have_j = have_j and not cold        # a cold start has no Jacobian yet
     scales = _scales(ca, cl, n_m, n)
     tgn = (_newton_tangent(ca, n_m, n) if has_tangents(n_m) and EXACT_NEWTON
            else NO_TANGENT)
@@ -196,12 +198,13 @@ def _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol, max_iter):
     the coarse answer (the exact Jacobian at its first evaluation, :data:`FINE_EXACT_FIRST`,
     then Broyden updates), where ``max_iter`` leaves room for all three runs.  The coarse
     answer is taken only where every coarse Newton step was a full one (the guess inside
-    its Newton basin); otherwise, or where a run fails, Newton from the
-    guess on ``ca``'s grid follows.  Not in 3-D: there the coarse grid's basins differ
-    from the fine one's (a hostile pass found 3.8 % of random 3-D scenes on another
-    equilibrium, some unstable, and scenes without an equilibrium on the load path
-    reported converged), while in-plane scenes agreed.  In 3-D the direct solve finishes on
-    plain evaluations (``_newton.EXACT_UNTIL``).  ``loads=None``: no coarse pass.
+    its Newton basin); otherwise, or where a run fails, Newton from the guess on ``ca``'s
+    grid follows (from zero unknowns where the pressures leave no unloaded shape).  Not in
+    3-D: there the coarse grid's basins differ from the fine one's (a hostile pass found
+    3.8 % of random 3-D scenes on another equilibrium, some unstable, and scenes without
+    an equilibrium on the load path reported converged), while in-plane scenes agreed.
+    In 3-D the direct solve finishes on plain evaluations (``_newton.EXACT_UNTIL``).
+    ``loads=None``: no coarse pass.
     Returns (status, iterations, evaluations, norm, node, u, jac); the counts include
     the coarse pass.
     """
@@ -227,6 +230,9 @@ def _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol, max_iter):
     u, jac = np.zeros(n_u), np.zeros((n_u, n_u))
     status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, tol, first,
                                         finish_plain=True, cold=True)
+    if fe == 0:         # no unloaded shape at these pressures: Newton from zero unknowns
+        status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, tol,
+                                            first, finish_plain=True)
     return status, iters + it, nfev + fe, norm, node, u, jac
 
 

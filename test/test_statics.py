@@ -708,3 +708,29 @@ def test_small_dense_solve_matches_lapack():
     for bad in ([[1.0, 2.0], [2.0, 4.0]], [[0.0, 0.0], [0.0, 1.0]], [[np.nan, 0.0], [0.0, 1.0]],
                 [[np.inf, 0.0], [0.0, 1.0]]):
         assert not solve_small(np.array(bad), np.ones(2), np.empty((2, 2)), np.empty(2))
+
+
+def test_cold_solve_without_an_unloaded_shape_starts_from_zero_unknowns(arms):
+    """Pressures with no unloaded shape (a linear law whose free contraction at 96 kPa,
+    -0.96, lies past the solver's strain bound -0.95): the fused cold start makes no
+    evaluation, the cold solve then shoots from zero unknowns as before, and the solve
+    ends in a typed failure, not an exception."""
+    import dataclasses
+    from softarm_model import _newton as nw, _paths
+    from softarm_model._compile import compile_arm, compile_loads
+    arm = dataclasses.replace(arms['planar_30mm'], law=sm.LinearElasticLaw(
+        stiffness=30.0, free_strain_per_pa=-1e-5))
+    p = sm.pressure_vector(arm, {'right': 96e3})
+    ca = compile_arm(arm, sm.DEFAULT_STEPS)
+    cl = compile_loads(ca, TIP_LEFT)
+    u = np.full(1, np.nan)
+    _st, _it, fe, _norm, _node = _paths._shoot(ca, cl, p, _paths._buffers(ca), u,
+                                               np.zeros((1, 1)), False, 1.0, 1,
+                                               sm.DEFAULT_TOL, 10, cold=True)
+    assert fe == 0 and u[0] == 0.0
+    status, _it, nfev, _norm, _node, u, _jac = _paths._cold_solve(
+        ca, cl, TIP_LEFT, p, _paths._buffers(ca), 1, 1, sm.DEFAULT_TOL, 40)
+    assert status == nw.SH_LOCAL_FAIL and nfev >= 1
+    st = sm.solve(arm, p, TIP_LEFT)
+    assert not st.converged and st.failure.startswith('no_section_equilibrium')
+    assert sm.solve(arm, {'right': 90e3}, TIP_LEFT).converged     # below the bound: fine
