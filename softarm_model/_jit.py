@@ -66,7 +66,7 @@ def njit(func=None, *, inline=False, allocates=False):
     runs on numba's reference-counted runtime.  The others are compiled without it: each
     array a compiled function takes, slices or reads from a record otherwise costs an
     atomic increment and decrement, which took half of an integration's time on the
-    2-core VM (measured with perf: 25 -> 15 us a planar integration).  Such a kernel must
+    2-core VM (found with perf; a planar integration 24.6 -> 13.6 us).  Such a kernel must
     not return an array nor keep one that a callee returns (it would never be freed);
     numba refuses to compile one that allocates."""
     if func is None:

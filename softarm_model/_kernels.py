@@ -22,10 +22,9 @@ Formulation (base curve, Section 3.1):
 """
 import math
 
-
 from ._jit import njit
 from ._law_kernels import law_eval
-from ._tangent_common import rk_step
+from ._tangent_common import rk_step, tip_moment_mismatch
 from ._tangent_fixed import (NF, fixed_record, fixed_residual, fixed_rhs, fixed_segment_base,
                              fixed_segment_end, fixed_start)
 from ._tangent_planar import NP, planar_record, planar_residual, planar_rhs, planar_start
@@ -461,12 +460,7 @@ def unit(dx, dy, dz):
 def _residual(n_m, n_f, rt, pt, m0, m1, m2, fv0, fv1, fv2, alpha, qm, qm_loc, f_loc,
               cab_t, cab_a, res):
     """Shooting residual: tip moment mismatch, then shape-dependent tip force mismatch."""
-    d0 = m0 - alpha * (qm[0] + rt[0, 0] * qm_loc[0] + rt[0, 1] * qm_loc[1]
-                       + rt[0, 2] * qm_loc[2])
-    d1 = m1 - alpha * (qm[1] + rt[1, 0] * qm_loc[0] + rt[1, 1] * qm_loc[1]
-                       + rt[1, 2] * qm_loc[2])
-    d2 = m2 - alpha * (qm[2] + rt[2, 0] * qm_loc[0] + rt[2, 1] * qm_loc[1]
-                       + rt[2, 2] * qm_loc[2])
+    d0, d1, d2 = tip_moment_mismatch(m0, m1, m2, alpha, qm, qm_loc, rt)
     if n_m == 1:
         res[0] = d1
     else:

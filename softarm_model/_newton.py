@@ -228,17 +228,18 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=Fa
                     and max_iter - it - 1 >= PLAIN_STEPS + 2):
                 A, exact, dropped, plain_left = plain, False, True, PLAIN_STEPS
         else:
-            # Broyden's good update in scaled variables (step t dh, residual change y).
+            # Broyden's good update in scaled variables: the step taken, t dh (in dh).
             ss = 0.0
             for i in range(n):
-                ss += (t * dh[i]) * (t * dh[i])
+                dh[i] *= t
+                ss += dh[i] * dh[i]
             if ss > 0.0:
                 for i in range(n):
                     corr = (r_new[i] - r[i]) * rscale[i]
                     for j in range(n):
-                        corr -= J[i, j] * (t * dh[j])
+                        corr -= J[i, j] * dh[j]
                     for j in range(n):
-                        J[i, j] += corr * (t * dh[j]) / ss
+                        J[i, j] += corr * dh[j] / ss
             fresh = False
             if plain_left > 0:
                 plain_left -= 1

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import _entry as en
 from . import _newton as nw
-from ._compile import CompiledArm, CompiledLoads, compile_arm, compile_loads
+from ._compile import CompiledArm, compile_arm, compile_loads
 from ._layout import packed_view, tangent
 from .design import Arm
 
@@ -88,14 +88,6 @@ _EMPTY = np.zeros(0)
 _EMPTY2 = np.zeros((0, 0))
 NO_TANGENT = tangent(0, 0, 0, 0, 0)      # no sensitivities: the tangent code is skipped
 NO_TANGENT_ARGS = (NO_TANGENT.header, NO_TANGENT.buf)
-
-
-def _cold_guess(ca: CompiledArm, cl: CompiledLoads, out, n_m: int) -> np.ndarray:
-    """Shooting unknowns from the loads acting on the shape in ``out`` (the unloaded one;
-    ``_entry.cold_guess``)."""
-    u = np.zeros(n_m + cl.n_f)
-    en.cold_guess(n_m, ca.I, cl.LI, cl.LF, ca.out_offsets, out[0], u)
-    return u
 
 
 EXACT_NEWTON = True     # fresh Jacobians from the variational equations (not differences)
@@ -187,7 +179,7 @@ def _coarse_grid(ca: CompiledArm) -> Optional[CompiledArm]:
 
 
 def _cold_solve(ca, cl, loads, p, out, n_m, n_u, tol, max_iter):
-    """A cold start: Newton from the loads on the unloaded shape (:func:`_cold_guess`) on
+    """A cold start: Newton from the loads on the unloaded shape (``_entry.cold_guess``) on
     ``ca``'s grid, at most ``_COLD_ITER`` iterations (a start far from the answer may wander
     to another branch: where Newton does not settle, the caller follows the load
     continuously instead).

@@ -3,7 +3,8 @@
 """Pieces the three variational kernels share (``_tangent``, ``_tangent_planar``,
 ``_tangent_fixed``): the stage tangent, the RK4 step on the tangent rows, the inverse 3 x 3
 section Jacobian (Eqs. 13-15), the section equations' pressure terms, the in-plane section
-tangent and the cable's tip-force tangent."""
+tangent and the cable's tip-force tangent; and the tip-moment mismatch that the fixed-plane
+kernel's residual (``_kernels._residual``) and its tangent both need."""
 import math
 
 from ._jit import njit
@@ -90,6 +91,19 @@ def inplane_section_tangent(dfp, dP, d, a0, a1, an, moves_p, j00, j01, j11, det,
                 b0 -= q
                 b1 -= q * an[i]
     return (j11 * b0 - j01 * b1) / det, (j01 * b0 + j00 * b1) / det
+
+
+@njit(inline=True)
+def tip_moment_mismatch(m0, m1, m2, alpha, qm, qm_loc, rt):
+    """``M(L) - alpha (qm + R_t qm_loc)`` [N m], base frame: the distal moment at the tip
+    less the applied tip moment (fixed ``qm``, follower ``qm_loc`` in the tip frame
+    ``rt``)."""
+    return (m0 - alpha * (qm[0] + rt[0, 0] * qm_loc[0] + rt[0, 1] * qm_loc[1]
+                          + rt[0, 2] * qm_loc[2]),
+            m1 - alpha * (qm[1] + rt[1, 0] * qm_loc[0] + rt[1, 1] * qm_loc[1]
+                          + rt[1, 2] * qm_loc[2]),
+            m2 - alpha * (qm[2] + rt[2, 0] * qm_loc[0] + rt[2, 1] * qm_loc[1]
+                          + rt[2, 2] * qm_loc[2]))
 
 
 @njit

@@ -26,7 +26,7 @@ from ._jit import njit
 from ._law_kernels import law_eval_right
 from ._layout import NY
 from ._tangent_common import (cable_tangent, inplane_section_tangent, pressure_terms3,
-                              section_inverse3, stage_rows)
+                              section_inverse3, stage_rows, tip_moment_mismatch)
 
 NF = 6      # fixed-plane tangent rows: theta, xp, zp, M (3)
 
@@ -199,12 +199,7 @@ def fixed_residual(n_f, rt, pt, m0, m1, m2, alpha, qm, qm_loc, f_loc, cab_t, cab
     frame's e_x, e_y, then the tip-force mismatch; uses the tip frame and origin tangents
     in ``T.S`` (rows 0-8, 9-11, after the last segment)."""
     S, Y = T.S, T.Y
-    v0 = m0 - alpha * (qm[0] + rt[0, 0] * qm_loc[0] + rt[0, 1] * qm_loc[1]
-                       + rt[0, 2] * qm_loc[2])
-    v1 = m1 - alpha * (qm[1] + rt[1, 0] * qm_loc[0] + rt[1, 1] * qm_loc[1]
-                       + rt[1, 2] * qm_loc[2])
-    v2 = m2 - alpha * (qm[2] + rt[2, 0] * qm_loc[0] + rt[2, 1] * qm_loc[1]
-                       + rt[2, 2] * qm_loc[2])
+    v0, v1, v2 = tip_moment_mismatch(m0, m1, m2, alpha, qm, qm_loc, rt)
     for d in range(T.nd):
         dd0 = Y[3, d] - alpha * (S[0, d] * qm_loc[0] + S[3, d] * qm_loc[1] + S[6, d] * qm_loc[2])
         dd1 = Y[4, d] - alpha * (S[1, d] * qm_loc[0] + S[4, d] * qm_loc[1] + S[7, d] * qm_loc[2])

@@ -431,11 +431,9 @@ def test_3d_cold_solve_finishing_on_plain_evaluations_keeps_exact_newtons_root()
         ca = compile_arm(arm, sm.DEFAULT_STEPS, three_d=True)
         cl = compile_loads(ca, loads)
         out = _paths._buffers(ca)
-        _paths._unloaded(ca, p, out, False)
-        u = _paths._cold_guess(ca, cl, out, 3)
-        jac = np.zeros((3, 3))
+        u, jac = np.zeros(3), np.zeros((3, 3))
         status, _it, _fe, _norm, _node = _paths._shoot(ca, cl, p, out, u, jac, False, 1.0, 3,
-                                                       sm.DEFAULT_TOL, 10)
+                                                       sm.DEFAULT_TOL, 10, cold=True)
         assert status == 0
         # Both stop within tol = 1e-8 N of one root: ~1e-8 m apart at ~1 m/N compliance.
         tip = _paths._view(ca, out, 'backbone')[-1]
@@ -474,11 +472,7 @@ def test_cold_guess_is_the_loads_moment_on_the_unloaded_shape(arms):
     f = 0.67 * d / np.linalg.norm(d)
     moment = np.cross(tip, f + loads.tip_force)
     ca = compile_arm(arm, sm.DEFAULT_STEPS)
-    out = _paths._buffers(ca)
-    _paths._unloaded(ca, p, out, False)
-    guess = _paths._cold_guess(ca, compile_loads(ca, loads), out, 1)
-    np.testing.assert_allclose(guess, [moment[1], f[0], f[2]], rtol=1e-12, atol=1e-15)
-    # The solver computes the unloaded shape and this guess inside its shooting call
+    # The solver computes the unloaded shape and the guess inside its shooting call
     # (cold=True): with no Newton iteration allowed, it stops at the guess.
     u = np.full(3, np.nan)
     _paths._shoot(ca, compile_loads(ca, loads), p, _paths._buffers(ca), u, np.zeros((3, 3)),
@@ -670,10 +664,8 @@ def test_3d_cold_plain_finish_keeps_within_exact_newtons_iteration_budget():
         cl = compile_loads(ca, loads)
         for max_iter in (4, 5):
             out = _paths._buffers(ca)
-            _paths._unloaded(ca, p, out, False)
-            u = _paths._cold_guess(ca, cl, out, 3)
-            status = _paths._shoot(ca, cl, p, out, u, np.zeros((3, 3)), False, 1.0, 3,
-                                   sm.DEFAULT_TOL, max_iter)[0]
+            status = _paths._shoot(ca, cl, p, out, np.zeros(3), np.zeros((3, 3)), False, 1.0,
+                                   3, sm.DEFAULT_TOL, max_iter, cold=True)[0]
             if status != 0:
                 continue
             met += 1
