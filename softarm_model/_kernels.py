@@ -105,6 +105,7 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
     r0, r1, r2, j00, j01, j02, j11, j12, j22 = _section_residual(
         law_id, lc, a0, a1, bx, by, p, w, n_v, v0, v1, v2, N, T1, T2)
     norm = abs(r0) + (abs(r1) + abs(r2)) / amax
+    kinked = False      # the Jacobian was taken across a kink of the law (see below)
     for it in range(LOCAL_MAX_ITER):
         if norm < LOCAL_TOL:
             return v0, v1, v2, True, it, j00, j01, j11
@@ -133,9 +134,27 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
                 accepted = True
                 break
             t *= 0.5
+        if not accepted and not kinked:
+            # F(strain) has kinks (region boundaries; at 0 Pa the tension/compression one
+            # at zero strain, where every actuator of a straight arm sits): a Newton step
+            # taken with the slopes on one side can fail to descend for the slopes it
+            # meets on the other.  Take the Jacobian a hair along the step instead (the
+            # one-sided derivative in its direction) and step again, once per iterate.
+            big = 0.0
+            for i in range(a0, a1):
+                byi = by[i] if n_v == 3 else 0.0
+                big = max(big, abs(d0 - bx[i] * d1 - byi * d2))
+            if big > 0.0 and math.isfinite(big):
+                eta = 1e-9 / big
+                q = _section_residual(law_id, lc, a0, a1, bx, by, p, w, n_v, v0 + eta * d0,
+                                      v1 + eta * d1, v2 + eta * d2, N, T1, T2)
+                j00, j01, j02, j11, j12, j22 = q[3], q[4], q[5], q[6], q[7], q[8]
+                kinked = True
+                continue
         if not accepted:
             step = abs(d0) + (abs(d1) + abs(d2)) * amax
             return v0, v1, v2, step < 1e-13, it, j00, j01, j11
+        kinked = False
         v0, v1, v2 = w0, w1, w2
         r0, r1, r2, j00, j01, j02, j11, j12, j22 = q
         norm = qnorm

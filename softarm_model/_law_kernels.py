@@ -91,7 +91,10 @@ def mckibben_unscaled(c, eps, p_pa):
         dfdp = k1 * b * b * x * pw / p
         return f, dfde, dfdp * 1e-3, REGION_PE
     pfc, dpfc = poly_fc(c, eps)
-    if p >= pfc:
+    # The actuation region needs pressure: at P = 0 it shrinks to the point eps = 0, which
+    # then belongs to passive compression (F = 0, the left slope k_C,4; E's k_E,3 on the
+    # right), not to A.3's slope k_AR,1 k_AR,2^2 k_FC,4 that no neighbour at P = 0 has.
+    if p >= pfc and p > 0.0:
         g = c[MK_AR + 1] + eps
         k1 = c[MK_AR]
         f = k1 * g * g * (p - pfc)

@@ -149,3 +149,24 @@ def test_yaml_overrides_and_errors():
         sm.law_from_mapping({'type': 'mckibben', 'k_c': [1, 2]})
     with pytest.raises(sm.ConfigError, match='stiffness'):
         sm.law_from_mapping({'type': 'linear_elastic', 'stiffness': -1})
+
+
+def test_zero_pressure_zero_strain_is_passive_with_one_sided_slopes():
+    # At P = 0 the actuation region (A.3) shrinks to eps = 0; that point belongs to the
+    # passive branches around it: F = 0, slope k_C,4 = 21.9 N on the left (A.1) and
+    # k_E,3 = 62.6 N on the right (A.2), never A.3's k_AR,1 k_AR,2^2 k_FC,4 = 107 N.
+    ev = LAW.evaluate(0.0, 0.0)
+    assert float(ev.force) == 0.0
+    assert float(ev.dforce_dstrain) == pytest.approx(21.9, rel=1e-12)
+    assert sm.REGION_NAMES[int(ev.region)] == 'C'
+    right = LAW.evaluate(1e-12, 0.0)
+    assert float(right.dforce_dstrain) == pytest.approx(62.6, rel=1e-9)
+    left = LAW.evaluate(-1e-12, 0.0)
+    assert float(left.dforce_dstrain) == pytest.approx(21.9, rel=1e-9)
+    # Any pressure opens the actuation region again at zero strain.
+    assert sm.REGION_NAMES[int(LAW.evaluate(0.0, 1.0).region)] == 'AR'
+    # The force is continuous as P -> 0+ at every strain (within dF/dP * P of 0 Pa).
+    e = np.linspace(-0.2, 0.05, 26)
+    for p in (1e-3, 1.0):
+        ev0, evp = LAW.evaluate(e, 0.0), LAW.evaluate(e, p)
+        assert np.abs(evp.force - ev0.force).max() <= 1.1 * 1.04 * 0.51 ** 2 * p / 1e3

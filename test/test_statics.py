@@ -726,3 +726,28 @@ def test_cold_solve_without_an_unloaded_shape_starts_from_zero_unknowns(arms):
     st = sm.solve(arm, p, TIP_LEFT)
     assert not st.converged and st.failure.startswith('no_section_equilibrium')
     assert sm.solve(arm, {'right': 90e3}, TIP_LEFT).converged     # below the bound: fine
+
+
+@pytest.mark.parametrize('name', ['planar_30mm', 'spatial_40mm'])
+def test_unpressurized_arms_carry_loads_out_of_their_plane(name):
+    # At exactly 0 Pa every actuator of the straight arm sits at the law's kink between
+    # compression (21.9 N) and extension (62.6 N); the section solve must step across it.
+    arm = sm.load_arm(name)
+    n = len(arm.channels)
+    cases = [sm.Loads(tip_force=(0.0, -f, 0.0)) for f in (1e-6, 1e-3, 0.1, 0.3)]
+    cases += [sm.Loads(gravity=(0.0, -9.81, 0.0)), sm.Loads(gravity=(-9.81, 0.0, 0.0))]
+    for loads in cases:
+        tips = []
+        for p in (0.0, 1e-6, 1e-3, 1.0):
+            st = sm.solve(arm, [p] * n, loads, tol=1e-12)
+            assert st.converged, (loads, p, st.failure)
+            tips.append(st.tip_position)
+        # Continuous in P -> 0+: each actuator's force moves by its blocked force k_AR,1
+        # k_AR,2^2 P (0.27 N/kPa), linear in P, so 1e-6 Pa lies 1000 x closer to 0 Pa than
+        # 1e-3 Pa (to 10 %; solved to 1e-12 N: at up to 3 m/N of out-of-plane compliance,
+        # 3e-12 m of tolerance error).  Measured: 1e-3 Pa moves the tip by up to 1.7e-8 m,
+        # 1 Pa (where the blocked force outgrows small loads) by 1.4e-6 to 1.7e-5 m.
+        d = [float(np.linalg.norm(t - tips[0])) for t in tips[1:]]
+        assert d[0] <= 1.1e-3 * d[1] + 1e-11, d
+        assert d[1] < 1e-7, d
+        assert d[2] < 1e-4 + 0.01 * float(np.linalg.norm(tips[0] - [0, 0, arm.length])), d
