@@ -126,17 +126,17 @@ def one(args):
 
 
 def confirm_failure(arm, p, loads) -> bool:
-    """Is a failure a real loss of equilibrium?  The solve itself has tried adaptive load
-    continuation and pressure continuation; try two more paths: both loading protocols in 50
-    fixed steps at twice the resolution, each step warm from the last equilibrium.  True if
-    neither reaches one."""
+    """Is a failure a real absence of a stable equilibrium?  The solve followed the load at
+    the pressures, snapping where the branch lost its stability; try two more paths: both
+    loading protocols in 50 fixed steps at twice the resolution, each step warm from the
+    last state (snapping as the solve does).  True if neither ends at a stable
+    equilibrium."""
     for protocol in ('pressure_under_load', 'load_at_pressure'):
         try:
-            st = sm.ramp(arm, p, loads, protocol=protocol, n=50, steps=2 * sm.DEFAULT_STEPS,
-                         continuation=False)
+            st = sm.ramp(arm, p, loads, protocol=protocol, n=50, steps=2 * sm.DEFAULT_STEPS)
         except sm.InputError:
             continue
-        if st.converged and st.residual <= sm.DEFAULT_TOL:
+        if st.converged and st.residual <= sm.DEFAULT_TOL and st.stable is not False:
             return False
     return True
 
@@ -164,7 +164,7 @@ def ramps(n_ramps: int, seed: int):
         med = float(np.median(steps)) if steps.size else 0.0
         big = np.flatnonzero(steps > 10 * max(med, 1e-6))
         jumps = len(big)
-        lost = [any('branch lost' in w for w in x.warnings) for x in ok]
+        lost = [x.snapped for x in ok]
         # A jump belongs to a flagged branch change within two steps (a fold steepens the
         # path just before the snap); an unflagged one is refined 50x to tell a steep but
         # continuous path from a real discontinuity.

@@ -20,6 +20,8 @@ from .loads import Cable, Friction, Loads, PointForce, loads_from_mapping
 from .result import ArmState, Validity
 from .inverse import InverseResult, inverse
 from .sensitivity import Sensitivities
+from .stability import Stability
+from ._follow import SnapEvent
 from .uncertainty import TipCovariance, tip_covariance
 from .statics import (BRANCH_ATOL, DEFAULT_STEPS, DEFAULT_TOL, METHODS, pressure_vector, ramp,
                       solve, solve_sequence)
@@ -35,6 +37,6 @@ __all__ = [
     'METHODS',
     'pressure_vector', 'ramp', 'solve', 'solve_sequence', 'BatchResult', 'batch_solve',
     'analysis', 'calibration', 'kinematics', 'special_cases', 'Sensitivities', 'TipCovariance',
-    'tip_covariance', 'InverseResult', 'inverse',
+    'tip_covariance', 'InverseResult', 'inverse', 'Stability', 'SnapEvent',
 ]
 __version__ = '0.1.0'

@@ -98,6 +98,7 @@ def compile_arm(arm: Arm, steps: int, three_d: bool = False) -> CompiledArm:
 
 def _compile_arm(arm: Arm, steps: int, planar: bool) -> CompiledArm:
     ax, ay, aw, gch, seg_a, agroup, amaxs = [], [], [], [], [0], [], []
+    yy = []     # sum of y^2 per group: a planar group's out-of-plane second moment
     minimal = True
     for seg in arm.segments:
         groups = {}
@@ -108,8 +109,10 @@ def _compile_arm(arm: Arm, steps: int, planar: bool) -> CompiledArm:
                 ax.append(a.x)
                 ay.append(0.0 if planar else a.y)
                 aw.append(0.0)
+                yy.append(0.0)
                 gch.append(arm.channels.index(a.channel))
             aw[groups[key]] += 1.0
+            yy[groups[key]] += a.y * a.y
             agroup.append(groups[key])
         seg_a.append(len(ax))
         n = seg_a[-1] - seg_a[-2]
@@ -150,6 +153,10 @@ def _compile_arm(arm: Arm, steps: int, planar: bool) -> CompiledArm:
     a_ch = [arm.channels.index(a.channel) for seg in arm.segments for a in seg.actuators]
     lc = np.ascontiguousarray(law.coefficients, float)
     n_seg, n_g, n_st, n_a = len(arm.segments), len(ax), len(h), len(fx)
+    if planar:
+        # The in-plane kernel reads no y offsets but the out-of-plane stiffness
+        # (w sum F' y^2, ``_tangent_planar``): a merged group's r.m.s. offset gives it.
+        ay = [math.sqrt(q / w) for q, w in zip(yy, aw)]
     I = np.concatenate([[law.law_id, 0 if planar else 1, n_seg, n_g, n_st, n_a, len(lc)],
                         seg_a, seg_st, seg_f, gch, a_ch]).astype(np.int64)
     G = np.concatenate([[*law.solver_strain_bounds, *law.strain_domain], lc, ax, ay, aw,

@@ -13,7 +13,7 @@ from ._jit import njit
 from ._kernels import ST_OK, actuator_pass
 from ._layout import (F_BPR, F_CURV, F_FORCE, F_KAP, F_LAM, F_MOM, F_NAX, F_POS, F_ROT,
                       F_STATS, F_STRAIN, F_THB, NS, NY, SCRATCH, NodeOut, ShootIn, Tangent)
-from ._newton import SH_CONVERGED, SH_LOCAL_FAIL, shoot
+from ._newton import SH_CONVERGED, SH_LOCAL_FAIL, evaluate_once, shoot
 from ._unloaded import closed_form_sections, constant_curvature
 
 MODE_SHOOT_FIXED = 0
@@ -32,6 +32,15 @@ MODE_SHOOT_FREE = 3
 MODE_FINISH_PLAIN = 8
 MODE_COLD_START = 16
 MODE_EXACT_FIRST = 32
+#: ``MODE_EVALUATE``: one integration at ``u``, no iteration: the scaled residual
+#: ``r * rscale`` into ``guess[0]``, and with the tangent ``TGH``/``TGB`` carrying the
+#: unknowns the scaled exact Jacobian into ``J`` (a Python-side corrector's evaluation).
+MODE_EVALUATE = 64
+#: ``MODE_CONTRACT``: Newton from a predictor that must reach (``_newton.shoot``'s
+#: ``contract``: the direct step of a cold solve).
+MODE_CONTRACT = 128
+#: ``MODE_FULL_STEPS`` (with ``MODE_CONTRACT``): no damped step (a warm step).
+MODE_FULL_STEPS = 256
 
 
 @njit
@@ -53,8 +62,10 @@ def _stats(strain, dom_lo, dom_hi, bpr, stats):
 def unpack_tangent(H, B):
     """The :class:`~._layout.Tangent` of a :class:`~._layout.PackedTangent` (header ``H``,
     buffer ``B``; the layout of ``_layout.tangent_shapes``)."""
-    nd, n_u, n_g, n_n, n_res = H[0], H[1], H[2], H[3], H[4]
+    nd, n_u, n_g, n_n, n_res, n_in = H[0], H[1], H[2], H[3], H[4], H[5]
     o = 0
+    Y0 = B[o:o + NY * nd].reshape((NY, nd))
+    o += NY * nd
     dP = B[o:o + n_g * nd].reshape((n_g, nd))
     o += n_g * nd
     dF = B[o:o + 3 * nd].reshape((3, nd))
@@ -74,7 +85,7 @@ def unpack_tangent(H, B):
     dfp = B[o:o + n_g]
     o += n_g
     S = B[o:o + NS * nd].reshape((NS, nd))
-    return Tangent(nd, n_u, dP, dF, dFV, Y, Yt, K, node, dres, dfp, S)
+    return Tangent(nd, n_u, n_in, Y0, dP, dF, dFV, Y, Yt, K, node, dres, dfp, S)
 
 
 @njit(allocates=True)
@@ -139,6 +150,9 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     finish_plain = (mode & MODE_FINISH_PLAIN) != 0
     cold = (mode & MODE_COLD_START) != 0
     exact_first = (mode & MODE_EXACT_FIRST) != 0
+    evaluate = (mode & MODE_EVALUATE) != 0
+    contract = (mode & MODE_CONTRACT) != 0
+    full_steps = (mode & MODE_FULL_STEPS) != 0
     mode = mode & 7
     free = mode == MODE_SHOOT_FREE
     if mode == MODE_CLOSED_FORM and not closed_form_sections(law_id, lc, lo, hi, seg_a, ax, ay,
@@ -172,7 +186,7 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
                  fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, A.an,
                  unpack_tangent(TGNH, TGNB), scr)
     if cold:
-        if guess.shape[0] != n_seg or guess.shape[1] != 3:
+        if guess.shape[0] < n_seg or guess.shape[1] < 3:
             raise ValueError('a cold start needs one section guess (lam, k1, k2) per segment')
         for i in range(len(u)):
             u[i] = 0.0
@@ -182,8 +196,11 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
         if st != ST_OK:             # no unloaded shape to start from: no evaluation made
             return SH_LOCAL_FAIL, 0, 0, math.inf, node
         cold_guess(n_m, I, LI, LF, OFF, OUT, u)
-    res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain,
-                exact_first)
+    if evaluate:
+        res = evaluate_once(u, J, uscale, rscale, A, O, guess)
+    else:
+        res = shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain,
+                    exact_first, contract, full_steps)
     actuator_pass(law_id, lc, free, seg_f, seg_st, thb, fx, fy, fp, rot, lam_o, kap_o, curv,
                   mom, strain, force, region, bpr)
     _stats(strain, dom_lo, dom_hi, bpr, stats)

@@ -39,11 +39,13 @@ def _free_rhs(law_id, lc, lo, hi, a0, a1, ax, ay, p, w, amax, y, f0, f1, f2, g, 
     nax = f0 * y[9] + f1 * y[10] + f2 * y[11]
     mx = y[12] * y[3] + y[13] * y[4] + y[14] * y[5]
     my = y[12] * y[6] + y[13] * y[7] + y[14] * y[8]
-    lam, kx, ky, ok, _i, _a, _b, _c = section_solve(law_id, lc, lo, hi, a0, a1, ax, ay, p, w,
-                                                    amax, 3, nax, -my, mx, g[0], g[1], g[2])
+    lam, kx, ky, ok, _i, _a, _b, _c, _e = section_solve(law_id, lc, lo, hi, a0, a1, ax, ay, p,
+                                                        w, amax, 3, nax, -my, mx, g[0], g[1],
+                                                        g[2])
     if not ok:
-        lam, kx, ky, ok, _i, _a, _b, _c = section_solve(law_id, lc, lo, hi, a0, a1, ax, ay, p,
-                                                        w, amax, 3, nax, -my, mx, 1.0, 0.0, 0.0)
+        lam, kx, ky, ok, _i, _a, _b, _c, _e = section_solve(law_id, lc, lo, hi, a0, a1, ax, ay,
+                                                            p, w, amax, 3, nax, -my, mx, 1.0,
+                                                            0.0, 0.0)
     if not ok:
         return False, nax
     g[0], g[1], g[2] = lam, kx, ky

@@ -19,7 +19,7 @@ __all__ = ['njit', 'JIT_ENABLED', 'REGISTRY', 'ALLOCATES']
 # their cache entries dropped when any of them changes.
 _KERNEL_FILES = ('_jit.py', '_layout.py', '_law_kernels.py', '_kernels.py', '_tangent.py',
                  '_tangent_common.py', '_tangent_planar.py', '_tangent_fixed.py', '_free.py',
-                 '_newton.py', '_unloaded.py', '_entry.py')
+                 '_newton.py', '_unloaded.py', '_entry.py', '_stability.py')
 
 #: Every kernel decorated with :func:`njit`, by name: its plain-Python function.  A
 #: ``CustomLaw`` re-binds all of them (``_custom``), so no hand-kept list can miss one.

@@ -27,7 +27,8 @@ from ._law_kernels import law_eval
 from ._tangent_common import rk_step, tip_moment_mismatch
 from ._tangent_fixed import (NF, fixed_record, fixed_residual, fixed_rhs, fixed_segment_base,
                              fixed_segment_end, fixed_start)
-from ._tangent_planar import NP, planar_record, planar_residual, planar_rhs, planar_start
+from ._tangent_planar import (planar_record, planar_residual, planar_rhs, planar_rk_step,
+                              planar_start)
 
 LOCAL_MAX_ITER = 60
 LOCAL_TOL = 1e-10      # N (moment residual divided by the largest actuator offset)
@@ -61,7 +62,7 @@ def _section_residual(law_id, lc, a0, a1, bx, by, p, w, n_v, v0, v1, v2, N, T1, 
         j02 -= wd * byi
         j11 -= wd * bx[i] * bx[i]
         j12 -= wd * bx[i] * byi
-        j22 -= wd * byi * byi
+        j22 -= wd * by[i] * by[i]     # n_v = 2 too: the out-of-plane stiffness (tangents)
     return r0, r1, r2, j00, j01, j02, j11, j12, j22
 
 
@@ -94,8 +95,10 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
 
     ``bx``/``by`` are the actuator offsets along the curvature components (in-plane
     normal offset for n_v = 2; cross-section x, y for n_v = 3).  Strains stay within
-    [lo, hi]; returns (v0, v1, v2, ok, iterations, j00, j01, j11) with the in-plane
-    Jacobian entries at the solution (used to predict the next section's state).
+    [lo, hi]; returns (v0, v1, v2, ok, iterations, j00, j01, j11, j22) with the in-plane
+    Jacobian entries at the solution (used to predict the next section's state) and
+    ``j22 = -sum w dF/de by^2`` (for n_v = 2 the out-of-plane bending stiffness of an
+    in-plane section, which the planar kernel's out-of-plane tangents need).
     """
     for i in range(a0, a1):
         e = v0 - 1.0 - bx[i] * v1 - (by[i] * v2 if n_v == 3 else 0.0)
@@ -108,10 +111,10 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
     kinked = False      # the Jacobian was taken across a kink of the law (see below)
     for it in range(LOCAL_MAX_ITER):
         if norm < LOCAL_TOL:
-            return v0, v1, v2, True, it, j00, j01, j11
+            return v0, v1, v2, True, it, j00, j01, j11, j22
         d0, d1, d2, good = _solve3(j00, j01, j02, j11, j12, j22, r0, r1, r2, n_v)
         if not good:
-            return v0, v1, v2, False, it, j00, j01, j11
+            return v0, v1, v2, False, it, j00, j01, j11, j22
         # Largest fraction of the step that keeps every strain inside [lo, hi].
         t = 1.0
         for i in range(a0, a1):
@@ -123,7 +126,7 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
             elif de > 0.0 and e + t * de > hi:
                 t = max(0.0, 0.999 * (hi - e) / de)
         if t < 1e-14:
-            return v0, v1, v2, False, it, j00, j01, j11
+            return v0, v1, v2, False, it, j00, j01, j11, j22
         accepted = False
         for _ls in range(30):
             w0, w1, w2 = v0 + t * d0, v1 + t * d1, v2 + t * d2
@@ -153,12 +156,12 @@ def section_solve(law_id, lc, lo, hi, a0, a1, bx, by, p, w, amax, n_v, N, T1, T2
                 continue
         if not accepted:
             step = abs(d0) + (abs(d1) + abs(d2)) * amax
-            return v0, v1, v2, step < 1e-13, it, j00, j01, j11
+            return v0, v1, v2, step < 1e-13, it, j00, j01, j11, j22
         kinked = False
         v0, v1, v2 = w0, w1, w2
         r0, r1, r2, j00, j01, j02, j11, j12, j22 = q
         norm = qnorm
-    return v0, v1, v2, norm < 1e3 * LOCAL_TOL, LOCAL_MAX_ITER, j00, j01, j11
+    return v0, v1, v2, norm < 1e3 * LOCAL_TOL, LOCAL_MAX_ITER, j00, j01, j11, j22
 
 
 @njit
@@ -188,8 +191,8 @@ def _stage(law_id, lc, lo, hi, a0, a1, an, ay, p, w, amax, rkb, th, m0, m1, m2,
            f0, f1, f2, prev):
     """Derivatives (theta', x', z', M') at one RK stage, with the section solve.
 
-    ``prev`` = (lam, kap, j00, j01, j11, N, T) of a nearby solved section: the guess is
-    its Newton prediction for this section's targets.
+    ``prev`` = (lam, kap, j00, j01, j11, N, T, j22) of a nearby solved section: the guess
+    is its Newton prediction for this section's targets.
     """
     st, ct = math.sin(th), math.cos(th)
     t0 = rkb[0, 0] * st + rkb[0, 2] * ct
@@ -197,22 +200,22 @@ def _stage(law_id, lc, lo, hi, a0, a1, an, ay, p, w, amax, rkb, th, m0, m1, m2,
     t2 = rkb[2, 0] * st + rkb[2, 2] * ct
     nax = f0 * t0 + f1 * t1 + f2 * t2
     mb = m0 * rkb[0, 1] + m1 * rkb[1, 1] + m2 * rkb[2, 1]
-    lam, kap, a, b, c, pn, pt = prev
+    lam, kap, a, b, c, pn, pt, _e = prev
     dn, dt = nax - pn, -mb - pt
     det = a * c + b * b
     if det != 0.0:
         lam += (dn * c - b * dt) / det
         kap += (a * dt + b * dn) / det
-    lam, kap, _z, ok, _it, a, b, c = section_solve(law_id, lc, lo, hi, a0, a1, an, ay, p, w,
-                                                   amax, 2, nax, -mb, 0.0, lam, kap, 0.0)
+    lam, kap, _z, ok, _it, a, b, c, e = section_solve(law_id, lc, lo, hi, a0, a1, an, ay, p,
+                                                      w, amax, 2, nax, -mb, 0.0, lam, kap, 0.0)
     if not ok:
-        lam, kap, _z, ok, _it, a, b, c = section_solve(law_id, lc, lo, hi, a0, a1, an, ay, p,
-                                                       w, amax, 2, nax, -mb, 0.0, prev[0],
-                                                       prev[1], 0.0)
+        lam, kap, _z, ok, _it, a, b, c, e = section_solve(law_id, lc, lo, hi, a0, a1, an, ay,
+                                                          p, w, amax, 2, nax, -mb, 0.0,
+                                                          prev[0], prev[1], 0.0)
     dm0 = -lam * (t1 * f2 - t2 * f1)
     dm1 = -lam * (t2 * f0 - t0 * f2)
     dm2 = -lam * (t0 * f1 - t1 * f0)
-    return ok, (lam, kap, a, b, c, nax, -mb), kap, lam * st, lam * ct, dm0, dm1, dm2, nax
+    return ok, (lam, kap, a, b, c, nax, -mb, e), kap, lam * st, lam * ct, dm0, dm1, dm2, nax
 
 
 @njit
@@ -269,10 +272,11 @@ def _dir(rkb, th):
 
 
 @njit(inline=True)
-def _tstage(T, law_id, lc, a0, a1, an, p, w, rkb, th, pv, f0, f2, c, k_in, k_out):
-    """The planar stage tangent ``T.K[k_out]`` at ``th`` (section state ``pv``)."""
+def _tstage(T, law_id, lc, a0, a1, an, p, w, rkb, th, pv, f0, f2, my, c, k_in, k_out):
+    """The planar stage tangent ``T.K[k_out]`` at ``th`` (section state ``pv``, moment
+    ``my``)."""
     t0, t2 = _dir(rkb, th)
-    return planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, T, c, T.K[k_in],
+    return planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, my, T, c, T.K[k_in],
                       T.K[k_out])
 
 
@@ -333,9 +337,8 @@ def integrate(u, A, O, res):
             mx = m0 * rk[0, 0] + m1 * rk[1, 0] + m2 * rk[2, 0]
             my = m0 * rk[0, 1] + m1 * rk[1, 1] + m2 * rk[2, 1]
             kx, ky = kap * math.cos(tb), kap * math.sin(tb)
-            lam, kx, ky, ok, _i, _a, _b, _c = section_solve(law_id, lc, lo, hi, a0, a1, ax, ay,
-                                                            p, aw, amax, 3, nax, -my, mx, lam,
-                                                            kx, ky)
+            lam, kx, ky, ok, _i, _a, _b, _c, _e = section_solve(
+                law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, 3, nax, -my, mx, lam, kx, ky)
             if not ok:
                 return ST_LOCAL_FAIL, j0
             kap = math.hypot(kx, ky)
@@ -350,7 +353,7 @@ def integrate(u, A, O, res):
             an[i] = ax[i] * cb + ay[i] * sb
         _rot_bend(rk, cb, sb, rkb)
         th, xp, zp = 0.0, 0.0, 0.0
-        pv = (lam, kap, 0.0, 0.0, 0.0, 0.0, 0.0)
+        pv = (lam, kap, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         for j in range(j0, seg_st[k + 1]):
             hj = h[j]
             fs0 = alpha * fa[j, 0] + fv0
@@ -362,7 +365,7 @@ def integrate(u, A, O, res):
             if ok and tg:
                 t0, t2 = _dir(rkb, th)
                 planar_record(T, j, t0, t2)
-                ok = planar_rhs(law_id, lc, a0, a1, an, p, aw, pv, t0, t2, fs0, fs2, T, 0.0,
+                ok = planar_rhs(law_id, lc, a0, a1, an, p, aw, pv, t0, t2, fs0, fs2, m1, T, 0.0,
                                 T.K[0], T.K[0])
             if ok and tf:
                 fixed_record(T, j, rkb, cb, sb, th, xp, zp, scr)
@@ -381,7 +384,7 @@ def integrate(u, A, O, res):
                 m0 + hh * d1m0, m1 + hh * d1m1, m2 + hh * d1m2, fs0, fs1, fs2, pv)
             if ok and tg:
                 ok = _tstage(T, law_id, lc, a0, a1, an, p, aw, rkb, th + hh * d1t, p2, fs0, fs2,
-                             hh, 0, 1)
+                             m1 + hh * d1m1, hh, 0, 1)
             if ok and tf:
                 ok = fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, aw, p2, rkb,
                                th + hh * d1t, m0 + hh * d1m0, m1 + hh * d1m1, m2 + hh * d1m2,
@@ -393,7 +396,7 @@ def integrate(u, A, O, res):
                 m0 + hh * d2m0, m1 + hh * d2m1, m2 + hh * d2m2, fs0, fs1, fs2, p2)
             if ok and tg:
                 ok = _tstage(T, law_id, lc, a0, a1, an, p, aw, rkb, th + hh * d2t, p3, fs0, fs2,
-                             hh, 1, 2)
+                             m1 + hh * d2m1, hh, 1, 2)
             if ok and tf:
                 ok = fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, aw, p3, rkb,
                                th + hh * d2t, m0 + hh * d2m0, m1 + hh * d2m1, m2 + hh * d2m2,
@@ -408,7 +411,7 @@ def integrate(u, A, O, res):
                 m0 + hj * d3m0, m1 + hj * d3m1, m2 + hj * d3m2, fs0, fs1, fs2, p3)
             if ok and tg:
                 ok = _tstage(T, law_id, lc, a0, a1, an, p, aw, rkb, th + hj * d3t, pv, fs0, fs2,
-                             hj, 2, 3)
+                             m1 + hj * d3m1, hj, 2, 3)
             if ok and tf:
                 ok = fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, aw, pv, rkb,
                                th + hj * d3t, m0 + hj * d3m0, m1 + hj * d3m1, m2 + hj * d3m2,
@@ -422,8 +425,10 @@ def integrate(u, A, O, res):
             m0 += s6 * (d1m0 + 2.0 * d2m0 + 2.0 * d3m0 + d4m0)
             m1 += s6 * (d1m1 + 2.0 * d2m1 + 2.0 * d3m1 + d4m1)
             m2 += s6 * (d1m2 + 2.0 * d2m2 + 2.0 * d3m2 + d4m2)
-            if tg or tf:
-                rk_step(T, hj, NP if tg else NF)
+            if tg:
+                planar_rk_step(T, hj)
+            if tf:
+                rk_step(T, hj, NF)
         lam, kap = pv[0], pv[1]
         if k == n_seg - 1:
             jt = seg_st[n_seg]

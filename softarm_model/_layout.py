@@ -17,7 +17,7 @@ import numpy as np
 
 __all__ = ['OUT_FIELDS', 'out_fields', 'out_offsets', 'out_views', 'ShootIn', 'NodeOut',
            'Tangent', 'NY', 'NS', 'SCRATCH', 'tangent', 'tip_force_components', 'PackedTangent',
-           'packed_view', 'TANGENT_ARRAYS', 'tangent_shapes']
+           'packed_view', 'TANGENT_ARRAYS', 'tangent_shapes', 'MOMENT_ROWS']
 
 OUT_FIELDS = (
     ('backbone', ('n', 3)),         # base-curve points [m]
@@ -107,15 +107,19 @@ NS = 22     # fixed-plane segment tangents: dR_k (9), dp_k (3), dR_b (9), dtheta
 #: 3-vectors (``_free.integrate_free``); the fixed plane's frames need fewer.
 SCRATCH = 6 * NY + 18
 
-#: Forward sensitivities of the free-plane integration (variational equations).  ``nd``
-#: directions: the first ``n_u`` are the shooting unknowns; each direction sets how the
-#: group pressures (``dP``), the distal force (``dF``: constant along s, the tip force and
-#: the shape-dependent tip-force unknowns) and those unknowns themselves (``dFV``) move.
-#: Outputs: ``node`` (n, NY, nd) state tangents at every node, ``dres`` (n_res, nd) of the
-#: shooting residual.  ``Y``, ``Yt``, ``K``, ``dfp`` and ``S`` (the fixed plane's segment
-#: tangents, ``_tangent_fixed``) are scratch.
-Tangent = namedtuple('Tangent', ['nd', 'n_u', 'dP', 'dF', 'dFV', 'Y', 'Yt', 'K', 'node',
-                                 'dres', 'dfp', 'S'])
+#: Forward sensitivities of an integration (variational equations).  ``nd`` directions:
+#: the first ``n_u`` are the shooting unknowns; each direction sets the state tangent it
+#: starts from at the base (``Y0``, in the kernel's own rows: a base-moment unknown, or a
+#: rotation of the base frame for the stability index), how the group pressures (``dP``),
+#: the distal force (``dF``: constant along s, the tip force and the shape-dependent
+#: tip-force unknowns) and those unknowns themselves (``dFV``) move.  The planar kernel
+#: integrates its in-plane rows for the first ``n_in`` directions and its out-of-plane
+#: rows (``_tangent_planar``) for the others.  Outputs: ``node`` (n, NY, nd) state
+#: tangents at every node, ``dres`` (n_res, nd) of the shooting residual.  ``Y``, ``Yt``,
+#: ``K``, ``dfp`` and ``S`` (the fixed plane's segment tangents, ``_tangent_fixed``) are
+#: scratch.
+Tangent = namedtuple('Tangent', ['nd', 'n_u', 'n_in', 'Y0', 'dP', 'dF', 'dFV', 'Y', 'Yt', 'K',
+                                 'node', 'dres', 'dfp', 'S'])
 
 
 def tip_force_components(n_f: int) -> tuple:
@@ -125,26 +129,31 @@ def tip_force_components(n_f: int) -> tuple:
 
 
 #: The float buffer of a packed tangent: the :class:`Tangent` arrays in this order.
-TANGENT_ARRAYS = ('dP', 'dF', 'dFV', 'Y', 'Yt', 'K', 'node', 'dres', 'dfp', 'S')
+TANGENT_ARRAYS = ('Y0', 'dP', 'dF', 'dFV', 'Y', 'Yt', 'K', 'node', 'dres', 'dfp', 'S')
+#: Rows of a base-moment unknown in each kernel's tangent state (planar: theta, x, z, M_y;
+#: fixed plane: ``_tangent_fixed``; free plane: p, e_x, e_y, e_z, M), by ``n_m``.
+MOMENT_ROWS = {1: (3,), 2: (3, 4), 3: (12, 13, 14)}
 
 
 def tangent_shapes(nd: int, n_nodes: int, n_groups: int, n_res: int) -> tuple:
     """Shapes of :data:`TANGENT_ARRAYS` (``_entry.unpack_tangent`` slices the same way)."""
-    return ((n_groups, nd), (3, nd), (3, nd), (NY, nd), (NY, nd), (4, NY, nd),
+    return ((NY, nd), (n_groups, nd), (3, nd), (3, nd), (NY, nd), (NY, nd), (4, NY, nd),
             (n_nodes, NY, nd), (n_res, nd), (n_groups,), (NS, nd))
 
 
 class PackedTangent:
     """A :class:`Tangent` for the kernel entry: its arrays are views (by the same names) of
     one float buffer ``buf``, described by the integer ``header`` (nd, n_u, n_groups,
-    n_nodes, n_res).  Two arrays cross into the compiled code instead of a namedtuple of
-    eleven fields, whose dispatch costs ~3 us per call on the 2-core VM."""
+    n_nodes, n_res, n_in).  Two arrays cross into the compiled code instead of a namedtuple
+    of fourteen fields, whose dispatch costs ~3 us per call on the 2-core VM."""
 
-    __slots__ = ('header', 'buf', 'nd', 'n_u') + TANGENT_ARRAYS
+    __slots__ = ('header', 'buf', 'nd', 'n_u', 'n_in') + TANGENT_ARRAYS
 
-    def __init__(self, nd, n_u, n_nodes, n_groups, n_res):
+    def __init__(self, nd, n_u, n_nodes, n_groups, n_res, n_in=None):
         n_nodes = n_nodes if nd else 0
-        self.header = np.array([nd, n_u, n_groups, n_nodes, n_res], np.int64)
+        n_in = nd if n_in is None else n_in
+        self.n_in = n_in
+        self.header = np.array([nd, n_u, n_groups, n_nodes, n_res, n_in], np.int64)
         shapes = tangent_shapes(nd, n_nodes, n_groups, n_res)
         self.buf = np.zeros(sum(math.prod(sh) for sh in shapes))
         self.nd, self.n_u, o = nd, n_u, 0
@@ -155,13 +164,16 @@ class PackedTangent:
 
 
 def tangent(nd: int, n_u: int, n_nodes: int, n_groups: int, n_res: int, n_m: int = 3,
-            n_f: int = 0) -> PackedTangent:
+            n_f: int = 0, n_in: int = None) -> PackedTangent:
     """Zeroed tangent arrays (``nd = 0``: the no-sensitivity placeholder;
     ``n_nodes = 0``: the residual's tangents only, for exact Newton steps).  The first
-    ``n_m`` directions are the base-moment unknowns (set by the kernel); the next ``n_f``
-    the tip-force unknowns, set here (each moves the distal force and itself)."""
-    tg = PackedTangent(nd, n_u, n_nodes, n_groups, n_res)
+    ``n_m`` directions are the base-moment unknowns of the ``n_m`` kernel (their ``Y0``
+    rows, :data:`MOMENT_ROWS`); the next ``n_f`` the tip-force unknowns (each moves the
+    distal force and itself).  ``n_in``: see :class:`Tangent` (default all)."""
+    tg = PackedTangent(nd, n_u, n_nodes, n_groups, n_res, n_in)
     if nd:
+        for d, row in enumerate(MOMENT_ROWS[n_m][:nd]):
+            tg.Y0[row, d] = 1.0
         for i, comp in enumerate(tip_force_components(n_f)):
             tg.dF[comp, n_m + i] = tg.dFV[comp, n_m + i] = 1.0
     return tg

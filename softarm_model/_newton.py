@@ -25,8 +25,14 @@ SH_MAX_ITER = 2
 SH_STALLED = 3          # no descent even with a fresh Jacobian
 SH_NONFINITE = 4
 SH_SINGULAR = 5
+SH_NOT_CONTRACTING = 6  # a direct step's Newton left the guess's neighbourhood (contract)
 SH_REASONS = ('converged', 'no_section_equilibrium', 'iteration_limit', 'stalled',
-              'non_finite', 'singular_jacobian')
+              'non_finite', 'singular_jacobian', 'not_contracting')
+#: ``contract``: the first full Newton step's contraction (its simplified correction with
+#: the old Jacobian over the step) must stay below this (Deuflhard, NLEQ's 1/2) ...
+THETA_MAX = 0.5
+#: ... and no step may be damped below this fraction (three halvings).
+LAMBDA_MIN = 0.125
 #: Scaled residual [N] below which a direct cold solve's exact Newton in 3-D (``n_m >= 2``,
 #: ``finish_plain``) drops the variational equations, after a full step that cut the
 #: residual tenfold: from the exact Jacobian there, Broyden updates on plain evaluations
@@ -122,6 +128,25 @@ def solve_small(J, b, W, x):
     return True
 
 
+@njit(allocates=True)
+def _contraction(J, r_new, rscale, dh, W):
+    """||J^-1 r_new|| / ||dh|| in scaled variables (the simplified Newton correction after
+    a full step over the step: Deuflhard's contraction factor theta0)."""
+    n = len(dh)
+    b = np.empty(n)
+    x = np.empty(n)
+    for i in range(n):
+        b[i] = -r_new[i] * rscale[i]
+    if not solve_small(J, b, W, x):
+        return math.inf
+    num = 0.0
+    den = 0.0
+    for i in range(n):
+        num += x[i] * x[i]
+        den += dh[i] * dh[i]
+    return math.sqrt(num / den) if den > 0.0 else math.inf
+
+
 @njit
 def _exact_jacobian(dres, uscale, rscale, J):
     """J <- the variational Jacobian of the residual in the unknowns (scaled)."""
@@ -148,11 +173,15 @@ def _fresh_jacobian(u, r, uscale, rscale, A, An, O, J):
 
 @njit(allocates=True)
 def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=False,
-          exact_first=False):
+          exact_first=False, contract=False, full_steps=False):
     """Drive the shooting residual to ``tol`` (scaled norm); ``u`` and ``J`` update in place.
     ``finish_plain``: see :data:`EXACT_UNTIL`.  ``exact_first``: a start with a Jacobian
     (``have_j``) replaces it by the exact one at its first evaluation, then goes on with
-    Broyden updates on plain evaluations.
+    Broyden updates on plain evaluations.  ``contract``: the start is a continuation's
+    predictor, taken only where Newton reaches from it (:data:`THETA_MAX`,
+    :data:`LAMBDA_MIN`; else ``SH_NOT_CONTRACTING``); ``full_steps``: there, with no damped
+    step at all (a warm step: a fold between the start and the new inputs makes Newton
+    wander, and damped it once crossed one onto another branch).
 
     Returns (status, iterations, evaluations, residual norm, failed node).
     """
@@ -204,12 +233,20 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=Fa
                     u_try[i] = u[i] + t * dh[i] * uscale[i]
                 st, node = _run(u_try, A, O, r_new)
                 nfev += 1
+                if contract and t == 1.0 and (it == 0 or full_steps):
+                    # Deuflhard's monotonicity test: the first step's (and, for a warm
+                    # step, every step's) simplified correction over the step, theta <= 1/2,
+                    # which bounds the whole way from the start by twice its first step.
+                    if st != ST_OK or _contraction(J, r_new, rscale, dh, W) > THETA_MAX:
+                        return SH_NOT_CONTRACTING, it, nfev, norm, node
                 if st == ST_OK:
                     nn = _norm(r_new, rscale)
                     if nn < (1.0 - 1e-4 * t) * norm or nn <= tol:
                         accepted = True
                         break
                 t *= 0.5
+                if contract and (t < LAMBDA_MIN or full_steps):
+                    return SH_NOT_CONTRACTING, it, nfev, norm, node
         if not accepted:
             if fresh:
                 return SH_STALLED if good else SH_SINGULAR, it, nfev, norm, node
@@ -252,3 +289,20 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=Fa
     if norm <= tol:
         return SH_CONVERGED, max_iter, nfev, norm, -1
     return SH_MAX_ITER, max_iter, nfev, norm, -1
+
+
+@njit(allocates=True)
+def evaluate_once(u, J, uscale, rscale, A, O, out):
+    """One integration at ``u`` (``_entry.MODE_EVALUATE``): ``out[0, :n]`` <- the scaled
+    residual, ``J`` <- the scaled exact Jacobian where ``A.tg`` carries the unknowns.
+    Returns (status, 0, 1, scaled residual norm, failed node)."""
+    n = len(u)
+    r = np.empty(n)
+    st, node = _run(u, A, O, r)
+    if st != ST_OK:
+        return SH_LOCAL_FAIL if st == ST_LOCAL_FAIL else SH_NONFINITE, 0, 1, math.inf, node
+    for i in range(n):
+        out[0, i] = r[i] * rscale[i]
+    if A.tg.nd >= n:
+        _exact_jacobian(A.tg.dres, uscale, rscale, J)
+    return SH_CONVERGED, 0, 1, _norm(r, rscale), -1

@@ -68,12 +68,12 @@ def tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, c, Kin, Kout):
 
 @njit
 def tangent_start(T):
-    """Base state tangents: the base-moment unknowns are the first three directions."""
+    """Base state tangents ``T.Y0``: the base-moment unknowns are the first three
+    directions (``_layout.tangent``); a base-frame rotation omega starts at de_i =
+    omega x e_i."""
     for i in range(NY):
         for d in range(T.nd):
-            T.Y[i, d] = 0.0
-    for d in range(min(3, T.nd)):
-        T.Y[12 + d, d] = 1.0
+            T.Y[i, d] = T.Y0[i, d]
 
 
 @njit(inline=True)

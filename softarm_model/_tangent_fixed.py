@@ -33,16 +33,14 @@ NF = 6      # fixed-plane tangent rows: theta, xp, zp, M (3)
 
 @njit
 def fixed_start(T):
-    """Base tangents: the base-moment unknowns M_x, M_y are the first two directions; the
-    base frame and origin do not move."""
+    """Base tangents ``T.Y0``: the base-moment unknowns M_x, M_y are the first two
+    directions (``_layout.tangent``); the base frame and origin do not move."""
     for i in range(NY):
         for d in range(T.nd):
-            T.Y[i, d] = 0.0
+            T.Y[i, d] = T.Y0[i, d]
     for i in range(T.S.shape[0]):
         for d in range(T.nd):
             T.S[i, d] = 0.0
-    for d in range(min(2, T.nd)):
-        T.Y[3 + d, d] = 1.0
 
 
 @njit(inline=True)

@@ -26,10 +26,9 @@ def constant_curvature(law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, 
         a0, a1, amax = seg_a[k], seg_a[k + 1], amaxs[k]
         j0, j1 = seg_st[k], seg_st[k + 1]
         n_v = 3 if spatial else 2
-        lam, k1, k2, ok, _it, _a, _b, _c = section_solve(law_id, lc, lo, hi, a0, a1, ax, ay, p, aw,
-                                                         amax,
-                                             n_v, 0.0, 0.0, 0.0, guess[k, 0], guess[k, 1],
-                                             guess[k, 2] if spatial else 0.0)
+        lam, k1, k2, ok, _it, _a, _b, _c, _e = section_solve(
+            law_id, lc, lo, hi, a0, a1, ax, ay, p, aw, amax, n_v, 0.0, 0.0, 0.0, guess[k, 0],
+            guess[k, 1], guess[k, 2] if spatial else 0.0)
         if not ok:
             return ST_LOCAL_FAIL, j0
         guess[k, 0], guess[k, 1], guess[k, 2] = lam, k1, k2

@@ -143,6 +143,47 @@ class Loads:
                 self.friction.mu * f, self.friction.direction, self.friction.g))
 
 
+def interpolate_loads(a: Loads, b: Loads, t: float, arm_mass: float = 0.0) -> Loads:
+    """The loads ``(1 - t) a + t b`` (a path between two load cases, ``t`` in [0, 1]):
+    vectors and gravity blend, cables and point forces of both act with scaled
+    tensions and forces.  Friction blends its coefficient where both share a direction;
+    otherwise each acts as its equivalent tip force (Eq. 30) on an arm of ``arm_mass``
+    [kg]."""
+    t = float(t)
+    if t == 0.0:
+        return a
+    if t == 1.0:
+        return b
+    s = 1.0 - t
+
+    def blend(x, y):
+        return tuple(s * float(u) + t * float(v) for u, v in zip(x, y))
+    ga, gb = a.gravity, b.gravity
+    gravity = None if ga is None and gb is None else blend(ga or (0.0, 0.0, 0.0),
+                                                          gb or (0.0, 0.0, 0.0))
+    tip = np.asarray(blend(a.tip_force, b.tip_force))
+    fa, fb = a.friction, b.friction
+    friction = None
+    if fa is not None and fb is not None and fa.direction == fb.direction and fa.g == fb.g:
+        friction = Friction(s * fa.mu + t * fb.mu, fa.direction, fa.g)
+    else:
+        if fa is not None:
+            tip = tip + s * fa.tip_force(arm_mass)
+        if fb is not None:
+            tip = tip + t * fb.tip_force(arm_mass)
+    return Loads(tip_force=tuple(tip), tip_moment=blend(a.tip_moment, b.tip_moment),
+                 tip_force_local=blend(a.tip_force_local, b.tip_force_local),
+                 tip_moment_local=blend(a.tip_moment_local, b.tip_moment_local),
+                 gravity=gravity,
+                 cables=tuple(Cable(s * c.tension, c.anchor) for c in a.cables)
+                 + tuple(Cable(t * c.tension, c.anchor) for c in b.cables),
+                 point_forces=tuple(PointForce(q.plate, tuple(s * x for x in q.force))
+                                    for q in a.point_forces)
+                 + tuple(PointForce(q.plate, tuple(t * x for x in q.force))
+                         for q in b.point_forces),
+                 friction=friction)
+
+
 _SCENE_KEYS = {'tip_force', 'tip_moment', 'tip_force_local', 'tip_moment_local', 'gravity',
                'cables', 'point_forces', 'friction', 'notes'}
 

@@ -61,8 +61,12 @@ class ArmState:
     Per segment ``bend_angle`` theta_b [rad] (at the segment base) and ``segment_nodes``
     (its base node).  ``bend_plane``: ``'planar'`` (the 2-D path), ``'fixed'`` (the paper's
     single bend plane) or ``'free'`` (all three section equations at every section).
-    ``start``: ``'cold'`` or ``'warm'``; ``snapped`` is True where a warm start lost its
-    branch (a fold) and the state was re-solved from the unloaded shape.  ``branch``:
+    ``start``: ``'cold'`` or ``'warm'``.  ``stability``: a
+    :class:`~softarm_model.Stability` (``stable``, ``stability_index``: the unstable
+    directions of the energy's second variation, counted by conjugate points).
+    ``snapped`` is True where the followed branch lost its stability and the arm snapped
+    to another equilibrium; ``snaps`` holds one :class:`~softarm_model.SnapEvent` each
+    (where, from which tip to which, fold or bifurcation, in or out of the plane).  ``branch``:
     ``'unchecked'``, ``'unique'`` or ``'multiple'`` (``solve(..., check_branch=True)``: the
     cold path ends elsewhere, at ``alternate_tip`` [m], or at a fold when that is None).
     ``sensitivities`` (``solve(..., sensitivities=True)``): first derivatives in the
@@ -112,6 +116,8 @@ class ArmState:
     sensitivities: Optional[object] = field(default=None, repr=False)
     loads: Optional[object] = field(default=None, repr=False)
     unknowns_slope: Optional[np.ndarray] = field(default=None, repr=False)
+    stability: Optional[object] = None
+    snaps: tuple = ()
 
     @classmethod
     def _build(cls, **values) -> 'ArmState':
@@ -170,6 +176,18 @@ class ArmState:
             if name in changes or name in own:
                 obj.__dict__[name] = changes.get(name, own.get(name))
         return obj
+
+    @property
+    def stable(self) -> Optional[bool]:
+        """True where the equilibrium is stable (stability index 0), False where it is not,
+        None where it was not assessed (:class:`~softarm_model.Stability`)."""
+        return None if self.stability is None else self.stability.stable
+
+    @property
+    def stability_index(self) -> Optional[int]:
+        """Unstable directions of the second variation of the energy (0: stable; None:
+        not assessed)."""
+        return None if self.stability is None else self.stability.index
 
     def _sens(self):
         if self.sensitivities is None:

@@ -28,9 +28,10 @@ import numpy as np
 
 from . import _newton as nw
 from ._check import as_float, integer
-from ._compile import CompiledArm, compile_arm, compile_loads
-from ._paths import (_buffers, _cold_solve, _continuation, _fixed_plane_twist, _has_width,
-                     _pressure_continuation, _shoot, _unloaded)
+from ._compile import CompiledArm, compile_arm
+from ._paths import _buffers, _fixed_plane_twist, _unloaded
+from ._strategy import solve_loaded
+from .stability import UNASSESSED, UNLOADED
 from .design import BEND_PLANES, Arm
 from .errors import InputError
 from .loads import Loads
@@ -166,7 +167,7 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
           method: str = 'auto', steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
           max_iter: int = DEFAULT_MAX_ITER, continuation: bool = True,
           bend_plane: Optional[str] = None, check_branch: bool = False,
-          sensitivities: bool | str = False) -> ArmState:
+          sensitivities: bool | str = False, allow_unstable: bool = False) -> ArmState:
     """Solve the equilibrium shape of ``arm`` at ``pressures`` [Pa] under ``loads``.
 
     ``pressures``: mapping channel -> Pa, or a sequence in ``arm.channels`` order.
@@ -180,11 +181,23 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
     pressures and the tip force (:mod:`~softarm_model.sensitivity`; a converged state's
     ``tip_jacobian``, ``plate_jacobian``, ``tip_force_jacobian``, ...); ``'pressures'``:
     the pressure columns only (what a covariance from pressure noise needs; cheaper).
+
+    The answer is a stable equilibrium (``state.stable``; its ``stability_index`` is 0):
+    a cold solve follows the load at the given pressures, a warm one the inputs from
+    ``start``'s, and where the followed branch loses its stability the arm snaps to the
+    stable state it falls to (``state.snapped``, ``state.snaps``; ``_strategy``).
+    ``allow_unstable=True``: the equilibrium Newton finds nearest the cold guess or the
+    start, stable or not (then marked so).  Follower loads, a tip moment in 3-D and the
+    fixed bend plane are not assessed (``stable`` None).
     """
     p, loads = _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane,
                         continuation, check_branch, sensitivities)
+    if not (allow_unstable is True or allow_unstable is False):
+        if not isinstance(allow_unstable, (bool, np.bool_)):
+            raise InputError(f'allow_unstable must be True or False, got {allow_unstable!r}')
+        allow_unstable = bool(allow_unstable)
     state = _solve(arm, p, loads, start, method, int(steps), float(tol), max_iter,
-                   continuation, bend_plane, check_branch)
+                   continuation, bend_plane, check_branch, allow_unstable)
     if sensitivities and state.converged:
         from .sensitivity import sensitivities as _sens
         try:
@@ -206,10 +219,9 @@ def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional
 
 
 def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, bend_plane,
-           check_branch) -> ArmState:
+           check_branch, allow_unstable=False) -> ArmState:
     ca = compile_arm(arm, int(steps))
     plane = 'planar' if arm.planar else (bend_plane or arm.bend_plane)
-    out = _buffers(ca)
     unloaded = loads.is_unloaded(ca.mass)
     if method == 'auto':
         method = 'shooting' if not unloaded else (
@@ -220,136 +232,61 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
         if method == 'closed_form' and not ca.minimal:
             raise InputError('method=closed_form needs a structurally minimal arm (2 actuator '
                              'columns planar, 3 actuators spatial)')
+        out = _buffers(ca)
         st, node = _unloaded(ca, p, out, method == 'closed_form')
         return _state(ca, p, out, st, method, 0.0, 0, 1, None, None, 0.0, node, plane=plane,
-                      loads=loads)
-    cl = compile_loads(ca, loads)
-    if plane == 'planar' and cl.dropped > 1e-12 and not arm.planar_only and _has_width(arm):
-        # Out-of-plane loads on a planar arm: the full 3-D equilibrium (free bend plane).
-        ca = compile_arm(arm, int(steps), three_d=True)
-        cl = compile_loads(ca, loads)
-        plane, out = 'free', _buffers(ca)
-    n_m = 3 if plane == 'free' else (2 if ca.spatial else 1)
-    n_u = n_m + cl.n_f
-    warm = (start is not None and start.converged and _usable_start(start, n_u, len(p))
-            and start.arm_name == arm.name and start.bend_plane == plane)
-    slope = None
-    if warm:
-        u, jac = start.shooting_unknowns.copy(), start.jacobian.copy()
-        same_loads = start.loads is loads or (isinstance(start.loads, Loads)
-                                              and start.loads == loads)
-        slope = _slope(start, p, u, same_loads, arm.law.p_max)
-    it = nfev = 0
-    if warm and slope is not None:
-        # Predictor: the secant slope of the unknowns along the path (O(dp^2) from the
-        # answer instead of O(dp)); if it fails, the plain warm start follows.
-        u_pred, j_pred = u + slope @ (p - start.pressures), jac.copy()
-        status, it, nfev, norm, node = _shoot(ca, cl, p, out, u_pred, j_pred, True, 1.0, n_m,
-                                              tol, max_iter)
-        if status == nw.SH_CONVERGED:
-            u, jac = u_pred, j_pred
-        else:
-            status, it2, nfev2, norm, node = _shoot(ca, cl, p, out, u, jac, True, 1.0, n_m,
-                                                    tol, max_iter)
-            it, nfev = it + it2, nfev + nfev2
-    elif warm:
-        status, it, nfev, norm, node = _shoot(ca, cl, p, out, u, jac, True, 1.0, n_m, tol,
-                                              max_iter)
-    lost = warm and status != nw.SH_CONVERGED and continuation
-    if not warm or lost:
-        # Cold, or a warm start that lost its branch: solved as a cold solve is (the
-        # unloaded shape, Newton from the cold guess, then the load followed).
-        status, it2, nfev2, norm, node, u, jac = _cold_solve(ca, cl, loads, p, out, n_m, n_u,
-                                                             tol, max_iter)
-        it, nfev = it + it2, nfev + nfev2
-        if (status == nw.SH_CONVERGED and n_m >= 2 and continuation
-                and ((n_u == 3 == n_m and _jacobian_flipped(jac, loads))
-                     or (nfev2 > it2 + 1 and _unstable(arm, ca, p, out, norm, it2, nfev2, u,
-                                                       jac, cl.dropped, plane, loads, steps,
-                                                       tol)))):
-            status = nw.SH_STALLED              # follow the load instead
-    path = 'shooting'
-    if status != nw.SH_CONVERGED and continuation:
-        status, it2, nfev2, norm, node, u, jac = _continuation(ca, cl, p, out, n_m, n_u,
-                                                               tol, max_iter)
-        it, nfev, path = it + it2, nfev + nfev2, 'shooting+continuation'
-        if status != nw.SH_CONVERGED and p.any():
-            # The pressurize-then-load path ends at a fold: try the other protocol (load at
-            # zero pressure, then raise the pressures) before calling the load too high.
-            st2, it2, nfev2, norm2, node2, u2, jac2 = _pressure_continuation(
-                ca, cl, p, out, n_m, n_u, tol, max_iter)
-            it, nfev = it + it2, nfev + nfev2
-            if st2 == nw.SH_CONVERGED:
-                status, norm, node, u, jac = st2, norm2, node2, u2, jac2
-                path = 'shooting+pressure_continuation'
-            else:
-                status = f'{status}; pressure continuation: {st2}'
-    if status == nw.SH_CONVERGED and plane == 'fixed':
-        status = _fixed_plane_twist(ca, cl, out, tol) or status
-    note = None
-    snapped = bool(lost and status == nw.SH_CONVERGED)
-    if snapped:
-        note = ('branch lost: no equilibrium near the start state (a fold or snap-through); '
-                're-solved from the unloaded shape as a cold solve is')
+                      loads=loads, stability=UNLOADED if st == nw.SH_CONVERGED else None)
+    usable = (start is not None and start.converged and start.arm_name == arm.name
+              and _usable_start(start, len(p)))
+    sol = solve_loaded(arm, p, loads, start, int(steps), tol, max_iter, continuation, plane,
+                       allow_unstable, usable)
+    status = sol.status
+    if status == nw.SH_CONVERGED and sol.plane == 'fixed':
+        status = _fixed_plane_twist(sol.ca, sol.cl, sol.out, tol) or status
+    converged = status == nw.SH_CONVERGED
+    notes = [sol.note] if sol.note else []
+    snapped = converged and bool(sol.snaps)
+    if snapped and not sol.note:
+        notes.append(_snap_note(sol.snaps))
     new_slope = None
-    if warm and status == nw.SH_CONVERGED and not snapped and same_loads:
-        new_slope = _secant(start, p, u, n_u)
-    state = _state(ca, p, out, status, path, norm, it, nfev, u, jac, cl.dropped, node, note,
-                   plane=plane, start='warm' if warm else 'cold', snapped=snapped,
-                   loads=loads, slope=new_slope)
-    if check_branch and warm and state.converged:
+    if (converged and sol.warm_kept and isinstance(start.loads, Loads)
+            and (start.loads is loads or start.loads == loads)):
+        new_slope = _secant(start, p, sol.u, len(sol.u))
+    state = _state(sol.ca, p, sol.out, status, sol.method, sol.norm, sol.iterations,
+                   sol.evaluations, sol.u, sol.jac, sol.cl.dropped, sol.node,
+                   '; '.join(notes) or None, plane=sol.plane, start=sol.start,
+                   snapped=snapped, loads=loads, slope=new_slope,
+                   stability=sol.stability if converged else None,
+                   snaps=sol.snaps if converged else ())
+    if check_branch and sol.start == 'warm' and state.converged:
         cold = solve(arm, p, loads, method=method, steps=steps, tol=tol, max_iter=max_iter,
-                     continuation=continuation, bend_plane=bend_plane)
+                     continuation=continuation, bend_plane=bend_plane,
+                     allow_unstable=allow_unstable)
         alt = cold.tip_position if cold.converged else None
         multiple = alt is None or float(np.linalg.norm(alt - state.tip_position)) > BRANCH_ATOL
-        state = dataclasses.replace(state, branch='multiple' if multiple else 'unique',
-                                    alternate_tip=alt if multiple else None)
+        state = state._replace(branch='multiple' if multiple else 'unique',
+                               alternate_tip=alt if multiple else None)
     return state
 
 
-def _jacobian_flipped(jac: np.ndarray, loads: Loads) -> bool:
-    """Whether the shooting Jacobian of a free-plane equilibrium under dead loads has a
-    negative determinant (the unloaded arm's is positive: d(tip moment)/d(base moment) = I
-    there).  The rule rests on a measurement: over 600 random 3-D scenes (2026-12-15,
-    ``bench/load_path.py``) none of the 42 direct cold answers with a negative determinant
-    was a stable one where a 400-step load ramp ends (36 were unstable by the tip
-    compliance); of 220 with a positive one, 201 were.  The motivation, not proven for this
-    formulation: for a clamped-free rod under dead loads the sign would be the parity of
-    the conjugate points along the arm.  It is no stability test on its own: in-plane
-    states of planar arms, solved in 3-D, can show a negative determinant with a positive
-    tip compliance where a ramp stays in the plane (``planar_30mm`` at (5, 80) kPa under its
-    weight and 0.67 N); the load is then followed there, at some cost in time."""
-    (a, b, c), (d, e, f), (g, h, i) = jac.tolist()      # 3 x 3: by hand, 1 us not 8
-    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) >= 0.0:
-        return False
-    from .sensitivity import conservative
-    return conservative(loads, False)
+def _snap_note(snaps) -> str:
+    """The warning a snapped state carries."""
+    ev = snaps[-1]
+    if ev.kind == 'lost':
+        return 'branch lost: re-solved from the unloaded shape as a cold solve is'
+    move = float(np.linalg.norm(np.asarray(ev.tip_after) - np.asarray(ev.tip_before)))
+    return (f'snapped: the followed branch became unstable ({ev.kind}, {ev.mode}) at '
+            f'{100 * ev.fraction:.1f} % of the {ev.path} path; the tip moved {1e3 * move:.1f} '
+            'mm to a stable equilibrium' + (f' ({len(snaps)} snaps)' if len(snaps) > 1 else ''))
 
 
-def _unstable(arm, ca, p, out, norm, it, nfev, u, jac, dropped, plane, loads, steps,
-              tol) -> bool:
-    """Whether the equilibrium in ``out`` that a damped 3-D Newton reached from the cold
-    guess is unstable (a negative tip compliance; False where that cannot be told).  Such a
-    Newton went far, and often elsewhere than the load path's end: over 600 random 3-D
-    scenes (the bundled planar arms under 0.4 N out-of-plane loads, and the spatial arm),
-    23 % of the cold answers were unstable equilibria, 10 % once those damped ones follow
-    the load (measured 2026-12-15).  A stable one is kept: following the load from a
-    symmetric start can end on an unstable branch where Newton found the stable one."""
-    from .sensitivity import sensitivities as _sens
-    trial = _state(ca, p, out, nw.SH_CONVERGED, 'shooting', norm, it, nfev, u, jac, dropped,
-                   -1, plane=plane, loads=loads)
-    try:
-        return _sens(arm, trial, loads, steps=steps, tol=tol).unstable is True
-    except InputError:
-        return False
-
-
-def _usable_start(start: ArmState, n_u: int, n_ch: int) -> bool:
-    """The start state's shooting data have this problem's sizes (a state edited by hand
-    with other ones is not used as a warm start)."""
+def _usable_start(start: ArmState, n_ch: int) -> bool:
+    """The start state's shooting data are usable (arrays of consistent sizes: a state
+    edited by hand with other ones is not used as a warm start)."""
     u, j, p = start.shooting_unknowns, start.jacobian, start.pressures
-    return (isinstance(u, np.ndarray) and u.shape == (n_u,) and isinstance(j, np.ndarray)
-            and j.shape == (n_u, n_u) and isinstance(p, np.ndarray) and p.shape == (n_ch,))
+    return (isinstance(u, np.ndarray) and u.ndim == 1 and isinstance(j, np.ndarray)
+            and j.shape == (len(u), len(u)) and isinstance(p, np.ndarray)
+            and p.shape == (n_ch,))
 
 
 #: The predictor extrapolates a secant: it is used for pressure steps up to this fraction
@@ -387,7 +324,8 @@ def _secant(start: ArmState, p, u, n_u: int):
 
 
 def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, dropped, node,
-           note=None, *, plane='planar', start='cold', snapped=False, loads=None, slope=None):
+           note=None, *, plane='planar', start='cold', snapped=False, loads=None, slope=None,
+           stability=None, snaps=()):
     converged = status == nw.SH_CONVERGED
     failure = None
     if not converged:
@@ -415,7 +353,10 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         'arm_name': ca.arm.name, 'bend_plane': plane,
         'start': start, 'snapped': snapped, 'branch': 'unchecked', 'alternate_tip': None,
         'sensitivities': None, 'loads': loads,
-        'unknowns_slope': slope if converged else None})
+        'unknowns_slope': slope if converged else None,
+        'stability': stability if converged and stability is not None else (
+            UNASSESSED('no equilibrium') if not converged else UNASSESSED('not computed')),
+        'snaps': tuple(snaps) if converged else ()})
 
 
 def _validity(law, p, stats, dropped, warnings):

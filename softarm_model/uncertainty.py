@@ -143,7 +143,9 @@ def _first_order_check(state, sens, var):
     worst = 0.0
     for sign in (1.0, -1.0):
         p = np.maximum(p0 + sign * dp, 0.0)
-        s = solve(sens.arm, p, sens.loads, start=state, steps=sens.steps, tol=sens.tol)
+        # On the state's own branch: an unstable state (asked for) is followed as one.
+        s = solve(sens.arm, p, sens.loads, start=state, steps=sens.steps, tol=sens.tol,
+                  allow_unstable=state.stable is False)
         if not s.converged or s.snapped:
             return False, np.inf, (f'near a fold: no equilibrium on this branch 2 sigma '
                                    f'away ({s.failure or "snapped"}); first order fails')

@@ -24,7 +24,10 @@ def reach():
 
 
 def test_batch_equals_single_solves_in_and_out_of_process():
-    arm = sm.load_arm('planar_30mm')
+    # On the table (planar: true): free in space this ramp tips the arm out of its plane at
+    # 90 kPa, where the warm chunk and a cold solve then rest on two stable states.
+    import dataclasses
+    arm = dataclasses.replace(sm.load_arm('planar_30mm'), planar_only=True)
     p = np.column_stack([np.zeros(12), np.linspace(0, 100e3, 12)])
     loads = sm.Loads(tip_force=(-0.3, 0, 0))
     one = batch_solve(arm, p, loads, processes=1)

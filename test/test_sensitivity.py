@@ -134,8 +134,13 @@ def test_compliance_is_the_beam_column_solution_and_buckling_is_flagged(fraction
     ei_y = k * sum(a.y ** 2 for a in acts)
     ei_x = k * sum(a.x ** 2 for a in acts)
     force = fraction * np.pi ** 2 * ei_y / (4.0 * arm.length ** 2)
-    st = sm.solve(arm, [0.0, 0.0], sm.Loads(tip_force=(0.0, 0.0, -force)), sensitivities=True)
+    st = sm.solve(arm, [0.0, 0.0], sm.Loads(tip_force=(0.0, 0.0, -force)), sensitivities=True,
+                  allow_unstable=True)
     assert st.converged and np.allclose(st.tip_position[:2], 0.0)
+    # The conjugate-point count sees the same buckling (past the out-of-plane Euler
+    # load, below the in-plane one: ei_x / ei_y = 18).
+    assert st.stability_index == (1 if fraction > 1.0 else 0)
+    assert st.stability.out_of_plane == st.stability_index and st.stability.in_plane == 0
     c = st.tip_force_jacobian
     lam = st.stretch[0]
     # RK4 at 18 steps: measured 1.9e-6 to 4.9e-6 from the closed form (1.2e-7 at 36).
@@ -148,14 +153,15 @@ def test_compliance_is_the_beam_column_solution_and_buckling_is_flagged(fraction
 
 
 @pytest.mark.parametrize('name, p, loads, plane', [
-    ('planar_30mm', [5e3, 80e3], sm.Loads(tip_force=(-0.67, 0.0, 0.0), gravity=G), None),
+    ('planar_30mm', [5e3, 80e3], sm.Loads(tip_force=(-0.67, 0.0, 0.0)), None),
     ('spatial_40mm', {'a1': 60e3, 'a5': 30e3}, sm.Loads(tip_force=(0.0, 0.0, -0.29), gravity=G),
      'free'),
 ], ids=['planar', 'spatial'])
 def test_tip_compliance_is_reciprocal_under_dead_loads(name, p, loads, plane):
     """Maxwell-Betti: under conservative loads the tip compliance is symmetric (nothing in
     the kernels imposes it); a stable state's is positive definite and not flagged.  A
-    cable is not a dead load: no verdict."""
+    cable is not a dead load: no verdict.  (The planar arm without its weight: upright,
+    under its weight, this load tips it over sideways.)"""
     arm = sm.load_arm(name)
     st = sm.solve(arm, p, loads, sensitivities=True, bend_plane=plane)
     c = st.tip_force_jacobian
@@ -178,7 +184,9 @@ def test_tip_compliance_is_reciprocal_under_dead_loads(name, p, loads, plane):
 ], ids=['cable', 'follower', 'two_segments'])
 def test_planar_paths_match_finite_differences(name, p, loads):
     arm = sm.load_arm(name)
-    st = sm.solve(arm, p, loads, sensitivities=True)
+    # The planar kernel's in-plane state (upright, the two-segment arm falls sideways).
+    st = sm.solve(arm, p, loads, sensitivities=True, allow_unstable=True)
+    assert st.bend_plane == 'planar'
     s, fd = st.sensitivities, _fd(arm, st, loads)
     xz = [0, 2]
     assert _rel(s.plates, fd.plates) < 1e-5
@@ -338,13 +346,13 @@ def test_near_a_fold_first_order_is_declared_invalid():
     says so; 7 kPa away the same branch is linear enough."""
     arm = sm.load_arm('planar_20mm')
     loads = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
-    st = sm.solve(arm, [5e3, 60e3], loads)
-    far = sm.solve(arm, [5e3, 60e3], loads, start=st, sensitivities=True)
+    st = sm.solve(arm, [5e3, 60e3], loads, allow_unstable=True)
+    far = sm.solve(arm, [5e3, 60e3], loads, start=st, sensitivities=True, allow_unstable=True)
     assert sm.tip_covariance(far, 275.0 ** 2).first_order
     near = far
     for p in np.arange(59e3, 52.9e3, -1e3):
         near = sm.solve(arm, [5e3, p], loads, start=near, continuation=False,
-                        sensitivities=True)
+                        sensitivities=True, allow_unstable=True)
         assert near.converged
     cov = sm.tip_covariance(near, 600.0 ** 2)
     assert not cov.first_order and 'near a fold' in cov.note

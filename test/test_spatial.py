@@ -216,9 +216,14 @@ def test_out_of_plane_load_on_a_planar_arm_is_solved_in_3d(arms):
     assert st.converged and st.bend_plane == 'free'
     assert st.tip_position[1] > 1e-3 and not st.warnings
     assert st.validity.out_of_plane_load == 0.0
-    # In-plane loads keep the 2-D path.
-    flat = sm.solve(arm, {'right': 60e3}, sm.Loads(tip_force=(-0.3, 0.0, 0.0)))
-    assert flat.bend_plane == 'planar'
+    # In-plane loads keep the 2-D path, where the in-plane state is stable ...
+    flat = sm.solve(arm, {'right': 60e3}, sm.Loads(tip_force=(-0.1, 0.0, 0.0)))
+    assert flat.bend_plane == 'planar' and flat.stable and not flat.snapped
+    # ... and leave it where the arm falls out of its plane (0.3 N compresses the bent
+    # arm's soft sideways direction past its buckling load, test_stability).
+    fall = sm.solve(arm, {'right': 60e3}, sm.Loads(tip_force=(-0.3, 0.0, 0.0)))
+    assert fall.bend_plane == 'free' and fall.snapped and fall.stable
+    assert fall.snaps[0].mode == 'out-of-plane'
 
 
 def test_planar_true_opts_out_of_3d_and_warns(arms):

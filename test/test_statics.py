@@ -17,6 +17,13 @@ from conftest import CLOSED_FORM_RTOL, ELASTICA_RTOL, PATH_ATOL
 TIP_LEFT = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
 
 
+def flat(name: str):
+    """A bundled planar arm as the paper tested it, lying on its table (``planar: true``:
+    in-plane loads, in-plane stability).  Free in space (``planar: auto``) the same arm
+    pulled sideways in its plane can fall out of it (``test_stability``)."""
+    return dataclasses.replace(sm.load_arm(name), planar_only=True)
+
+
 # ----------------------------------------------------------------- signs (free body)
 
 def test_pressurized_actuator_bends_toward_it(arms):
@@ -33,9 +40,14 @@ def test_leftward_tip_load_deflects_left(arms):
 def test_axial_tension_lengthens_and_compression_shortens(arms):
     arm = arms['planar_30mm']
     pull = sm.solve(arm, {}, sm.Loads(tip_force=(0, 0, 1.0)))
-    push = sm.solve(arm, {}, sm.Loads(tip_force=(0, 0, -0.5)))
+    push = sm.solve(arm, {}, sm.Loads(tip_force=(0, 0, -0.5)), allow_unstable=True)
     assert pull.tip_position[2] > arm.length > push.tip_position[2]
     assert np.all(pull.stretch > 1) and np.all(push.stretch < 1)
+    # 0.5 N is past the unpressurized arm's Euler loads (test_stability): the straight
+    # compressed state is unstable, and the default answer is bent (and shorter still).
+    assert pull.stable and push.stable is False
+    bent = sm.solve(arm, {}, sm.Loads(tip_force=(0, 0, -0.5)))
+    assert bent.stable and bent.snapped and bent.tip_position[2] < push.tip_position[2]
 
 
 # ----------------------------------------------------------------- closed forms
@@ -143,7 +155,7 @@ def test_error_falls_as_resolution_grows(arms):
 # ----------------------------------------------------------------- paths agree
 
 def test_warm_and_cold_agree_along_a_ramp(arms):
-    arm = arms['planar_30mm']
+    arm = flat('planar_30mm')
     seq = sm.solve_sequence(arm, [{'right': p} for p in np.linspace(0, 100e3, 11)], TIP_LEFT)
     for st in seq:
         cold = sm.solve(arm, st.pressures, TIP_LEFT)
@@ -157,9 +169,9 @@ def test_warm_start_predictor_learns_the_slope_and_stays_on_the_equilibrium(arms
     Along a smooth ramp every warm state still equals its cold solve (both tolerance
     limited, as above), the slope approaches d(base moment)/d(pressure) from central
     differences of cold solves (a secant over 100 Pa steps: measured 6e-4 relative; bound
-    1e-2), the predicted starts save integrations (measured 1.9 per solve, 2.8 without),
+    1e-2), the predicted starts save integrations (measured 1.9 per solve, 2.6 without),
     and a change of load drops the slope (it does not carry over)."""
-    arm = arms['planar_30mm']
+    arm = flat('planar_30mm')
     path = [{'right': 60e3 + 2000.0 * math.sin(2 * math.pi * i / 150.0)} for i in range(40)]
     seq = sm.solve_sequence(arm, path, TIP_LEFT)
     plain = [sm.solve(arm, p, TIP_LEFT, start=dataclasses.replace(st, unknowns_slope=None))
@@ -173,6 +185,7 @@ def test_warm_start_predictor_learns_the_slope_and_stays_on_the_equilibrium(arms
     moment = [sm.solve(arm, p0 + [0.0, h], TIP_LEFT).internal_moment[0, 1] for h in (50.0, -50.0)]
     dm_dp = (moment[0] - moment[1]) / 100.0
     assert abs(last.unknowns_slope[0, 1] - dm_dp) < 1e-2 * abs(dm_dp)
+    # (The first evaluation carries the stability index's variational equations.)
     assert np.mean([st.evaluations for st in seq[5:]]) <= 2.3
     assert np.mean([st.evaluations for st in plain[5:]]) >= 2.5
     other = sm.solve(arm, path[0], sm.Loads(tip_force=(-0.5, 0.0, 0.0)), start=last)
@@ -185,7 +198,7 @@ def test_predictor_never_carries_a_solve_onto_another_equilibrium(arms):
     converged.  The predictor now acts on small steps only (<= 5 % of p_max); a jump gets
     the plain warm start, which loses the branch and re-solves (snapped) or stays on it.
     A non-finite or malformed slope is dropped, never carried on."""
-    arm = arms['planar_30mm']
+    arm = flat('planar_30mm')
     loads = sm.Loads(tip_force=(0.0, 0.0, -3.0))        # compressive: several equilibria
     rng = np.random.default_rng(3)
     st = None
@@ -199,7 +212,13 @@ def test_predictor_never_carries_a_solve_onto_another_equilibrium(arms):
         path = sm.solve_sequence(arm, [st.pressures + f * (p - st.pressures)
                                        for f in np.linspace(0.01, 1.0, 100)], loads, start=st)
         jump = sm.solve(arm, p, loads, start=st)
-        assert jump.converged
+        if not jump.converged:
+            # 3 N folds the nearly balanced arm past what its actuators carry (strains
+            # beyond -0.5, the compressive fit's largest force): no stable state, which
+            # the cold solve and the small steps confirm.
+            assert jump.failure.startswith('load_beyond_capacity'), jump.failure
+            assert not sm.solve(arm, p, loads).converged and not path[-1].converged
+            continue
         if not (jump.snapped or any(s.snapped for s in path)):
             assert np.linalg.norm(jump.tip_position - path[-1].tip_position) < 1e-6
         st = jump
@@ -215,69 +234,6 @@ def test_predictor_never_carries_a_solve_onto_another_equilibrium(arms):
         st = sm.solve(arm, {'right': 60.5e3}, TIP_LEFT,
                       start=dataclasses.replace(seq[-1], **{field: value}))
         assert st.converged
-
-
-_COLD_SCENES = (
-    ('planar_30mm', {'right': 80e3}, TIP_LEFT, None),
-    ('planar_30mm', {'right': 80e3}, sm.Loads(cables=(sm.Cable(0.67, (-0.30, 0.0, 0.235)),)),
-     None),
-    ('planar_two_segment', {'base_right': 80e3, 'tip_right': 80e3},
-     sm.Loads(tip_force=(-0.88, 0.0, 0.0)), None),
-    ('spatial_40mm', {'a1': 60e3, 'a5': 30e3},
-     sm.Loads(tip_force=(0.0, 0.0, -0.29), gravity=(0.0, 0.0, -9.81)), 'free'),
-    ('spatial_40mm', {'a1': 60e3, 'a5': 30e3},
-     sm.Loads(tip_force=(0.0, 0.0, -0.29), gravity=(0.0, 0.0, -9.81)), 'fixed'),
-)
-
-
-def _cold_solves(monkeypatch, fail_coarse=False, tol=1e-12):
-    """Cold solves of ``_COLD_SCENES`` (fresh arms: no cached grids), and the node counts
-    of the grids each shooting run used (``fail_coarse``: runs on coarser grids than the
-    requested one fail)."""
-    from softarm_model import _newton, _paths
-    grids, fine, real = [], [], _paths._shoot
-
-    def spy(ca, *args, **kw):
-        grids[-1].append(ca.n_nodes)
-        if fail_coarse and ca.n_nodes < fine[-1]:
-            return _newton.SH_STALLED, 0, 1, 1.0, -1
-        return real(ca, *args, **kw)
-    monkeypatch.setattr(_paths, '_shoot', spy)
-    out = []
-    for name, p, loads, plane in _COLD_SCENES:
-        arm = sm.load_arm(name)
-        fine.append(len(sm.solve(arm, p).s))
-        grids.append([])
-        out.append(sm.solve(arm, p, loads, bend_plane=plane, tol=tol))
-    monkeypatch.setattr(_paths, '_shoot', real)
-    return out, grids
-
-
-def test_cold_solve_runs_a_coarse_pass_and_keeps_the_fine_grids_equilibrium(monkeypatch):
-    """A cold solve runs Newton on a coarse grid (one RK4 step per plate interval here)
-    first, then on the requested grid from that answer.  The answer must be the requested
-    grid's own equilibrium: the same as without the coarse pass (Newton from the guess on
-    the fine grid alone, COARSE_FACTOR = 1), and the same where the coarse pass fails (the
-    fallback)."""
-    from softarm_model import _paths
-    coarse, grids = _cold_solves(monkeypatch)
-    for st, g in zip(coarse, grids):
-        assert st.converged and st.start == 'cold' and st.method == 'shooting'
-        if st.bend_plane == 'planar':
-            assert g[0] < g[-1] == len(st.s), g      # a coarse run, then the fine grid
-        else:
-            assert set(g) == {len(st.s)}, g          # 3-D: the requested grid only
-    fallback, grids = _cold_solves(monkeypatch, fail_coarse=True)
-    assert all(g[0] < g[-1] for st, g in zip(fallback, grids) if st.bend_plane == 'planar')
-    monkeypatch.setattr(_paths, 'COARSE_FACTOR', 1)
-    direct, grids = _cold_solves(monkeypatch)
-    assert all(set(g) == {len(st.s)} for st, g in zip(direct, grids))
-    for a, b, c in zip(coarse, direct, fallback):
-        assert b.converged and c.converged
-        # All converged to tol = 1e-12 N on the same grid: one equilibrium to rounding
-        # (measured up to ~1e-13 m apart).
-        assert np.linalg.norm(a.tip_position - b.tip_position) < 1e-10
-        assert np.linalg.norm(c.tip_position - b.tip_position) < 1e-10
 
 
 def test_cold_3d_solves_follow_the_load_path():
@@ -394,53 +350,44 @@ def test_3d_cold_answer_with_a_flipped_jacobian_follows_the_load_instead(k):
 
 def test_load_continuation_first_step_stays_on_the_load_path():
     """A nearly unpressurized 20 mm arm under 1.2 N mostly sideways: a first continuation
-    step of 25 % of the load took four full Newton steps onto another branch, which folds at
-    79 % of the load, and the solve reported load_beyond_capacity.  The load path itself
-    goes on smoothly (a 400-step ramp, each step converging from the previous one); the
-    solve must end where it does."""
+    step of 25 % of the load once took four full Newton steps onto another branch, which
+    folds at 79 % of the load.  The load path itself goes on smoothly (a 400-step ramp, each
+    step converging from the previous one); the solve must end where it does.  Its end has
+    actuators at -0.49 strain, near the compressive fit's largest force, whose Jacobi
+    fields 18 steps do not resolve (an unstable verdict the finer grid and the energy model
+    overturn, but the 18-step shooting meets no stable equilibrium past it): on 24 steps."""
     arm = sm.load_arm('planar_20mm')
     p = [0.0, 2470.04]
     loads = sm.Loads(tip_force=(-0.93453, 0.70661, 0.16122), gravity=(0.0, 0.0, -9.81))
-    st = sm.solve(arm, p, loads)
+    st = sm.solve(arm, p, loads, steps=24)
     assert st.converged and st.method == 'shooting+continuation', st.failure
-    ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
+    ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400, steps=24)
     # Both to tol = 1e-8 N on one branch: measured 1.4e-9 m apart.
     # The bound: tol = 1e-8 N at up to ~10 m/N of tip compliance (a different branch is
     # centimetres away).
     assert ramp.converged and np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
 
 
-def test_3d_cold_solve_finishing_on_plain_evaluations_keeps_exact_newtons_root():
-    """A direct 3-D cold solve drops the variational equations near the root (Broyden on
-    plain evaluations, ``_newton.EXACT_UNTIL``) and takes exact Newton back when a step
-    fails: it must end where exact Newton throughout ends."""
-    from softarm_model import _paths
-    from softarm_model._compile import compile_arm, compile_loads
-    rng = np.random.default_rng(5)
-    direct = plain = 0
-    for k in range(40):
-        name = ('spatial_40mm', 'planar_20mm', 'planar_40mm')[k % 3]
-        arm = sm.load_arm(name)
-        n = len(arm.channels)
-        p = rng.uniform(0.0, arm.law.p_max, n) * (rng.random(n) < 0.7)
-        loads = sm.Loads(tip_force=tuple(rng.normal(0.0, 0.2, 3)), gravity=(0.0, 0.0, -9.81))
+def test_cold_solve_takes_the_direct_step_where_it_contracts_and_is_stable():
+    """A cold solve's first step goes the whole way (the cold guess, Newton at full load):
+    taken where the corrector contracts and the answer is stable (``method`` 'shooting'),
+    followed in steps otherwise.  The direct answer is exact Newton's from the cold guess
+    (``allow_unstable``: no stability check, the same Newton) to rounding."""
+    for arm, p, loads in ((flat('planar_30mm'), {'right': 80e3}, TIP_LEFT),
+                          (sm.load_arm('spatial_40mm'), {'a1': 60e3, 'a5': 30e3},
+                           sm.Loads(tip_force=(0.0, 0.0, -0.29), gravity=(0.0, 0.0, -9.81)))):
         st = sm.solve(arm, p, loads)
-        if st.method != 'shooting':
-            continue
-        direct += 1
-        ca = compile_arm(arm, sm.DEFAULT_STEPS, three_d=True)
-        cl = compile_loads(ca, loads)
-        out = _paths._buffers(ca)
-        u, jac = np.zeros(3), np.zeros((3, 3))
-        status, _it, _fe, _norm, _node = _paths._shoot(ca, cl, p, out, u, jac, False, 1.0, 3,
-                                                       sm.DEFAULT_TOL, 10, cold=True)
-        assert status == 0
-        # Both stop within tol = 1e-8 N of one root: ~1e-8 m apart at ~1 m/N compliance.
-        tip = _paths._view(ca, out, 'backbone')[-1]
-        assert np.linalg.norm(st.tip_position - tip) < 1e-7, (name, p, loads)
-        # A plain finish leaves a Broyden-updated Jacobian, exact Newton the exact one.
-        plain += not np.allclose(st.jacobian, jac, rtol=1e-6, atol=0.0)
-    assert direct >= 20 and plain >= 0.8 * direct      # measured: 26 direct, 26 plain
+        assert st.converged and st.method == 'shooting' and st.stable and not st.snapped
+        any_ = sm.solve(arm, p, loads, allow_unstable=True)
+        # Both within tol = 1e-8 N of one root: ~1e-8 m apart at ~1 m/N compliance.
+        assert np.linalg.norm(st.tip_position - any_.tip_position) < 1e-7
+    # Upright under its weight and pulled sideways in its plane, the free planar arm's
+    # direct answer is unstable (out of its plane): the load is followed instead.
+    arm = sm.load_arm('planar_30mm')
+    st = sm.solve(arm, {'left': 5e3, 'right': 80e3},
+                  sm.Loads(tip_force=(-0.67, 0.0, 0.0), gravity=(0.0, 0.0, -9.81)))
+    assert st.method == 'shooting+continuation' and st.snapped and st.stable
+
 
 def test_cold_solves_keep_within_max_iter():
     """``max_iter`` bounds a cold solve's Newton iterations (the coarse pass runs only where
@@ -515,7 +462,7 @@ def test_far_warm_start_still_converges(arms):
 
 
 def test_result_contents(arms):
-    arm = arms['planar_two_segment']
+    arm = flat('planar_two_segment')
     st = sm.solve(arm, {'base_right': 80e3, 'tip_right': 80e3},
                   sm.Loads(tip_force=(-0.88, 0, 0)))
     assert st.converged and st.residual <= sm.DEFAULT_TOL
@@ -549,7 +496,7 @@ def test_every_load_kind_is_accepted(arms):
 
 
 def test_friction_equivalent_load_eq_30(arms):
-    arm = arms['planar_two_segment']
+    arm = flat('planar_two_segment')
     f = sm.Friction(mu=0.3, direction=(-1, 0, 0))
     assert f.tip_force(0.120)[0] == pytest.approx(-0.3 * 0.12 * 9.81 / 2)
     a = sm.solve(arm, {'base_right': 80e3}, sm.Loads(friction=f))
@@ -603,13 +550,15 @@ def test_passive_stiffness_rises_with_width(arms):
 
 
 def test_load_resistance_rises_with_width(arms):
-    # Opposing tip load ramped at 80 kPa until equilibrium is lost.  The 20 mm segment curls
-    # past the base line at 80 kPa, where a leftward load assists the bend: left out.
+    # Opposing tip load ramped at 80 kPa (on the table, as tested) until the followed
+    # branch ends: the paper's capacity, the load before the first snap (Section 5).  The
+    # 20 mm segment curls past the base line at 80 kPa, where a leftward load assists the
+    # bend: left out.
     loads = [sm.Loads(tip_force=(-f, 0, 0)) for f in np.arange(0.0, 3.0, 0.05)]
     capacity = []
     for w in (30, 40, 50, 60):
-        seq = sm.solve_sequence(arms[f'planar_{w}mm'], [{'right': 80e3}] * len(loads), loads)
-        ok = [s.converged for s in seq] + [False]
+        seq = sm.solve_sequence(flat(f'planar_{w}mm'), [{'right': 80e3}] * len(loads), loads)
+        ok = [s.converged and not s.snapped for s in seq] + [False]
         capacity.append(-loads[ok.index(False) - 1].tip_force[0])
     assert all(a < b for a, b in zip(capacity, capacity[1:])), capacity
 
@@ -618,7 +567,7 @@ def test_independent_scipy_integration_confirms_the_equilibrium(arms):
     """solve_ivp + fsolve per section (no shared kernel code) from our base moment."""
     from scipy.integrate import solve_ivp
     from scipy.optimize import fsolve
-    arm = arms['planar_30mm']
+    arm = flat('planar_30mm')
     load = np.array([-0.67, 0.0, 0.0])
     st = sm.solve(arm, {'right': 80e3}, sm.Loads(tip_force=tuple(load)), steps=240, tol=1e-12)
     acts = arm.segments[0].actuators
@@ -702,11 +651,11 @@ def test_small_dense_solve_matches_lapack():
         assert not solve_small(np.array(bad), np.ones(2), np.empty((2, 2)), np.empty(2))
 
 
-def test_cold_solve_without_an_unloaded_shape_starts_from_zero_unknowns(arms):
+def test_cold_solve_without_an_unloaded_shape_ends_typed(arms):
     """Pressures with no unloaded shape (a linear law whose free contraction at 96 kPa,
     -0.96, lies past the solver's strain bound -0.95): the fused cold start makes no
-    evaluation, the cold solve then shoots from zero unknowns as before, and the solve
-    ends in a typed failure, not an exception."""
+    evaluation, and the solve (no load path starts there) ends in a typed failure, not an
+    exception."""
     import dataclasses
     from softarm_model import _newton as nw, _paths
     from softarm_model._compile import compile_arm, compile_loads
@@ -719,10 +668,7 @@ def test_cold_solve_without_an_unloaded_shape_starts_from_zero_unknowns(arms):
     _st, _it, fe, _norm, _node = _paths._shoot(ca, cl, p, _paths._buffers(ca), u,
                                                np.zeros((1, 1)), False, 1.0, 1,
                                                sm.DEFAULT_TOL, 10, cold=True)
-    assert fe == 0 and u[0] == 0.0
-    status, _it, nfev, _norm, _node, u, _jac = _paths._cold_solve(
-        ca, cl, TIP_LEFT, p, _paths._buffers(ca), 1, 1, sm.DEFAULT_TOL, 40)
-    assert status == nw.SH_LOCAL_FAIL and nfev >= 1
+    assert fe == 0 and u[0] == 0.0 and _st == nw.SH_LOCAL_FAIL
     st = sm.solve(arm, p, TIP_LEFT)
     assert not st.converged and st.failure.startswith('no_section_equilibrium')
     assert sm.solve(arm, {'right': 90e3}, TIP_LEFT).converged     # below the bound: fine

@@ -1,0 +1,322 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""The one place that decides how a loaded arm is solved (behind :func:`~.statics.solve`).
+
+* **Which kernel.**  Planar arms keep the planar kernel unless a load leaves their plane or
+  a warm start has (their 3-D state is followed in 3-D); spatial arms take the bend plane
+  of the arm file or of ``bend_plane=``.
+* **Cold** (pressurize, then load): the load path from the unloaded shape (``_follow``).
+  Its first step goes the whole way: the cold guess (the loads' moment on the unloaded
+  shape, the path's Euler predictor) corrected by Newton at full load, taken where the
+  corrector contracts (``_follow.THETA_MAX``) and the answer is stable; otherwise the path
+  is followed in shorter steps with its stability watched, snapping where it is lost.
+* **Warm** (``start=``): Newton from the start state (its secant predictor first); taken
+  where it reaches from the start as a continuation step's corrector must (its first step
+  contracts, no damped step, at most :data:`WARM_ITER` steps) and converges to a stable
+  state.  Otherwise the inputs are moved
+  from the start's to the new ones along a path (``_follow.InputPath``), which snaps where
+  the branch loses its stability; without such a path the state is solved cold.
+* Unstable states are returned only with ``allow_unstable=True`` (the nearest equilibrium
+  Newton finds, cold from the cold guess or warm from the start, with its index), and
+  where stability cannot be assessed: follower loads or a tip moment in 3-D (not
+  conservative) and the fixed bend plane (the paper's assumption 4 has no energy).
+* ``continuation=False``: Newton alone (a local probe, e.g. finite differences).
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from . import _follow as fw
+from . import _newton as nw
+from ._compile import compile_arm, compile_loads
+from ._paths import _buffers, _has_width, _shoot
+from .loads import Loads
+from .stability import (UNASSESSED, UNLOADED, Stability, assess, conservative, count,
+                        directions)
+
+
+#: Newton iterations a warm step may take before its inputs are followed instead.
+WARM_ITER = 8
+#: The first step of that path (fraction of the way): Newton from the start did not reach,
+#: so a critical point may lie close to the start; a long first step once extrapolated a
+#: branch shrinking towards a fold onto the branch beyond it (tip 17 mm away, both stable).
+WARM_FIRST_STEP = 0.05
+
+
+class Solution(NamedTuple):
+    """What the strategy found (``statics`` turns it into an :class:`ArmState`)."""
+
+    status: object              # _newton.SH_CONVERGED or a reason
+    u: Optional[np.ndarray]
+    jac: Optional[np.ndarray]
+    norm: float
+    node: int
+    ca: object
+    cl: object
+    out: tuple
+    plane: str
+    method: str                 # 'shooting' | 'shooting+continuation'
+    iterations: int
+    evaluations: int
+    stability: Stability
+    snaps: tuple
+    start: str                  # 'cold' | 'warm'
+    note: Optional[str]
+    warm_kept: bool             # a warm Newton converged on the start's branch
+
+
+class _Problem:
+    """The arm, its kernel choice and the solver settings of one solve."""
+
+    def __init__(self, arm, loads, steps, tol, max_iter, plane, allow_unstable,
+                 continuation):
+        self.arm, self.loads, self.steps, self.tol, self.max_iter = (arm, loads, steps, tol,
+                                                                     max_iter)
+        self.plane0 = plane                       # 'planar', 'free' or 'fixed'
+        self.allow_unstable, self.continuation = allow_unstable, continuation
+        self.width = arm.planar and not arm.planar_only and _has_width(arm)
+
+    def compile(self, loads, three_d: bool):
+        """(compiled arm, compiled loads, n_m) of the kernel for ``loads``."""
+        ca = compile_arm(self.arm, self.steps, three_d=three_d)
+        cl = compile_loads(ca, loads)
+        if self.plane0 == 'fixed':
+            return ca, cl, 2
+        return ca, cl, 3 if (three_d or self.plane0 == 'free') else 1
+
+    def assessable(self, three_d: bool) -> bool:
+        in_plane = not three_d and self.plane0 == 'planar' and self.arm.planar_only
+        return self.plane0 != 'fixed' and conservative(self.loads, in_plane)
+
+    def monitored(self, three_d: bool) -> bool:
+        return (self.continuation and not self.allow_unstable
+                and self.assessable(three_d))
+
+    def stability(self, ca, cl, p, u, out, n_m, three_d) -> Stability:
+        if self.plane0 == 'fixed':
+            return UNASSESSED('the fixed bend plane (the paper\'s assumption 4) has no energy')
+        if not self.assessable(three_d):
+            return UNASSESSED('follower loads or a tip moment in 3-D are not conservative')
+        return assess(ca, cl, self.loads, p, u, out, n_m, self.tol)
+
+
+def solve_loaded(arm, p, loads, start, steps, tol, max_iter, continuation, plane,
+                 allow_unstable, start_usable) -> Solution:
+    """Solve a loaded arm (module docstring).  ``plane``: the arm file's or the caller's
+    bend plane (``'planar'`` for planar arms); ``start_usable``: ``start`` may seed this
+    problem (same arm, converged, unknowns of a known size)."""
+    pb = _Problem(arm, loads, steps, tol, max_iter, plane, allow_unstable, continuation)
+    ca, cl, _n = pb.compile(loads, False)
+    three_d = plane == 'free' or (plane == 'planar' and cl.dropped > 1e-12 and pb.width)
+    if (plane == 'planar' and pb.width and start is not None and start_usable
+            and start.bend_plane == 'free' and not _in_plane(start)):
+        three_d = True                            # a state out of its plane stays 3-D
+    if start is not None and start_usable:
+        got = _warm(pb, p, start, three_d)
+        if got is not None:
+            return got
+        cold = _cold(pb, p, three_d)
+        if cold.status == nw.SH_CONVERGED:
+            note = ('branch lost: no stable equilibrium along the way from the start state; '
+                    're-solved from the unloaded shape as a cold solve is')
+            lost = fw.SnapEvent('inputs', math.nan, start.tip_position, _tip(cold), 'lost',
+                                '', -1)
+            return cold._replace(start='warm', note=note, snaps=(lost,) + cold.snaps)
+        return cold._replace(start='warm')
+    return _cold(pb, p, three_d)
+
+
+def _tip(sol: Solution) -> np.ndarray:
+    from ._paths import _view
+    return _view(sol.ca, sol.out, 'backbone')[-1].copy()
+
+
+def _in_plane(state) -> bool:
+    """A 3-D state of a planar arm that lies in the arm's plane (to rounding)."""
+    y = np.abs(np.asarray(state.backbone)[:, 1]).max()
+    return bool(y <= 1e-12 * max(1.0, float(np.abs(state.backbone).max())))
+
+
+def _planar_unknowns(u: np.ndarray, n_f: int) -> np.ndarray:
+    """3-D unknowns of an in-plane state as the planar kernel's (M_y[, F_x, F_z])."""
+    out = [float(u[1])]
+    if n_f:
+        out += [float(u[3]), float(u[5])]
+    return np.array(out)
+
+
+def _start_unknowns(start, n_m, n_f, three_d):
+    """The start state's unknowns and Jacobian for this kernel, or None."""
+    u, jac = start.shooting_unknowns, start.jacobian
+    n_u = n_m + n_f
+    if u.shape == (n_u,) and jac.shape == (n_u, n_u) and (
+            (start.bend_plane == 'planar') == (not three_d and n_m == 1)):
+        return u.copy(), jac.copy(), True
+    if three_d and start.bend_plane == 'planar' and n_m == 3:
+        if len(u) != 1 + (2 if n_f else 0):
+            return None
+        return fw.to_three_d(u, n_f), None, False
+    if not three_d and n_m == 1 and start.bend_plane == 'free':
+        if len(u) != 3 + (3 if n_f else 0):
+            return None
+        return _planar_unknowns(u, n_f), None, False
+    return None
+
+
+def _warm(pb: _Problem, p, start, three_d) -> Optional[Solution]:
+    """Newton from the start, else the path from its inputs (None: solve cold)."""
+    from .statics import _slope
+    ca, cl, n_m = pb.compile(pb.loads, three_d)
+    n_u = n_m + cl.n_f
+    got = _start_unknowns(start, n_m, cl.n_f, three_d)
+    if got is None:
+        return None
+    u, jac, same = got
+    out = _buffers(ca)
+    have_j = jac is not None
+    if jac is None:
+        jac = np.zeros((n_u, n_u))
+    start_loads = start.loads if isinstance(start.loads, Loads) else None
+    same_loads = start_loads is pb.loads or (start_loads is not None
+                                             and start_loads == pb.loads)
+    slope = _slope(start, p, u, same_loads, pb.arm.law.p_max) if same else None
+    it = nfev = 0
+    status = None
+    # A warm step is a continuation step: Newton from the start (or its prediction) must
+    # reach with full steps, in a few of them; else the inputs are followed along a path.
+    warm_iter = min(pb.max_iter, WARM_ITER) if pb.continuation else pb.max_iter
+    # Its first evaluation carries the stability tangent (exact Newton from there, then
+    # Broyden): the index comes with the step instead of an integration of its own.
+    dirs = (directions(ca, n_m, cl.n_f) if have_j and pb.assessable(three_d) else None)
+    tgn = None if dirs is None else dirs.tangent
+    if slope is not None:
+        u_pred, j_pred = u + slope @ (p - start.pressures), jac.copy()
+        status, it, nfev, norm, node = _shoot(ca, cl, p, out, u_pred, j_pred, True, 1.0,
+                                              n_m, pb.tol, warm_iter, exact_first=tgn is not None,
+                                              contract=pb.continuation, full_steps=True,
+                                              tgn=tgn)
+        if status == nw.SH_CONVERGED:
+            u, jac = u_pred, j_pred
+    if status != nw.SH_CONVERGED:
+        u1, j1 = u.copy(), jac.copy()
+        status, it2, nfev2, norm, node = _shoot(ca, cl, p, out, u1, j1, have_j, 1.0, n_m,
+                                                pb.tol, warm_iter,
+                                                exact_first=tgn is not None,
+                                                contract=pb.continuation, full_steps=True,
+                                                tgn=tgn)
+        it, nfev = it + it2, nfev + nfev2
+        if status == nw.SH_CONVERGED:
+            u, jac = u1, j1
+    plane = _plane(pb, three_d)
+    start_index = start.stability_index
+    if status == nw.SH_CONVERGED:
+        if dirs is not None:
+            stab = count(ca, cl, pb.loads, p, u, out, n_m, pb.tol, 1.0, dirs)
+        else:
+            stab = pb.stability(ca, cl, p, u, out, n_m, three_d)
+            nfev += 1
+        if not pb.monitored(three_d) or stab.index == 0:
+            return Solution(status, u, jac, norm, node, ca, cl, out, plane, 'shooting', it,
+                            nfev, stab, (), 'warm', None, True)
+    if not pb.continuation:
+        stab = UNASSESSED('no equilibrium') if status != nw.SH_CONVERGED else stab
+        return Solution(status, u, jac, norm, node, ca, cl, out, plane, 'shooting', it, nfev,
+                        stab, (), 'warm', None, False)
+    if pb.monitored(three_d) and start_index != 0:
+        return None                               # an unstable start: solve cold
+    # The inputs moved from the start's to these along a path, watched.
+    start_three_d = start.bend_plane == 'free' and pb.plane0 == 'planar'
+    hom = fw.InputPath(pb.compile, start_loads if start_loads is not None else pb.loads,
+                       np.asarray(start.pressures, float), pb.loads, p)
+    u0 = start.shooting_unknowns.copy()
+    path_three_d = three_d or start_three_d
+    if path_three_d and start.bend_plane == 'planar' and n_m == 3:
+        n_f0 = len(u0) - 1
+        u0 = fw.to_three_d(u0, n_f0)
+    pt = fw.Point(u0, 0.0, None, start.stability, path_three_d, start.tip_position)
+    res = fw.follow(hom, pt, tol=pb.tol, three_d=path_three_d,
+                    monitor=pb.monitored(path_three_d), descend_three_d=pb.width,
+                    first_step=WARM_FIRST_STEP)
+    if res.status != nw.SH_CONVERGED:
+        return None
+    sol = _finish(pb, p, res, 'warm', it, nfev)
+    return sol._replace(method='shooting' if not res.snaps else 'shooting+continuation')
+
+
+def _plane(pb: _Problem, three_d: bool) -> str:
+    if pb.plane0 == 'planar':
+        return 'free' if three_d else 'planar'
+    return pb.plane0
+
+
+def _finish(pb: _Problem, p, res: 'fw.Followed', start: str, it0=0, nfev0=0) -> Solution:
+    """A followed path's end as a Solution: its shape integrated into fresh buffers."""
+    pt = res.point
+    ca, cl, n_m = pb.compile(pb.loads, pt.three_d)
+    out = _buffers(ca)
+    u = np.array(pt.u, float)
+    jac = np.zeros((len(u), len(u)))
+    status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, pb.tol,
+                                        pb.max_iter)
+    stab = pt.stability
+    if stab is None:
+        stab = pb.stability(ca, cl, p, u, out, n_m, pt.three_d)
+        fe += 1
+    return Solution(status, u, jac, norm, node, ca, cl, out, _plane(pb, pt.three_d),
+                    'shooting+continuation', it0 + res.iterations + it,
+                    nfev0 + res.evaluations + fe, stab, res.snaps, start, None, False)
+
+
+def _cold(pb: _Problem, p, three_d: bool) -> Solution:
+    """Pressurize, then load (module docstring)."""
+    ca, cl, n_m = pb.compile(pb.loads, three_d)
+    n_u = n_m + cl.n_f
+    out = _buffers(ca)
+    plane = _plane(pb, three_d)
+    if not pb.continuation or pb.allow_unstable:
+        u, jac = np.zeros(n_u), np.zeros((n_u, n_u))
+        status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, pb.tol,
+                                            pb.max_iter, cold=True)
+        if fe == 0:
+            status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m,
+                                                pb.tol, pb.max_iter)
+        if status == nw.SH_CONVERGED or not pb.continuation:
+            stab = (pb.stability(ca, cl, p, u, out, n_m, three_d)
+                    if status == nw.SH_CONVERGED else UNASSESSED('no equilibrium'))
+            return Solution(status, u, jac, norm, node, ca, cl, out, plane, 'shooting', it,
+                            fe + 1, stab, (), 'cold', None, False)
+    # The direct step: the cold guess, Newton at full load, accepted where it contracts.
+    monitor = pb.monitored(three_d)
+    direct = _direct(pb, ca, cl, p, out, n_m, n_u, three_d, monitor)
+    if direct is not None:
+        return direct
+    hom = fw.LoadPath(pb.compile, pb.loads, p, None)
+    start = fw.Point(np.zeros(n_u), 0.0, None, UNLOADED, three_d,
+                     np.array([0.0, 0.0, pb.arm.length]))
+    res = fw.follow(hom, start, tol=pb.tol, three_d=three_d, monitor=monitor,
+                    descend_three_d=pb.width, first_step=0.5)
+    if res.status != nw.SH_CONVERGED:
+        return Solution(res.status, None, None, math.inf, -1, ca, cl, out, plane,
+                        'shooting+continuation', res.iterations, res.evaluations,
+                        UNASSESSED('no equilibrium'), res.snaps, 'cold', None, False)
+    return _finish(pb, p, res, 'cold')
+
+
+def _direct(pb, ca, cl, p, out, n_m, n_u, three_d, monitor) -> Optional[Solution]:
+    """The load path in one step (module docstring), or None where it is not taken: from
+    the cold guess Newton must reach (its first full step contract, no step damped below
+    ``_newton.LAMBDA_MIN``: ``contract``) and converge, and the answer be stable."""
+    u, jac = np.zeros(n_u), np.zeros((n_u, n_u))
+    status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, pb.tol,
+                                        pb.max_iter, cold=True, contract=True,
+                                        finish_plain=n_m >= 2)
+    if status != nw.SH_CONVERGED:
+        return None
+    stab = pb.stability(ca, cl, p, u, out, n_m, three_d)
+    if monitor and stab.index != 0:
+        return None
+    return Solution(status, u, jac, norm, node, ca, cl, out, _plane(pb, three_d), 'shooting',
+                    it, fe + 1, stab, (), 'cold', None, False)
