@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""This tree against the previous release, side by side in one run (issue 12's targets).
+"""This tree against the previous release, side by side in one run.
 
-The previous release (git tag ``0.1.0``, checked out as a git worktree in the temporary
+The previous release (git tag ``0.2.0``, checked out as a git worktree in the temporary
 directory) and this tree each time the same scenes in their own process, with
 the same virtual environment, interleaved (old, new, old, new, ...; ``ROUNDS``) so that the shared
 machine's drift hits both.  Per scene: median cold solve (inputs nudged by +-50 Pa), median
@@ -23,8 +23,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / 'bench' / 'out'
-TAG = '0.1.0'
-RELEASE_COMMIT = '70bdf44'      # what 0.1.0 tags, for a clone without the tag
+TAG = '0.2.0'
+RELEASE_COMMIT = '392d226'      # what 0.2.0 tags, for a clone without the tag
 ROUNDS = 10                     # old, new, old, new, ...: the best of each is kept
 
 PROBE = r'''
@@ -35,6 +35,9 @@ import softarm_model as sm
 G = (0.0, 0.0, -9.81)
 SCENES = {
     'planar_unloaded': ('planar_30mm', {'right': 80e3}, sm.Loads()),
+    'table_tip_load': ('table:planar_30mm', {'right': 80e3}, sm.Loads(tip_force=(-0.67, 0, 0))),
+    'table_two_segment': ('table:planar_two_segment', {'base_right': 80e3, 'tip_right': 80e3},
+                          sm.Loads(tip_force=(-0.88, 0, 0))),
     'planar_tip_load': ('planar_30mm', {'right': 80e3}, sm.Loads(tip_force=(-0.67, 0, 0))),
     'planar_cable': ('planar_30mm', {'right': 80e3},
                      sm.Loads(cables=(sm.Cable(0.67, (-0.30, 0.0, 0.235)),))),
@@ -49,8 +52,12 @@ def med(f, n):
         t0 = time.perf_counter(); f(i); ts.append(time.perf_counter() - t0)
     return float(np.median(ts))
 out = {}
+import dataclasses
 for name, (arm_name, p, loads) in SCENES.items():
-    arm = sm.load_arm(arm_name)
+    # 'table:': the planar arm lying on its table as the paper tested it (planar: true).
+    arm = sm.load_arm(arm_name.split(':')[-1])
+    if arm_name.startswith('table:'):
+        arm = dataclasses.replace(arm, planar_only=True)
     ref = sm.solve(arm, p, loads, steps=240, tol=1e-12)
     st = sm.solve(arm, p, loads)
     for _ in range(3):
@@ -69,7 +76,8 @@ for name, (arm_name, p, loads) in SCENES.items():
     w = med(warm, 1000)
     out[name] = dict(cold_us=1e6 * cold, warm_us=1e6 * w, warm_evaluations=float(np.mean(evals)),
                      tip_error_m=float(np.linalg.norm(st.tip_position - ref.tip_position)),
-                     converged=bool(st.converged))
+                     converged=bool(st.converged),
+                     stable=getattr(st, 'stable', None), snapped=bool(st.snapped))
     if name == 'planar_unloaded' and sys.argv[2] == 'new':
         from softarm_model import _paths
         from softarm_model._compile import compile_arm
@@ -114,20 +122,24 @@ def main() -> int:
         return min(r[scene][key] for r in runs[which])
     rows, md = {}, [f'# This tree vs release {TAG} (same run, same machine; best of {ROUNDS} '
                     'interleaved runs)', '',
-                    '| scene | 0.1 cold µs | new cold µs | 0.1 warm µs | new warm µs | warm '
-                    'speed-up | new cold/warm | 0.1 tip err | new tip err |',
-                    '|---|---|---|---|---|---|---|---|---|']
+                    '| scene | 0.2 cold µs | new cold µs | 0.2 warm µs | new warm µs | new warm '
+                    '/ 0.2 | new cold/warm | 0.2 tip err | new tip err | new answer |',
+                    '|---|---|---|---|---|---|---|---|---|---|']
     for scene in runs['new'][0]:
         r = {k: {w: best(w, scene, k) for w in runs} for k in ('cold_us', 'warm_us')}
         err = {w: runs[w][0][scene]['tip_error_m'] for w in runs}
+        new = runs['new'][0][scene]
         rows[scene] = dict(cold_us=r['cold_us'], warm_us=r['warm_us'], tip_error_m=err,
-                           warm_speedup=r['warm_us']['old'] / r['warm_us']['new'],
-                           cold_over_warm_new=r['cold_us']['new'] / r['warm_us']['new'])
+                           warm_ratio=r['warm_us']['new'] / r['warm_us']['old'],
+                           cold_over_warm_new=r['cold_us']['new'] / r['warm_us']['new'],
+                           stable=new.get('stable'), snapped=new.get('snapped'))
+        answer = ('snapped (the 0.2 answer is unstable)' if new.get('snapped')
+                  else 'stable' if new.get('stable') else str(new.get('stable')))
         md.append(f"| {scene} | {r['cold_us']['old']:.0f} | {r['cold_us']['new']:.0f} | "
                   f"{r['warm_us']['old']:.0f} | {r['warm_us']['new']:.0f} | "
-                  f"{rows[scene]['warm_speedup']:.2f}x | "
+                  f"{rows[scene]['warm_ratio']:.2f} | "
                   f"{rows[scene]['cold_over_warm_new']:.2f} | {err['old']:.1e} | "
-                  f"{err['new']:.1e} |")
+                  f"{err['new']:.1e} | {answer} |")
     un = runs['new'][0]['planar_unloaded']
     kernel = min(r['planar_unloaded']['kernel_us'] for r in runs['new'])
     overhead = best('new', 'planar_unloaded', 'cold_us') - kernel

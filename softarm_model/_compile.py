@@ -200,7 +200,7 @@ class CompiledLoads:
 def compile_loads(ca: CompiledArm, loads: Loads) -> CompiledLoads:
     """Resolve ``loads`` on the grid of ``ca`` (cached for the last load case)."""
     last = ca.__dict__.get('_last_loads')
-    if last is not None and last[0] == loads:
+    if last is not None and (last[0] is loads or last[0] == loads):
         return last[1]
     out = _compile_loads(ca, loads)
     ca.__dict__['_last_loads'] = (loads, out)

@@ -60,6 +60,15 @@ AFTER_SNAP = 0.1
 CORRECTOR_ITER = 8
 DS_MIN = 1e-5               # shortest step (arclength in scaled unknowns and t)
 LOCATE_STEPS = 8            # bisections of a bracket around a critical point
+#: A located bracket is a critical point of the followed branch only where its ends lie
+#: on one continuous branch: their distance in (scaled unknowns, t) at most this many
+#: times the bracket's arclength.  A long step whose corrector lands on another branch
+#: (an unstable one of an imperfect bifurcation next to it) also raises the index, but
+#: its bisection ends at a pair a finite distance apart however short the bracket; that
+#: step is halved instead (measured: two random 3-D scenes of ``bench/load_path.py`` that
+#: snapped the wrong way from a first step of half the load).  So is a bracket whose
+#: bisection finds a step the corrector cannot take.
+CONTINUOUS = 10.0
 #: Fraction of the path past a critical point at which the snap is taken: past a fold the
 #: followed branch has ended there (its stable and unstable halves met and vanished).
 SNAP_MARGIN = 2e-3
@@ -473,6 +482,11 @@ def follow(hom: Homotopy, start: Point, *, tol: float, three_d: bool, monitor: b
             return Followed(nw.SH_CONVERGED, pt, t1, tuple(snaps), cnt.iters, cnt.nfev)
         if monitor and _index(pt) > _index(cur):
             got = _snap(path, cur, x, tau, ds, pt, x1, t1, uscale, stop, descend_three_d)
+            if got is None:                       # not one branch: a shorter step
+                ds *= 0.5
+                if ds >= DS_MIN:
+                    continue
+                got = _snap_at(path, cur, cur, 'fold', cur.t, stop, descend_three_d)
             if isinstance(got, str):
                 return Followed(got, cur, reached, tuple(snaps), cnt.iters, cnt.nfev)
             event, cur = got
@@ -501,15 +515,16 @@ def _capacity(cur, reached, snaps, cnt):
 
 def _snap(path, a: Point, xa, tau, ds, b: Point, xb, tb, uscale, stop, descend_three_d):
     """Bracket the critical point between ``a`` (stable) and ``b``, then descend to a
-    stable state past it.  Returns (SnapEvent, Point) or a failure reason."""
+    stable state past it.  Returns (SnapEvent, Point), a failure reason, or None where
+    the bracket's ends are not on one branch (:data:`CONTINUOUS`: halve the step)."""
     lo, hi = 0.0, float(tau @ (np.append(xb, tb) - np.append(xa, a.t)))
     p_lo, p_hi = a, b
     tau_lo, tau_hi = tau, None
     for _ in range(LOCATE_STEPS):
         mid = 0.5 * (lo + hi)
         got, _theta = path.arclength(xa, a.t, tau, mid, uscale)
-        if got is None:
-            break
+        if got is None:                 # a step the corrector cannot take: too long
+            return None
         xm, tm, jm, gtm, _t0 = got
         pm = path.point(xm, tm, jm, uscale)
         tau_m = _tangent(jm, gtm, tau)
@@ -517,6 +532,10 @@ def _snap(path, a: Point, xa, tau, ds, b: Point, xb, tb, uscale, stop, descend_t
             lo, p_lo, tau_lo = mid, pm, tau_m
         else:
             hi, p_hi, tau_hi = mid, pm, tau_m
+    gap = float(np.linalg.norm(np.append(p_hi.u / uscale, p_hi.t)
+                               - np.append(p_lo.u / uscale, p_lo.t)))
+    if gap > CONTINUOUS * (hi - lo) + MOVE_FLOOR:
+        return None
     turned = tau_hi is not None and tau_lo is not None and tau_hi[-1] * tau_lo[-1] < 0.0
     kind = 'fold' if turned or p_hi.t < p_lo.t else 'bifurcation'
     return _snap_at(path, p_lo, p_hi, kind, max(p_lo.t, p_hi.t), stop, descend_three_d)

@@ -39,10 +39,8 @@ LAMBDA_MIN = 0.125
 #: finish (:data:`PLAIN_STEPS` of them at most), and the first step they fail brings exact
 #: Newton back.  Inside Newton's quadratic region the iterates stay on the same root; an
 #: evaluation with tangents costs 1.5 plain ones (the spatial bench scene's cold solve:
-#: 436 -> 366 us, measured).  Not planar: there the coarse pass's answer starts the fine
-#: one (:func:`~._paths._cold_solve`), which takes the exact Jacobian at its first
-#: evaluation; a Broyden-updated one cost the fine pass an evaluation more.  Not in a
-#: continuation step either: the next step starts from its Jacobian, and with a
+#: 436 -> 366 us, measured).  Not planar (planar cold solves keep exact Newton), and not
+#: in a continuation step: the next step starts from its Jacobian, and with a
 #: Broyden-updated one a load continuation once stepped past a fold onto an unstable
 #: equilibrium.
 EXACT_UNTIL = 1e-2

@@ -7,9 +7,12 @@
   of the arm file or of ``bend_plane=``.
 * **Cold** (pressurize, then load): the load path from the unloaded shape (``_follow``).
   Its first step goes the whole way: the cold guess (the loads' moment on the unloaded
-  shape, the path's Euler predictor) corrected by Newton at full load, taken where the
-  corrector contracts (``_follow.THETA_MAX``) and the answer is stable; otherwise the path
-  is followed in shorter steps with its stability watched, snapping where it is lost.
+  shape, the path's Euler predictor) corrected by Newton at full load, taken where it
+  passes a continuation step's tests (every step full and contracting,
+  ``_follow.THETA_MAX``; at most ``_follow.CORRECTOR_ITER`` of them; the answer within
+  ``_follow.PREDICTOR_ERROR`` of the predictor's length from it) and is stable; otherwise
+  the path is followed in shorter steps with its stability watched, snapping where it is
+  lost.
 * **Warm** (``start=``): Newton from the start state (its secant predictor first); taken
   where it reaches from the start as a continuation step's corrector must (its first step
   contracts, no damped step, at most :data:`WARM_ITER` steps) and converges to a stable
@@ -32,12 +35,19 @@ import numpy as np
 from . import _follow as fw
 from . import _newton as nw
 from ._compile import compile_arm, compile_loads
-from ._paths import _buffers, _has_width, _shoot
+from ._paths import _buffers, _has_width, _scales, _shoot
 from .loads import Loads
 from .stability import (UNASSESSED, UNLOADED, Stability, assess, conservative, count,
                         directions)
 
 
+#: How far Newton may move the cold guess in a direct step, in units of the guess's own
+#: length (the Euler predictor of a step over the whole load).  The path's shorter steps
+#: allow ``_follow.PREDICTOR_ERROR`` (0.5); a step over the whole load may need more
+#: (planar_30mm at 80 kPa under 0.67 N: 0.85, the same branch), and an answer farther away
+#: than the predictor itself is on another branch (five of 600 random 3-D scenes,
+#: ``bench/load_path.py``: 0.93 to 1.50, where a 400-step ramp ends elsewhere).
+DIRECT_REACH = 1.0
 #: Newton iterations a warm step may take before its inputs are followed instead.
 WARM_ITER = 8
 #: The first step of that path (fraction of the way): Newton from the start did not reach,
@@ -295,7 +305,7 @@ def _cold(pb: _Problem, p, three_d: bool) -> Solution:
         return direct
     hom = fw.LoadPath(pb.compile, pb.loads, p, None)
     start = fw.Point(np.zeros(n_u), 0.0, None, UNLOADED, three_d,
-                     np.array([0.0, 0.0, pb.arm.length]))
+                     _unloaded_tip(hom, n_u, three_d))
     res = fw.follow(hom, start, tol=pb.tol, three_d=three_d, monitor=monitor,
                     descend_three_d=pb.width, first_step=0.5)
     if res.status != nw.SH_CONVERGED:
@@ -305,15 +315,47 @@ def _cold(pb: _Problem, p, three_d: bool) -> Solution:
     return _finish(pb, p, res, 'cold')
 
 
+def _cold_guess(ca, cl, p, n_m: int, n_u: int) -> Optional[np.ndarray]:
+    """The cold guess (``_entry.cold_guess``: the loads' moment on the unloaded shape),
+    or None where the unloaded shape has no section equilibrium."""
+    from . import _entry as en
+    from ._paths import _unloaded
+    out = _buffers(ca)
+    st, _node = _unloaded(ca, p, out, False)
+    if st != nw.SH_CONVERGED:
+        return None
+    u = np.zeros(n_u)
+    en.cold_guess(n_m, ca.I, cl.LI, cl.LF, ca.out_offsets, out[0], u)
+    return u
+
+
+def _unloaded_tip(hom, n_u: int, three_d: bool) -> np.ndarray:
+    """The tip [m] of the pressurized, unloaded arm: where a load path starts."""
+    from ._paths import NO_TANGENT, _evaluate, _view
+    sc = hom.scene(0.0, three_d)
+    out = _buffers(sc.ca)
+    _evaluate(sc.ca, sc.cl, sc.p, out, np.zeros(n_u), sc.alpha, sc.n_m, NO_TANGENT)
+    return _view(sc.ca, out, 'backbone')[-1].copy()
+
+
 def _direct(pb, ca, cl, p, out, n_m, n_u, three_d, monitor) -> Optional[Solution]:
     """The load path in one step (module docstring), or None where it is not taken: from
     the cold guess Newton must reach (its first full step contract, no step damped below
     ``_newton.LAMBDA_MIN``: ``contract``) and converge, and the answer be stable."""
+    guess = _cold_guess(ca, cl, p, n_m, n_u)
+    if guess is None:
+        return None
     u, jac = np.zeros(n_u), np.zeros((n_u, n_u))
     status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, pb.tol,
-                                        pb.max_iter, cold=True, contract=True,
-                                        finish_plain=n_m >= 2)
+                                        min(pb.max_iter, fw.CORRECTOR_ITER), cold=True,
+                                        contract=True, finish_plain=n_m >= 2)
     if status != nw.SH_CONVERGED:
+        return None
+    # The predictor test: Newton may move the predictor (the cold guess, the Euler step
+    # from the unloaded unknowns 0) by no more than its length (:data:`DIRECT_REACH`).
+    us = _scales(ca, cl, n_m, n_u)[0]
+    if (np.linalg.norm((u - guess) / us)
+            > DIRECT_REACH * np.linalg.norm(guess / us) + fw.MOVE_FLOOR):
         return None
     stab = pb.stability(ca, cl, p, u, out, n_m, three_d)
     if monitor and stab.index != 0:

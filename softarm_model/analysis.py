@@ -8,7 +8,7 @@ the tip plate frame, -x for an arm bent toward +x); *assisting* loads pull with 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import numpy as np
 from scipy.integrate import trapezoid
@@ -22,7 +22,8 @@ from .loads import Loads
 from .statics import solve, solve_sequence
 
 __all__ = ['random_pressures', 'Workspace', 'workspace', 'region_area', 'pressure_tip_path',
-           'inextensible_tip', 'follower_load', 'capacity', 'ReachCapacity', 'reach_capacity']
+           'inextensible_tip', 'follower_load', 'Capacity', 'capacity', 'ReachCapacity',
+           'reach_capacity']
 
 
 def random_pressures(arm: Arm, n: int, seed: int = 0, p_max: Optional[float] = None,
@@ -145,34 +146,64 @@ def follower_load(magnitude: float, opposing: bool = True, bend_sign: float = 1.
     return Loads(tip_force_local=(f, 0.0, 0.0))
 
 
-def capacity(arm: Arm, pressures, load_of, f_max: float = 20.0, n: int = 40,
-             tol: float = 1e-3) -> tuple[float, list]:
-    """Largest load magnitude [N] with an equilibrium, following the load from zero.
+class Capacity(NamedTuple):
+    """What a load ramp found.
 
-    ``load_of(f) -> Loads``.  Steps of ``f_max / n`` find the first failure, then bisection
-    (warm-started from the last equilibrium) brackets the limit to ``tol`` [N].  Returns
-    (capacity, converged states along the ramp).
+    ``branch_capacity`` [N]: the paper's load capacity (Section 5, Fig. 11d): the largest
+    load the branch followed from zero carries before it ends, bracketed to ``tol``.
+    ``end``: how it ends: the kind of the snap past it (``'fold'``, ``'bifurcation'``:
+    the branch loses its stability, assessed for conservative loads, ``state.stability``;
+    ``'lost'``: no equilibrium next to it, the arm re-solved from its unloaded shape), or
+    ``'none'`` where no equilibrium was found past it at all (``load_beyond_capacity``), or
+    ``'f_max'`` (it carried the whole ramp).  ``states``: the states along the branch;
+    ``after``: the state the arm goes to just past the end (None for ``'none'`` and
+    ``'f_max'``).
+    """
+
+    branch_capacity: float
+    end: str
+    states: list
+    after: object = None
+
+
+def _on_branch(st) -> bool:
+    return bool(st.converged) and not st.snapped and st.stable is not False
+
+
+def capacity(arm: Arm, pressures, load_of, f_max: float = 20.0, n: int = 40,
+             tol: float = 1e-3) -> Capacity:
+    """Largest load magnitude [N] the branch followed from zero load carries
+    (:class:`Capacity`).
+
+    ``load_of(f) -> Loads``.  Warm steps of ``f_max / n`` (each one a continuation step,
+    ``solve(..., start=)``) find the first that leaves the branch (no equilibrium, or a
+    snap), then bisection with warm steps from the last state on it brackets the end to
+    ``tol`` [N].
     """
     states, prev, lo = [], None, 0.0
-    hi = None
+    hi = after = None
     for f in np.linspace(0.0, f_max, n + 1):
-        st = solve(arm, pressures, load_of(f), start=prev, continuation=prev is None)
-        if not st.converged:
+        st = solve(arm, pressures, load_of(f), start=prev)
+        if not _on_branch(st):
             hi = f
+            after = st if st.converged else None
             break
         states.append(st)
         prev, lo = st, f
     if hi is None:
-        return f_max, states
+        return Capacity(f_max, 'f_max', states)
+    end = after.snaps[-1].kind if after is not None and after.snaps else 'none'
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        st = solve(arm, pressures, load_of(mid), start=prev, continuation=False)
-        if st.converged:
+        st = solve(arm, pressures, load_of(mid), start=prev)
+        if _on_branch(st):
             states.append(st)
             prev, lo = st, mid
         else:
             hi = mid
-    return lo, states
+            if st.converged and st.snaps:
+                end, after = st.snaps[-1].kind, st
+    return Capacity(lo, end, states, after)
 
 
 @dataclass(frozen=True)
@@ -181,13 +212,15 @@ class ReachCapacity:
 
     ``s`` [m]: arc length along the tip path measured outward from its end nearest the
     centerline (x = 0); ``load`` [N]: the load that holds the tip there (the most it can
-    resist at that point); ``tips`` the path; ``capacity`` the bracketed limit load.
+    resist at that point); ``tips`` the path; ``capacity`` the bracketed branch capacity
+    (:class:`Capacity`; ``end`` how the branch ends).
     """
 
     s: np.ndarray
     load: np.ndarray
     tips: np.ndarray
     capacity: float
+    end: str = 'none'
 
     def reach_for(self, load: float) -> float:
         """Largest S [m] at which at least ``load`` [N] can be held (0 if nowhere)."""
@@ -206,8 +239,9 @@ def reach_capacity(arm: Arm, channel: str, p_max: Optional[float] = None, n: int
     p_max = arm.law.p_max if p_max is None else p_max
     free = solve(arm, {channel: p_max})
     sign = float(np.sign(free.tip_position[0]) or 1.0)
-    cap, _states = capacity(arm, {channel: p_max}, lambda f: follower_load(f, True, sign),
-                            f_max=f_max, n=n)
+    found = capacity(arm, {channel: p_max}, lambda f: follower_load(f, True, sign),
+                     f_max=f_max, n=n)
+    cap = found.branch_capacity
     loads = np.linspace(0.0, cap, n)
     seq = solve_sequence(arm, [{channel: p_max}] * n, [follower_load(f, True, sign)
                                                         for f in loads])
@@ -216,4 +250,4 @@ def reach_capacity(arm: Arm, channel: str, p_max: Optional[float] = None, n: int
     loads = loads[ok]
     seg = np.linalg.norm(np.diff(tips, axis=0), axis=1)
     s_from_center = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
-    return ReachCapacity(s_from_center, loads, tips, cap)
+    return ReachCapacity(s_from_center, loads, tips, cap, found.end)

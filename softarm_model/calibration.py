@@ -191,7 +191,9 @@ class CalibrationFit:
 
     ``calibration``; per channel ``std`` (standard errors, same keys) and ``identified``
     (False: the data cannot fix it, left at the prior); ``before`` / ``after``: held-out
-    whole-length and tip errors [m] with the prior and the fitted calibration; ``fit_mask``
+    whole-length and tip errors [m] with the prior and the fitted calibration, both on the
+    held-out samples that both solved (``samples``; ``held_out`` of them in all,
+    ``unsolved`` where that calibration's solve failed); ``fit_mask``
     and ``held_out`` sample masks; optimizer ``cost``, ``nfev``, ``message``.
     """
 
@@ -427,8 +429,9 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
                             for n in names))
     fitted_arm = arm if scale is None else prob.arm_at(np.array(
         [scale if n == 'law' else v for (n, _k), v in zip(params, x)]))
-    before, tip_before = _evaluate(arm, prior, t, p, idx, loads, meas, held, steps, tol)
-    after, tip_after = _evaluate(fitted_arm, cal, t, p, idx, loads, meas, held, steps, tol)
+    before, after, (tip_before, tip_after) = _before_after(
+        _evaluate(arm, prior, t, p, idx, loads, meas, held, steps, tol),
+        _evaluate(fitted_arm, cal, t, p, idx, loads, meas, held, steps, tol), meas[held])
     if after['tip_error_m'] > before['tip_error_m']:
         warnings.append(f"held-out tip error rose {1e3 * before['tip_error_m']:.2f} -> "
                         f"{1e3 * after['tip_error_m']:.2f} mm: the calibration does not "
@@ -441,20 +444,37 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
                           held_out_tip_error_m=(tip_before, tip_after))
 
 
-def _evaluate(arm, cal, t, p, idx, loads, meas, mask, steps, tol) -> tuple[dict, np.ndarray]:
-    """(whole-length and tip errors, tip error per masked sample [m], NaN where unsolved)
-    on the masked samples with calibration ``cal``."""
+def _evaluate(arm, cal, t, p, idx, loads, meas, mask, steps, tol) -> np.ndarray:
+    """The model's plate positions [m] on the masked samples with calibration ``cal``
+    (NaN where a solve found no equilibrium)."""
     from .statics import solve
     rows = np.flatnonzero(mask)
-    if not len(rows):
-        empty = np.zeros((0,) + meas.shape[1:])
-        return _errors(empty, empty), np.zeros(0)
-    pm = cal.apply(t, p, list(arm.channels))[idx[rows]]
     model = np.full((len(rows),) + meas.shape[1:], np.nan)
+    if not len(rows):
+        return model
+    pm = cal.apply(t, p, list(arm.channels))[idx[rows]]
     prev = None
     for i, (q, r) in enumerate(zip(pm, rows)):
         st = solve(arm, q, loads[r], start=prev, steps=steps, tol=tol)
         if st.converged:
             prev = st
             model[i] = st.plate_positions
-    return _errors(model, meas[rows]), np.linalg.norm(model[:, -1] - meas[rows, -1], axis=1)
+    return model
+
+
+def _before_after(m_before, m_after, measured) -> tuple:
+    """Held-out errors with the prior and the fit on the same samples: those both solved.
+    Each dict carries ``samples`` (the common ones), ``held_out`` (all of them) and
+    ``unsolved`` (where that calibration's solve failed); also the per-sample tip errors
+    [m] (NaN where unsolved)."""
+    ok_b = np.all(np.isfinite(m_before), axis=(1, 2))
+    ok_a = np.all(np.isfinite(m_after), axis=(1, 2))
+    both = ok_b & ok_a
+    out = []
+    for model, ok in ((m_before, ok_b), (m_after, ok_a)):
+        e = _errors(model[both], measured[both])
+        e.update(held_out=int(len(measured)), unsolved=int((~ok).sum()))
+        out.append(e)
+    tips = tuple(np.linalg.norm(m[:, -1] - measured[:, -1], axis=1) if len(m) else np.zeros(0)
+                 for m in (m_before, m_after))
+    return out[0], out[1], tips

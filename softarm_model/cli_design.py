@@ -128,7 +128,9 @@ def cmd_capacity(args, out: Path) -> dict:
         ch = arm.channels[-1]
         rc = an.reach_capacity(arm, ch)
         ax.plot(rc.s, rc.load, '-', label=name)
-        res[name] = dict(capacity_n=rc.capacity, s_max_m=float(rc.s.max()),
+        # The paper's load capacity: the largest load the followed branch carries.
+        res[name] = dict(branch_capacity_n=rc.capacity, branch_end=rc.end,
+                         s_max_m=float(rc.s.max()),
                          reach_at_m={f'{f:g}N': rc.reach_for(f) for f in args.at})
     ax.set(xlabel='S: arc length along the tip path from the centerline end [m]',
            ylabel='max opposing load [N]', title='load capacity along the reach (Fig. 11d)')
@@ -152,9 +154,10 @@ def cmd_compare(args, out: Path) -> dict:
         row = {}
         for side, sign in (('right', 1.0), ('left', -1.0)):
             p = {c: arm.law.p_max for c in arm.channels if c.endswith(side)}
-            cap, _st = an.capacity(arm, p, lambda f: an.follower_load(f, True, sign),
-                                   f_max=5.0, n=50)
-            row[f'capacity_{side}_n'] = cap
+            cap = an.capacity(arm, p, lambda f: an.follower_load(f, True, sign),
+                              f_max=5.0, n=50)
+            row[f'branch_capacity_{side}_n'] = cap.branch_capacity
+            row[f'branch_end_{side}'] = cap.end
             for f in args.loads:
                 st = solve(arm, p, an.follower_load(f, True, sign))
                 if st.converged:

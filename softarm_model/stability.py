@@ -23,16 +23,15 @@ tip moment in 3-D do no work along a potential: their states are not assessed
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
-from dataclasses import dataclass
 from typing import NamedTuple, Optional
 
 import numpy as np
 
 from . import _newton as nw
 from ._layout import tangent
+from ._paths import _has_width, _shoot, _view
 from ._stability import SCRATCH, maslov_index
 
 __all__ = ['Stability', 'UNASSESSED', 'assess', 'count', 'directions', 'out_of_plane_mode']
@@ -47,8 +46,7 @@ MAX_INVERSE_LOSS = 1e-4
 _K_REF = 50.0
 
 
-@dataclass(frozen=True)
-class Stability:
+class Stability(NamedTuple):
     """Stability of an equilibrium.
 
     ``index``: unstable directions of the second variation (0 = stable), None where not
@@ -185,7 +183,6 @@ def assess(ca, cl, loads, p, u, out, n_m: int, tol: float, alpha: float = 1.0,
     """The stability of the converged state with shooting unknowns ``u`` (one integration
     carrying the stability tangent; ``out`` is rewritten with the same shape); ``cl`` was
     compiled from ``loads`` and acts scaled by ``alpha``."""
-    from ._paths import _shoot
     if not conservative(loads, n_m == 1 and ca.arm.planar_only):
         return UNASSESSED('follower loads or a tip moment in 3-D are not conservative')
     dirs = directions(ca, n_m, cl.n_f)
@@ -203,16 +200,17 @@ def count(ca, cl, loads, p, u, out, n_m: int, tol: float, alpha: float, dirs: Di
     """The index from ``dirs.tangent``'s node tangents, integrated at (or next to: within
     a Newton step of) the state whose shape ``out`` holds (:func:`assess`; a warm solve's
     first evaluation carries them, ``_strategy``)."""
-    from ._paths import _view
     tg = dirs.tangent
     rot, mom = _view(ca, out, 'rotations'), _view(ca, out, 'internal_moment')
     scr, res = _scratch(ca)
     counts, worst = [], 0.0
     scales = _block_scales(ca, cl, dirs)
+    cables = len(cl.cab_t) > 0
     for k, (cr, cm, cp) in enumerate(dirs.blocks):
         maslov_index(tg.node, rot, mom, cr, cm, cp, scales[k], scr, res)
-        value, step, loss = float(res[0]), float(res[1]), float(res[3])
-        worst = max(worst, step)
+        value, step, loss = res[0], res[1], res[3]
+        if step > worst:
+            worst = step
         if not math.isfinite(value):
             return Stability(None, None, 'not_assessed', 'a critical state (the tip family '
                              'is singular at the base: a fold or bifurcation point)', step)
@@ -222,29 +220,40 @@ def count(ca, cl, loads, p, u, out, n_m: int, tol: float, alpha: float, dirs: Di
                              f'({value:.3f}, phase step {step:.2f} rad, inverse loss '
                              f'{loss:.1e})', step)
         n = int(round(value))
-        if len(cl.cab_t):
+        if cables:
             n = _cable_index(ca, cl, tg, n, n_m, k, dirs.col_fy, alpha, out)
         counts.append(n)
     index = sum(counts)
+    worst = float(worst)
     if (index > 0 or worst > REFINE_PHASE) and _level < REFINE_LEVELS:
         finer = _refined(ca, cl, loads, p, u, n_m, tol, alpha, _level)
         if finer is not None and finer.index != index:
             note = (f'on {ca.steps * 2 ** (REFINE_LEVELS - _level)} steps per segment at most '
                     f'({ca.steps} give {index}: that grid does not resolve the Jacobi fields)')
-            return dataclasses.replace(finer, detail=(finer.detail.split('; on ')[0]
-                                                      + '; ' + note).lstrip('; '))
+            return finer._replace(detail=(finer.detail.split('; on ')[0]
+                                          + '; ' + note).lstrip('; '))
     if dirs.oop:
-        return Stability(index, index == 0, 'conjugate_points',
-                         f'in-plane {counts[0]}, out-of-plane {counts[1]}', worst,
-                         counts[0], counts[1])
+        return Stability(index, index == 0, 'conjugate_points', _split(counts[0], counts[1]),
+                         worst, counts[0], counts[1])
     return Stability(index, index == 0, 'conjugate_points', '', worst)
+
+
+_SPLITS = {}
+
+
+def _split(a: int, b: int) -> str:
+    """'in-plane a, out-of-plane b' (memoized: a warm solve builds it every time)."""
+    hit = _SPLITS.get((a, b))
+    if hit is None:
+        hit = _SPLITS[(a, b)] = f'in-plane {a}, out-of-plane {b}'
+    return hit
 
 
 def _refined(ca, cl, loads, p, u, n_m, tol, alpha, level) -> Optional[Stability]:
     """The index of the same equilibrium on a grid twice as fine (Newton there from
     ``u``), or None where that grid finds no equilibrium next to it."""
     from ._compile import compile_arm, compile_loads
-    from ._paths import _buffers, _shoot
+    from ._paths import _buffers
     fine = compile_arm(ca.arm, 2 * ca.steps, three_d=ca.spatial)
     clf = compile_loads(fine, loads)
     outf = _buffers(fine)
@@ -272,7 +281,6 @@ def out_of_plane_mode(ca, cl, loads, p, u, out, tol, alpha=1.0) -> Optional[np.n
     change (M_x, 0, M_z) [N m] along the eigenvector of the smallest eigenvalue of the
     out-of-plane family Hessian X^T J (tip rotation against tip moment), or None."""
     from ._descent import _rotation_tangent
-    from ._paths import _shoot, _view
     dirs = directions(ca, 1, cl.n_f)
     if not dirs.oop:
         return None
@@ -293,7 +301,6 @@ def out_of_plane_mode(ca, cl, loads, p, u, out, tol, alpha=1.0) -> Optional[np.n
 
 def _width(ca) -> bool:
     """Every segment has actuators off the x axis (out-of-plane stiffness)."""
-    from ._paths import _has_width
     return _has_width(ca.arm)
 
 
@@ -301,36 +308,63 @@ def _cable_index(ca, cl, tg, frozen: int, n_m: int, block: int, col_fy: int, alp
                  out) -> int:
     """The index of one block (a planar arm's in-plane ``block`` 0 or out-of-plane 1;
     the whole 3-D problem) with the cables' lateral stiffness (module docstring)."""
-    from ._paths import _view
     tip = tg.node[-1]
+    k = _cable_stiffness(cl, _view(ca, out, 'backbone')[-1], alpha)
     if n_m == 3:
-        comps = [0, 1, 2]
         jmm, jmf = tip[12:15, 0:3], tip[12:15, 3:6]
         xrm, xrf = tip[0:3, 0:3], tip[0:3, 3:6]
         c = xrf - xrm @ np.linalg.solve(jmm, jmf)
-    elif block == 0:                    # in the plane: x, z
-        comps = [0, 2]
-        jmm, jmf = tip[13, 0], tip[13, 1:3]
-        xrm, xrf = tip[[0, 2], 0], tip[[0, 2]][:, 1:3]
-        c = xrf - np.outer(xrm, jmf) / jmm
-    else:                               # out of the plane: y
-        comps = [1]
-        o = col_fy - 4
-        jo = tip[[12, 14]][:, [o, o + 1]]
-        jf = tip[[12, 14], col_fy]
-        xo, xf = tip[1, [o, o + 1]], tip[1, col_fy]
-        c = np.array([[xf - xo @ np.linalg.solve(jo, jf)]])
-    c = 0.5 * (c + c.T)
-    pt = _view(ca, out, 'backbone')[-1]
+        c = 0.5 * (c + c.T)
+        return frozen - _negative(c) + _negative(c + c @ k @ c)
+    if block == 0:                      # in the plane: x, z (2 x 2, in floats)
+        jmm = float(tip[13, 0])
+        f1, f2 = float(tip[13, 1]) / jmm, float(tip[13, 2]) / jmm
+        m0, m2 = float(tip[0, 0]), float(tip[2, 0])
+        a = float(tip[0, 1]) - m0 * f1
+        d = float(tip[2, 2]) - m2 * f2
+        b = 0.5 * (float(tip[0, 2]) - m0 * f2 + float(tip[2, 1]) - m2 * f1)
+        kxx, kxz, kzz = float(k[0, 0]), float(k[0, 2]), float(k[2, 2])
+        # c k c for c = [[a, b], [b, d]], k = [[kxx, kxz], [kxz, kzz]]
+        t00, t01 = a * kxx + b * kxz, a * kxz + b * kzz
+        t10, t11 = b * kxx + d * kxz, b * kxz + d * kzz
+        s00, s01, s11 = t00 * a + t01 * b, t00 * b + t01 * d, t10 * b + t11 * d
+        return frozen - _negative2(a, b, d) + _negative2(a + s00, b + s01, d + s11)
+    o = col_fy - 4                      # out of the plane: y (1 x 1)
+    j00, j01 = float(tip[12, o]), float(tip[12, o + 1])
+    j10, j11 = float(tip[14, o]), float(tip[14, o + 1])
+    f0, f1 = float(tip[12, col_fy]), float(tip[14, col_fy])
+    det = j00 * j11 - j01 * j10
+    s0, s1 = (j11 * f0 - j01 * f1) / det, (j00 * f1 - j10 * f0) / det
+    c = float(tip[1, col_fy]) - float(tip[1, o]) * s0 - float(tip[1, o + 1]) * s1
+    return frozen - int(c < 0.0) + int(c + c * float(k[1, 1]) * c < 0.0)
+
+
+def _cable_stiffness(cl, pt, alpha: float):
+    """The cables' lateral stiffness at the tip point ``pt`` [N/m]: sum of
+    alpha t / |d| (I - u u^T) over the cables (u = d / |d|, d from the tip to the anchor);
+    a numpy 3 x 3 array."""
     k = np.zeros((3, 3))
+    px, py, pz = float(pt[0]), float(pt[1]), float(pt[2])
     for t, a in zip(cl.cab_t, cl.cab_a):
-        d = a - pt
-        dist = float(np.linalg.norm(d))
+        dx, dy, dz = float(a[0]) - px, float(a[1]) - py, float(a[2]) - pz
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         if dist > 0.0 and math.isfinite(dist):
-            uu = d / dist
-            k += alpha * t / dist * (np.eye(3) - np.outer(uu, uu))
-    k = k[np.ix_(comps, comps)]
-    return frozen - _negative(c) + _negative(c + c @ k @ c)
+            g = alpha * float(t) / dist
+            u = (dx / dist, dy / dist, dz / dist)
+            for i in range(3):
+                for j in range(3):
+                    k[i, j] += g * ((i == j) - u[i] * u[j])
+    return k
+
+
+def _negative2(a: float, b: float, d: float) -> int:
+    """Negative eigenvalues of [[a, b], [b, d]] (beyond rounding, as :func:`_negative`)."""
+    m, r = 0.5 * (a + d), math.hypot(0.5 * (a - d), b)
+    lo, hi = m - r, m + r
+    floor = -1e-9 * max(1e-300, abs(lo), abs(hi))
+    return int(lo < floor) + int(hi < floor)
+
+
 
 
 def _negative(a: np.ndarray) -> int:

@@ -7,14 +7,12 @@ minimal unloaded arms, constant curvature for any other unloaded arm, otherwise 
 (see ``_kernels``).  It raises :class:`InputError` only for invalid input; a solve that
 finds no equilibrium returns a state with ``converged == False`` and a ``failure`` reason.
 
-Branches: a cold solve starts from the unloaded shape at the given pressures (pressurize,
-then load) and falls back to load continuation from zero load.  For planar arms its Newton
-runs on a coarse grid first (a third of the steps, at least one per plate interval:
-``_paths._cold_solve``), then on the requested grid from that answer, which is the
-requested grid's equilibrium.
-Pass ``start=`` a previous state to follow a branch continuously (what the node and the
-replay do), or use :func:`ramp` to reproduce a loading protocol; a warm start that finds
-no equilibrium near its start state is re-solved as a cold solve is (``snapped``).
+Branches: the answer is the stable equilibrium the arm reaches (``state.stability``;
+``stability``).  A cold solve pressurizes, then follows the load from the unloaded shape;
+``start=`` a previous state follows its branch (what the node and the replay do); where a
+followed branch loses its stability the state snaps to the stable one it falls to
+(``state.snaps``).  :func:`ramp` reproduces a loading protocol.  ``_strategy`` decides
+the path.
 """
 from __future__ import annotations
 

@@ -4,12 +4,16 @@
 
 ``Sigma_tip = J_p diag(var_p) J_p^T + J_F Sigma_F J_F^T`` with ``J_p`` [m/Pa] and ``J_F``
 [m/N] from :mod:`~softarm_model.sensitivity`.  First order is only as good as the shape is
-linear over the noise: each result is checked by two solves at +-2 sigma along the
-dominant pressure direction, and near a fold (a solve fails, or the response departs from
-the linear one by more than 30 % there) ``first_order`` is False and ``note`` says why.
+linear over the noise: each result is checked by solves at +-2 sigma along every
+direction of the pressure noise (the right singular vectors of ``J_p diag(sigma_p)``, a
+basis of the noise's whole space, the directions that barely move the tip included), and
+near a fold (a solve fails, or the response departs from the linear one by more than 30 %
+of the noise's whole 2 sigma tip spread) ``first_order`` is False and ``note`` says where.
+``probed`` holds the pressure offsets tried.
 """
 from __future__ import annotations
 
+import dataclasses
 import numbers
 from dataclasses import dataclass
 from typing import Optional
@@ -20,9 +24,14 @@ from .errors import InputError
 
 __all__ = ['TipCovariance', 'tip_covariance']
 
-# Departure from the linear response at 2 sigma that voids first order: for a quadratic
-# response a departure d at 2 sigma changes the variance by about d^2 / 2, so 0.3 keeps the
-# first-order covariance within ~5 % (the 10 % the Monte Carlo check allows).
+# Departure from the linear response at 2 sigma along one noise direction, relative to the
+# whole 2 sigma tip spread 2 sqrt(sum s_k^2) (s_k: singular values of J_p diag(sigma_p)),
+# that voids first order: for a quadratic response a departure d (so measured) adds about
+# d^2 / 2 of the linear variance, so 0.3 keeps the covariance within ~5 % per direction
+# (the 10 % the Monte Carlo check allows).  Measured against the whole spread, not the
+# direction's own response: a direction that barely moves the tip to first order can still
+# move it far to second order (planar_30mm at (10, 70) kPa, gravity and 0.02 N sideways:
+# 9.7 mm at 2 sigma along the minor direction, whose linear response is 2.6 mm).
 NONLINEAR = 0.30
 
 
@@ -44,6 +53,7 @@ class TipCovariance:
     first_order: bool
     nonlinearity: float
     note: str = ''
+    probed: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def tip_sigma(self) -> np.ndarray:
@@ -74,7 +84,7 @@ def tip_covariance(state, pressure_variance, load_covariance: Optional[np.ndarra
     ``state`` from ``solve(..., sensitivities=True)``.  ``pressure_variance`` [Pa^2]: one
     value for every channel or one per channel (independent sensors).
     ``load_covariance`` (3, 3) [N^2]: of the tip force, when it is measured.  ``check``:
-    verify first order by two solves (see the module docstring).
+    verify first order by two warm solves per noise direction (module docstring).
     """
     from .sensitivity import Sensitivities
     if not isinstance(check, (bool, np.bool_)):
@@ -123,37 +133,52 @@ def tip_covariance(state, pressure_variance, load_covariance: Optional[np.ndarra
         cov = cov + np.einsum('kia,ab,kjb->kij', jf, lc, jf)
         jtf = np.vstack([sens.tip_force, sens.tip_rotation_force])
         pose = pose + jtf @ lc @ jtf.T
-    ok, nonlin, note = True, 0.0, ''
+    ok, nonlin, note, probed = True, 0.0, '', np.zeros((0, n))
     if check and np.any(var > 0):
-        ok, nonlin, note = _first_order_check(state, sens, var)
+        ok, nonlin, note, probed = _first_order_check(state, sens, var)
     if sens.one_sided:
         note = (note + '; ' if note else '') + ('an actuator is at the law\'s zero-force '
                                                 'kink: stiffness differs by load direction')
     return TipCovariance(tip=cov[-2], plates=cov[:-1], tip_rotation=cov[-1], tip_pose=pose,
-                         first_order=ok, nonlinearity=nonlin, note=note)
+                         first_order=ok, nonlinearity=nonlin, note=note, probed=probed)
 
 
 def _first_order_check(state, sens, var):
-    """Solve at +-2 sigma along the pressure direction that moves the tip most."""
+    """Solve at +-2 sigma along every direction of the pressure noise (module docstring);
+    returns (ok, nonlinearity, note, probed offsets [Pa])."""
     from .statics import solve
-    w = sens.tip * np.sqrt(var)[None, :]
-    _u, _s, vt = np.linalg.svd(w, full_matrices=False)
-    dp = 2.0 * vt[0] * np.sqrt(var)
+    sig = np.sqrt(var)
+    w = sens.tip * sig[None, :]
+    _u, s, vt = np.linalg.svd(w, full_matrices=True)
+    spread = 2.0 * float(np.linalg.norm(s))
+    dirs = [2.0 * v * sig for v in vt]
+    dirs = [d for d in dirs if np.any(d != 0.0)]          # channels without noise drop out
+    probed = np.array(dirs).reshape(len(dirs), len(sig))
     p0 = np.asarray(state.pressures, float)
-    worst = 0.0
-    for sign in (1.0, -1.0):
-        p = np.maximum(p0 + sign * dp, 0.0)
-        # On the state's own branch: an unstable state (asked for) is followed as one.
-        s = solve(sens.arm, p, sens.loads, start=state, steps=sens.steps, tol=sens.tol,
-                  allow_unstable=state.stable is False)
-        if not s.converged or s.snapped:
-            return False, np.inf, (f'near a fold: no equilibrium on this branch 2 sigma '
-                                   f'away ({s.failure or "snapped"}); first order fails')
-        lin = sens.tip @ (p - p0)
-        act = s.tip_position - state.tip_position
-        ref = max(np.linalg.norm(lin), 1e-15)
-        worst = max(worst, float(np.linalg.norm(act - lin)) / ref)
+    worst, where = 0.0, 0
+    for k, dp in enumerate(probed):
+        for sign in (1.0, -1.0):
+            p = np.maximum(p0 + sign * dp, 0.0)
+            # On the state's own branch: an unstable state (asked for) is followed as one.
+            x = solve(sens.arm, p, sens.loads, start=state, steps=sens.steps, tol=sens.tol,
+                      allow_unstable=state.stable is False)
+            if not x.converged or x.snapped:
+                return False, np.inf, (f'near a fold: no equilibrium on this branch 2 sigma '
+                                       f'away along noise direction {k + 1} of '
+                                       f'{len(probed)} ({x.failure or "snapped"}); first '
+                                       'order fails'), probed
+            lin = sens.tip @ (p - p0)
+            dep = float(np.linalg.norm(x.tip_position - state.tip_position - lin))
+            d = dep / max(spread, 1e-15)
+            if d > worst:
+                worst, where = d, k
     if worst > NONLINEAR:
-        return False, worst, (f'near a fold: the shape departs {100 * worst:.0f} % from the '
-                              'linear response within 2 sigma; first order fails')
-    return True, worst, ''
+        return False, worst, (f'near a fold: along noise direction {where + 1} of '
+                              f'{len(probed)} (singular value {_sv(s, where):.2e} m) the tip '
+                              f'departs {100 * worst:.0f} % of the 2 sigma spread from the '
+                              'linear response; first order fails'), probed
+    return True, worst, '', probed
+
+
+def _sv(s, k):
+    return float(s[k]) if k < len(s) else 0.0

@@ -137,7 +137,10 @@ def _run(args) -> int:
     if not args.no_plots:
         _plot(out / 'calibration.png', res, log)
     b, a = res.before, res.after
-    print(f"held out ({res.held_out.sum()} samples): whole-length {1e3 * b['mean_error_m']:.2f}"
+    common = (f"{b['samples']} of {res.held_out.sum()} held-out samples (both solved; "
+              f"unsolved: {b['unsolved']} before, {a['unsolved']} after)"
+              if b['samples'] < res.held_out.sum() else f"{b['samples']} held-out samples")
+    print(f"{common}: whole-length {1e3 * b['mean_error_m']:.2f}"
           f" -> {1e3 * a['mean_error_m']:.2f} mm, tip {1e3 * b['tip_error_m']:.2f} -> "
           f"{1e3 * a['tip_error_m']:.2f} mm")
     if law is not None:

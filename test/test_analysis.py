@@ -95,7 +95,8 @@ def test_tapered_arm_reaches_more_and_holds_more_than_the_constant_arm():
         arm = sm.load_arm(name)
         ws = an.workspace(arm, n=2000, seed=1)
         p = {c: 100e3 for c in arm.channels if c.endswith('right')}
-        cap, _ = an.capacity(arm, p, lambda f: an.follower_load(f, True, 1.0), f_max=5.0)
+        cap = an.capacity(arm, p, lambda f: an.follower_load(f, True, 1.0),
+                          f_max=5.0).branch_capacity
         res[name] = (ws.region_area, cap)
     assert res['four_segment_tapered'][0] > res['four_segment_40mm'][0]
     assert res['four_segment_tapered'][1] > res['four_segment_40mm'][1]
@@ -161,3 +162,23 @@ def test_batch_on_a_dask_cluster_of_worker_processes():
     ref = batch_solve(arm, p, loads, processes=1, chunks=3)
     # The same chunks, warm-started the same way, in other processes: equal to rounding.
     assert res.converged.all() and np.allclose(res.tip_positions, ref.tip_positions, atol=1e-12)
+
+
+def test_branch_capacity_of_a_column_is_its_euler_load_and_the_arm_snaps_past_it():
+    """The unpressurized planar_30mm under axial compression: the straight branch loses
+    its stability at the out-of-plane Euler load pi^2 EI / (4 L^2), EI = 4 k y^2 (four
+    actuators at y = +-3.5 mm with the law's compression slope k at zero strain; the
+    0.1 % axial shortening at that load neglected).  Expected error: the 1e-5 N bracket,
+    that shortening and the grid, below 1 % (measured 0.6 % low); allowed 1 %.  Past it
+    the arm snaps sideways to a stable bent state, and the end says so."""
+    arm = sm.load_arm('planar_30mm')
+    k = float(arm.law.evaluate(np.array([-1e-9]), np.array([0.0])).dforce_dstrain[0])
+    ys = [a.y for a in arm.segments[0].actuators]
+    ei = k * sum(y * y for y in ys)
+    euler = np.pi ** 2 * ei / (4.0 * arm.segments[0].length ** 2)
+    cap = an.capacity(arm, [0.0, 0.0], lambda f: sm.Loads(tip_force=(0.0, 0.0, -f)),
+                      f_max=0.1, n=10, tol=1e-5)
+    assert cap.end == 'bifurcation'
+    assert cap.branch_capacity == pytest.approx(euler, rel=0.01)
+    assert all(st.stable and abs(st.tip_position[1]) < 1e-9 for st in cap.states)
+    assert cap.after.stable and abs(cap.after.tip_position[1]) > 1e-3

@@ -54,7 +54,7 @@ tip = sm.Loads(tip_force=(-0.67, 0, 0))
 cable = sm.Loads(cables=(sm.Cable(0.67, (-0.30, 0.0, 0.235)),))
 out_of_plane = sm.Loads(tip_force=(-0.2, 0.3, 0), gravity=G)
 def paths():
-    s = sm.solve(planar, {'right': 8e4}, tip)                       # cold, coarse then fine
+    s = sm.solve(planar, {'right': 8e4}, tip)                       # cold: direct step
     sm.solve(planar, {'right': 8.1e4}, tip, start=s)                # warm, predictor
     sm.solve(planar, {'right': 8e4}, cable, sensitivities=True)     # planar tangents
     sm.solve(two, [8e4, 0, 8e4, 0], tip)

@@ -202,3 +202,25 @@ def test_the_bundled_planar_log_calibrates_and_the_replay_uses_the_result(tmp_pa
     assert rep.returncode == 0, rep.stderr
     s = json.loads((tmp_path / 'rep' / 'summary.json').read_text())
     assert s['tip_error_mm'] < 2.5                    # 11.6 mm with the bundled arm
+
+
+def test_before_and_after_cover_the_same_held_out_samples():
+    """Where the prior's or the fit's solve fails on some held-out samples, both averages
+    are taken over the samples both solved, and each says how many: four samples, the
+    prior failing on sample 1 and the fit on sample 3, leave samples 0 and 2 (expected
+    means computed here by hand from the plate distances)."""
+    from softarm_model.calibration import _before_after
+    measured = np.zeros((4, 3, 3))
+    before = np.zeros((4, 3, 3))
+    after = np.zeros((4, 3, 3))
+    before[:, 1:, 0] = [[1e-3, 2e-3], [5e-3, 9e-3], [3e-3, 4e-3], [1e-3, 1e-3]]
+    after[:, 1:, 0] = [[0.5e-3, 1e-3], [1e-3, 1e-3], [1e-3, 2e-3], [7e-3, 8e-3]]
+    before[1] = np.nan
+    after[3] = np.nan
+    b, a, (tb, ta) = _before_after(before, after, measured)
+    assert b['samples'] == a['samples'] == 2 and b['held_out'] == a['held_out'] == 4
+    assert (b['unsolved'], a['unsolved']) == (1, 1)
+    assert b['tip_error_m'] == pytest.approx((2e-3 + 4e-3) / 2, rel=1e-12)
+    assert a['tip_error_m'] == pytest.approx((1e-3 + 2e-3) / 2, rel=1e-12)
+    assert b['mean_error_m'] == pytest.approx((1e-3 + 2e-3 + 3e-3 + 4e-3) / 4, rel=1e-12)
+    assert np.isnan(tb[1]) and np.isnan(ta[3]) and tb[3] == pytest.approx(1e-3)

@@ -329,6 +329,30 @@ def test_tip_covariance_agrees_with_monte_carlo(name, p, loads):
     assert np.linalg.norm(mc - cov.tip) / np.linalg.norm(cov.tip) < 0.10
 
 
+def test_first_order_probes_every_noise_direction():
+    """planar_30mm at (10, 70) kPa under gravity and 0.02 N sideways, 1 kPa noise: along
+    the dominant noise direction the tip stays within 18 % of linear at 2 sigma, along the
+    minor one it departs 9.7 mm (94 % of the 10.3 mm spread).  The check probes both and
+    declares first order void, and a 400-sample Monte Carlo agrees (its covariance is off
+    the first-order one by more than the 10 % the covariance test allows; sampling error of
+    400 samples ~7 %, measured 25 % on the largest eigenvalue)."""
+    arm = sm.load_arm('planar_30mm')
+    loads = sm.Loads(gravity=G, tip_force=(0.0, 0.02, 0.0))
+    p0 = np.array([10e3, 70e3])
+    st = sm.solve(arm, p0, loads, sensitivities=True)
+    cov = sm.tip_covariance(st, 1e3 ** 2)
+    assert cov.probed.shape == (2, 2)
+    # The probes span the noise: 2 sigma each, orthogonal in sigma-scaled pressures.
+    np.testing.assert_allclose(cov.probed @ cov.probed.T / 1e6, 4.0 * np.eye(2), atol=1e-9)
+    assert not cov.first_order and 'noise direction 2 of 2' in cov.note
+    assert 0.5 < cov.nonlinearity < 2.0
+    rng = np.random.default_rng(3)
+    tips = np.array([sm.solve(arm, p0 + rng.normal(0, 1e3, 2), loads, start=st).tip_position
+                     for _ in range(400)])
+    mc = np.cov(tips.T)
+    assert np.linalg.norm(mc - cov.tip) / np.linalg.norm(cov.tip) > 0.10
+
+
 def test_load_covariance_adds_the_compliance_term():
     """A measured tip force with covariance S_F adds J_F S_F J_F^T: with no pressure noise
     the tip covariance of an isotropic 0.01 N force noise is 1e-4 J_F J_F^T exactly."""

@@ -238,10 +238,10 @@ def test_predictor_never_carries_a_solve_onto_another_equilibrium(arms):
 
 def test_cold_3d_solves_follow_the_load_path():
     """A cold solve means pressurize, then load.  Three 3-D scenes from hostile passes where
-    a coarse-grid Newton once reached other equilibria and said converged: on the first
-    the cold answer must be where a 50-step load ramp at the given pressures ends (the
-    coarse pass gave an unstable one 0.38 m away); on the second and third, where a
-    400-step ramp ends (continuation steps that left the path are halved)."""
+    a Newton from the cold guess once reached other equilibria and said converged: on the
+    first the cold answer must be where a 50-step load ramp at the given pressures ends (an
+    unstable one 0.38 m away was returned); on the second and third, where a 400-step
+    ramp ends (continuation steps that left the path are halved)."""
     arm = sm.load_arm('planar_40mm')
     p = [7155.261253672574, 10640.450348380336]
     loads = sm.Loads(tip_force=(-0.21571118816248808, 0.1548820099520991,
@@ -271,6 +271,29 @@ def test_cold_3d_solves_follow_the_load_path():
     ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
     assert st.method == 'shooting+continuation' and st.converged and ramp.converged
     assert np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
+
+
+def test_a_step_onto_another_branch_is_not_a_snap():
+    """planar_30mm at (80.7, 44.2) kPa under a tip force with a small side component
+    (-0.065 N along y): the side force breaks the sideways bifurcation, so the load path
+    bends smoothly toward -y.  A first continuation step of half the load once landed on
+    the unstable state of the other side (y = +61 mm, index 1), took the index rise for a
+    bifurcation and snapped to +y (100 mm).  The bracket's bisection finds a step the
+    corrector cannot take there: the step is halved instead and the answer is the end of a
+    400-step ramp, on the side the force pushes to; the energy model (independent) finds
+    it a stable equilibrium."""
+    from energy_model import check_state
+    arm = sm.load_arm('planar_30mm')
+    p = [80697.5423479185, 44181.01160372165]       # bench/load_path.py scene 163
+    loads = sm.Loads(tip_force=(-0.47833627558093017, -0.06481911782231847,
+                                -0.4338560432873565))
+    st = sm.solve(arm, p, loads)
+    ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
+    assert st.converged and not st.snapped and st.tip_position[1] < -0.1
+    # Both converged to tol = 1e-8 N on one branch.
+    assert np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
+    idx, _rel, dist, ok, _em, _q = check_state(arm, st, loads)
+    assert ok and idx == 0 and dist < 1e-3
 
 
 # Random 3-D scenes (600 drawn, 2026-12-15) where Newton from the cold guess needed damping
@@ -390,9 +413,8 @@ def test_cold_solve_takes_the_direct_step_where_it_contracts_and_is_stable():
 
 
 def test_cold_solves_keep_within_max_iter():
-    """``max_iter`` bounds a cold solve's Newton iterations (the coarse pass runs only where
-    the budget holds all its runs): without continuation, a budget too small is an
-    iteration limit, not an answer after more iterations than allowed."""
+    """``max_iter`` bounds a cold solve's Newton iterations: without continuation, a budget
+    too small is an iteration limit, not an answer after more iterations than allowed."""
     arm = sm.load_arm('planar_30mm')
     p, loads = [63500.65, 1355.06], sm.Loads(gravity=(0.0, 0.0, -9.81))
     full = sm.solve(arm, p, loads)
@@ -428,7 +450,7 @@ def test_cold_guess_is_the_loads_moment_on_the_unloaded_shape(arms):
 
 
 def test_fine_pass_takes_the_exact_jacobian_at_its_first_evaluation(arms):
-    """``exact_first``: a start with a Jacobian (the coarse pass's) replaces it by the exact
+    """``exact_first``: a start with a Jacobian (e.g. a coarser grid's) replaces it by the exact
     one at its first evaluation; the exact one comes from the cold start's own path (no
     Jacobian given), and the one handed in is off the fine grid's by ~10 %."""
     from softarm_model import _paths
