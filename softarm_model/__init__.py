@@ -23,8 +23,8 @@ from .sensitivity import Sensitivities
 from .stability import Stability
 from ._follow import SnapEvent
 from .uncertainty import TipCovariance, tip_covariance
-from .statics import (BRANCH_ATOL, DEFAULT_STEPS, DEFAULT_TOL, METHODS, pressure_vector, ramp,
-                      solve, solve_sequence)
+from .statics import (DEFAULT_STEPS, DEFAULT_TOL, METHODS, TOL_RANGE, branch_distance,
+                      pressure_vector, ramp, solve, solve_sequence)
 from .warmup import warm_up
 from .yamlio import load_scene
 
@@ -32,9 +32,9 @@ __all__ = [
     'REGION_NAMES', 'ActuatorLaw', 'CustomLaw', 'LawEvaluation', 'LinearElasticLaw',
     'McKibbenLaw', 'law_from_mapping', 'Actuator', 'Arm', 'Segment', 'arm_from_mapping',
     'bundled_arm_path', 'load_arm', 'ConfigError', 'InputError', 'SoftarmError', 'Cable',
-    'Friction', 'Loads', 'load_scene', 'yamlio', 'BRANCH_ATOL', 'warm_up',
+    'Friction', 'Loads', 'load_scene', 'yamlio', 'branch_distance', 'warm_up',
     'PointForce', 'loads_from_mapping', 'ArmState', 'Validity', 'DEFAULT_STEPS', 'DEFAULT_TOL',
-    'METHODS',
+    'METHODS', 'TOL_RANGE',
     'pressure_vector', 'ramp', 'solve', 'solve_sequence', 'BatchResult', 'batch_solve',
     'analysis', 'calibration', 'kinematics', 'special_cases', 'Sensitivities', 'TipCovariance',
     'tip_covariance', 'InverseResult', 'inverse', 'Stability', 'SnapEvent',

@@ -1,28 +1,30 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
 """What every softarm command line shares: one line and exit 2 on a softarm error, and an
-output folder checked before the work starts."""
+output folder that is written whole or not at all."""
 from __future__ import annotations
 
+import contextlib
+import shutil
 import sys
 import tempfile
 from pathlib import Path
 
 from .errors import InputError, SoftarmError
 
-__all__ = ['run', 'writable']
+__all__ = ['run', 'writable', 'output_folder', 'add_force']
 
 
 def run(prog: str, body, args) -> int:
-    """``body(args)``; a :class:`SoftarmError` prints ``prog: error: ...`` and returns 2
-    (with ``args.debug`` it propagates, traceback and all)."""
+    """``body(args)``; a :class:`SoftarmError` prints ``prog: error: ...`` and returns 2, or
+    the error's ``exit_code`` (with ``args.debug`` it propagates, traceback and all)."""
     try:
         return body(args)
     except SoftarmError as err:
         if getattr(args, 'debug', False):
             raise
         print(f'{prog}: error: {err}', file=sys.stderr)
-        return 2
+        return int(getattr(err, 'exit_code', 2))
 
 
 def writable(folder: Path, what: str = 'output folder') -> Path:
@@ -35,6 +37,45 @@ def writable(folder: Path, what: str = 'output folder') -> Path:
     except OSError as err:
         raise InputError(f'cannot write the {what} {folder}: {err.strerror or err}') from err
     return folder
+
+
+def add_force(ap) -> None:
+    """The ``--force`` option of a command that writes an ``--out`` folder."""
+    ap.add_argument('--force', action='store_true',
+                    help='replace an existing --out folder (whole: nothing old is kept)')
+
+
+@contextlib.contextmanager
+def output_folder(folder: Path, force: bool = False, what: str = 'output folder'):
+    """Yield a fresh temporary folder beside ``folder``; on success it becomes ``folder``.
+
+    An existing ``folder`` is refused (:class:`InputError`) unless ``force``, and then
+    replaced whole.  When the body raises, the temporary folder is removed and ``folder``
+    is left as it was: a failed run leaves nothing behind and never mixes old and new.
+    """
+    folder = Path(folder)
+    if folder.exists() and not force:
+        raise InputError(f'the {what} {folder} exists; give --force to replace it')
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f'the {what} {folder} is not a folder')
+    parent = folder.parent if str(folder.parent) else Path('.')
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f'.{folder.name}.', suffix='.partial', dir=parent))
+    except OSError as err:
+        raise InputError(f'cannot write the {what} {folder}: {err.strerror or err}') from err
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if folder.exists():
+        old = Path(tempfile.mkdtemp(prefix=f'.{folder.name}.', suffix='.old', dir=parent))
+        folder.rename(old / folder.name)
+    tmp.rename(folder)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def json_safe(value):

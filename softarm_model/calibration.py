@@ -113,46 +113,73 @@ class Calibration:
         return out
 
 
+def _lag_step(prev: float, x: float, dt: float, tau_rise: float, tau_fall: float) -> float:
+    """One step of the first-order lag over ``dt`` >= 0 [s] (exact for a held input)."""
+    tau = tau_rise if x > prev else tau_fall
+    if tau <= 0:
+        return x
+    return prev + (1.0 - math.exp(-dt / tau)) * (x - prev)
+
+
 def lag_filter(t_s, x, tau_rise: float, tau_fall: float) -> np.ndarray:
     """First-order lag of ``x`` (exact for inputs held between samples), faster time
-    constant ``tau_rise`` [s] while the input is above the output.  0: no lag."""
+    constant ``tau_rise`` [s] while the input is above the output.  0: no lag.
+
+    Stamps need not increase: the filter's clock is the newest stamp seen so far, so a
+    sample whose stamp is not newer is a step of zero duration (with a lag it leaves the
+    output where it is; without one the output is the sample).  A non-finite sample is
+    passed through and leaves the state unchanged.  :class:`LagFilter` is the same rule
+    one message at a time.
+    """
     x = np.asarray(x, float)
     if tau_rise <= 0 and tau_fall <= 0:
         return x.copy()
     t = np.asarray(t_s, float)
     y = np.empty_like(x)
-    y[0] = x[0]
-    dt = np.diff(t, prepend=t[0])
-    a_up = 1.0 - np.exp(-dt / tau_rise) if tau_rise > 0 else np.ones_like(dt)
-    a_dn = 1.0 - np.exp(-dt / tau_fall) if tau_fall > 0 else np.ones_like(dt)
-    for k in range(1, len(x)):
-        prev = y[k - 1]
-        a = a_up[k] if x[k] > prev else a_dn[k]
-        y[k] = prev + a * (x[k] - prev)
+    prev, clock = None, None
+    for k in range(len(x)):
+        if not math.isfinite(x[k]):
+            y[k] = x[k]
+            continue
+        if prev is None:
+            prev, clock = float(x[k]), float(t[k])
+        else:
+            prev = _lag_step(prev, float(x[k]), max(float(t[k]) - clock, 0.0),
+                             tau_rise, tau_fall)
+            clock = max(clock, float(t[k]))
+        y[k] = prev
     return y
 
 
 class LagFilter:
-    """Streaming :class:`Calibration` for a live input: one state per channel."""
+    """Streaming :class:`Calibration` for a live input: one state per channel.
+
+    The rule of :func:`lag_filter`, one reading at a time: a reading whose stamp is not
+    newer than the newest seen on its channel is a step of zero duration (exact for an
+    identity calibration, which returns every reading unchanged).  ``backward[k]`` counts
+    the readings of channel ``k`` stamped before the newest one.
+    """
 
     def __init__(self, calibration: Calibration, names: Sequence[str]):
         self.cal = [calibration.channel(n) for n in names]
         self.t = [None] * len(names)
         self.y = [0.0] * len(names)
+        self.backward = [0] * len(names)
 
     def __call__(self, index: int, t_s: float, p: float) -> float:
-        """Model pressure [Pa] of channel ``index`` for reading ``p`` at ``t_s``."""
+        """Model pressure [Pa] of channel ``index`` for reading ``p`` [Pa] at ``t_s`` [s]."""
         c = self.cal[index]
         if not math.isfinite(p):
             return p
         last = self.t[index]
-        if last is None or t_s <= last:
-            y = p if last is None else self.y[index]
+        if last is None:
+            y, clock = p, t_s
         else:
-            tau = c.lag_rise_s if p > self.y[index] else c.lag_fall_s
-            y = self.y[index] + ((1.0 - math.exp(-(t_s - last) / tau)) if tau > 0 else 1.0) \
-                * (p - self.y[index])
-        self.t[index], self.y[index] = t_s if last is None or t_s > last else last, y
+            if t_s < last:
+                self.backward[index] += 1
+            y = _lag_step(self.y[index], p, max(t_s - last, 0.0), c.lag_rise_s, c.lag_fall_s)
+            clock = max(last, t_s)
+        self.t[index], self.y[index] = clock, y
         return max(c.gain * y + c.offset_pa, 0.0)
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -171,33 +172,50 @@ def cmd_compare(args, out: Path) -> dict:
     return res
 
 
+#: The targets CSV's header: tip coordinates in metres (``x_m,y_m,z_m`` is the same).
+TARGET_COLUMNS = ('x', 'y', 'z')
+#: A target farther than this [m] from the base is not a tip target (arms are < 2 m).
+TARGET_RANGE_M = 100.0
+_NUMBER = re.compile(r'[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?')
+
+
 def _targets(path: Path) -> np.ndarray:
-    """(n, 3) target tips [m] from a CSV: columns x_m, y_m, z_m (a header row optional)."""
+    """(n, 3) target tips [m] from a CSV with the header ``x,y,z`` (or ``x_m,y_m,z_m``).
+
+    Read by :mod:`csv` (a UTF-8 byte-order mark is accepted); a row that is not three
+    plain decimal numbers within :data:`TARGET_RANGE_M` is an :class:`InputError` naming
+    its line: no row is dropped.
+    """
     try:
-        text = Path(path).read_text()
+        with open(path, newline='', encoding='utf-8-sig') as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            names = [c.strip().lower() for c in header or ()]
+            if names not in (list(TARGET_COLUMNS), [f'{c}_m' for c in TARGET_COLUMNS]):
+                raise InputError(f'{path}: line 1 must be the header x,y,z (metres), got '
+                                 f'{",".join(header) if header else "nothing"!r}')
+            out = []
+            for row in reader:
+                if not any(c.strip() for c in row):
+                    continue                        # a blank line holds no target
+                cells = [c.strip() for c in row]
+                if len(cells) != 3 or not all(_NUMBER.fullmatch(c) for c in cells):
+                    raise InputError(f'{path}: line {reader.line_num}: expected 3 numbers '
+                                     f'x,y,z [m], got {",".join(row)!r}')
+                v = [float(c) for c in cells]
+                if not all(abs(x) <= TARGET_RANGE_M for x in v):
+                    raise InputError(f'{path}: line {reader.line_num}: a tip target within '
+                                     f'{TARGET_RANGE_M:g} m of the base, got {v}')
+                out.append(v)
     except OSError as err:
         raise InputError(f'cannot read targets {path}: {err.strerror or err}') from err
     except UnicodeDecodeError as err:
-        raise InputError(f'{path}: not a text CSV ({err.reason} at byte {err.start})') from err
-    rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
-    if rows and not _numeric(rows[0]):
-        rows = rows[1:]                                 # a header
-    bad = [i + 1 for i, r in enumerate(rows) if len(r) != 3 or not _numeric(r)]
-    if not rows or bad:
-        raise InputError(f'{path}: expected rows of 3 numbers x_m, y_m, z_m [m]'
-                         + (f'; bad rows {bad[:5]}' if bad else '; no rows'))
-    out = np.array([[float(c) for c in r] for r in rows])
-    if not np.all(np.isfinite(out)):
-        raise InputError(f'{path}: targets must be finite')
-    return out
-
-
-def _numeric(row) -> bool:
-    try:
-        [float(c) for c in row]
-    except ValueError:
-        return False
-    return True
+        raise InputError(f'{path}: not a UTF-8 CSV ({err.reason} at byte {err.start})') from err
+    except csv.Error as err:
+        raise InputError(f'{path}: not a CSV: {err}') from err
+    if not out:
+        raise InputError(f'{path}: no target rows after the header')
+    return np.array(out, float)
 
 
 def cmd_inverse(args, out: Path) -> dict:
@@ -220,7 +238,7 @@ def cmd_inverse(args, out: Path) -> dict:
                 max_tip_error_reachable_m=max((r['tip_error_m'] for r in rows
                                                if r['reachable']), default=float('nan')),
                 median_time_ms=1e3 * float(np.median(times)),
-                first_time_ms=1e3 * float(times[0]), csv=str(out / 'inverse.csv'))
+                first_time_ms=1e3 * float(times[0]), csv=str(args.out / 'inverse.csv'))
 
 
 def _csv(path, rows):
@@ -233,7 +251,9 @@ def _csv(path, rows):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='softarm-design', description=__doc__.split('\n')[0])
-    ap.add_argument('--out', type=Path, default=Path('design_out'))
+    ap.add_argument('--out', type=Path, default=Path('design_out'),
+                    help='output folder, written whole at the end or not at all')
+    cli.add_force(ap)
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     sub = ap.add_subparsers(dest='cmd', required=True)
     w = sub.add_parser('workspace', help='unloaded workspace by random pressures (Fig. 12)')
@@ -266,9 +286,9 @@ def main(argv=None) -> int:
 def _run(args) -> int:
     cmds = {'workspace': cmd_workspace, 'tip-paths': cmd_tip_paths, 'capacity': cmd_capacity,
             'compare': cmd_compare, 'inverse': cmd_inverse}
-    res = cmds[args.cmd](args, cli.writable(args.out))
-    res = cli.json_safe(res)
-    (args.out / f'{args.cmd}.json').write_text(json.dumps(res, indent=1))
+    with cli.output_folder(args.out, args.force) as tmp:
+        res = cli.json_safe(cmds[args.cmd](args, tmp))
+        (tmp / f'{args.cmd}.json').write_text(json.dumps(res, indent=1))
     print(json.dumps(res, indent=1))
     return 0
 

@@ -45,7 +45,12 @@ class InverseResult:
     first access, on the branch that was fitted); ``tip_error`` [m] the fitted tip's
     distance to the target; ``converged``: the run that produced it ended at the target
     tolerance; ``reachable``: ``tip_error <= tol``.  ``starts`` tried, ``evaluations``
-    (forward solves), ``time_s`` wall time, ``message`` the optimizer's.
+    (forward solves), ``time_s`` wall time, ``message`` the optimizer's.  ``stable``: the
+    state is a stable equilibrium (``state.stable``); ``branch``: ``'unique'`` when a cold
+    solve of :attr:`pressures` (pressurize, then load: how the arm gets there from rest)
+    reaches that state too, ``'multiple'`` when it reaches another one (``cold_tip``;
+    None if none): then the arm holds the target only when it arrives along the path the
+    inverse tracked.
     """
 
     pressures: np.ndarray
@@ -65,6 +70,37 @@ class InverseResult:
         if self.model is None or not np.isfinite(self.tip_error):
             return None
         return self.model.state(self.pressures, self.snapshot)
+
+    @property
+    def stable(self) -> Optional[bool]:
+        """The state's stability (None: no state, or not assessed)."""
+        return None if self.state is None else self.state.stable
+
+    @cached_property
+    def _cold(self) -> Optional[ArmState]:
+        if self.state is None:
+            return None
+        m = self.model
+        return solve(m.arm, self.pressures, m.loads, steps=m.steps, tol=m.tol)
+
+    @property
+    def cold_tip(self) -> Optional[np.ndarray]:
+        """The tip [m] a cold solve of :attr:`pressures` reaches (None if none)."""
+        return None if self._cold is None or not self._cold.converged else \
+            self._cold.tip_position
+
+    @property
+    def branch(self) -> Optional[str]:
+        """``'unique'`` or ``'multiple'`` (see the class); None without a state."""
+        if self.state is None:
+            return None
+        if self.cold_tip is None:
+            return 'multiple'
+        from .statics import branch_distance
+        m = self.model
+        gap = float(np.linalg.norm(self.cold_tip - self.state.tip_position))
+        return 'multiple' if gap > branch_distance(m.arm, self.state, m.loads, steps=m.steps,
+                                                   tol=m.tol) else 'unique'
 
 
 class _SolveModel:

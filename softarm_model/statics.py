@@ -36,16 +36,23 @@ from .loads import Loads
 from .result import ArmState, Validity
 
 __all__ = ['solve', 'solve_sequence', 'ramp', 'pressure_vector', 'DEFAULT_STEPS',
-           'DEFAULT_TOL', 'METHODS', 'BRANCH_ATOL', 'TOL_RANGE']
+           'DEFAULT_TOL', 'METHODS', 'TOL_RANGE', 'branch_distance']
 
 DEFAULT_STEPS = 18          # RK4 steps per segment (rounded up to fill every plate interval)
 DEFAULT_TOL = 1e-8          # scaled shooting residual [N] (tip moment / length, tip force)
 DEFAULT_MAX_ITER = 40
 METHODS = ('auto', 'closed_form', 'constant_curvature', 'shooting')
 _NO_LOAD = Loads()
-#: Warm and cold tips farther apart than this [m] are two equilibria.  Both answers are
-#: tolerance-limited: at DEFAULT_TOL they agree to ~1e-8 m where the equilibrium is unique.
-BRANCH_ATOL = 1e-6
+#: Margin on the tolerance bound of :func:`branch_distance` (the bound is first order; warm
+#: and cold answers of one equilibrium measured at most 0.011 of the margined bound, median
+#: 0.0006-0.009, on 80 random planar scenes at tol 1e-8..1e-4 N).
+BRANCH_MARGIN = 10.0
+#: Rounding floor of :func:`branch_distance` [m] (tips of one equilibrium from two Newton
+#: paths at tol 1e-14 N agree to ~1e-13 m).
+BRANCH_FLOOR = 1e-10
+#: Tip compliance [m/N] assumed where the state's own is unavailable (an unpressurized
+#: 30 mm planar arm: 0.02 m/N): generous, so that a tolerance gap is not read as two shapes.
+FALLBACK_COMPLIANCE = 1.0
 #: Allowed shooting tolerances [N].  Above 1e-4 N a solve can stop centimetres from the
 #: equilibrium and still say converged; below 1e-14 N rounding cannot reach it.
 TOL_RANGE = (1e-14, 1e-4)
@@ -261,10 +268,47 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
                      continuation=continuation, bend_plane=bend_plane,
                      allow_unstable=allow_unstable)
         alt = cold.tip_position if cold.converged else None
-        multiple = alt is None or float(np.linalg.norm(alt - state.tip_position)) > BRANCH_ATOL
+        multiple = alt is None or (
+            float(np.linalg.norm(alt - state.tip_position)) > BRANCH_FLOOR
+            and float(np.linalg.norm(alt - state.tip_position))
+            > branch_distance(arm, state, loads, steps=steps, tol=tol))
         state = state._replace(branch='multiple' if multiple else 'unique',
                                alternate_tip=alt if multiple else None)
     return state
+
+
+def branch_distance(arm: Arm, state: ArmState, loads: Loads, *, steps: int = DEFAULT_STEPS,
+                    tol: float = DEFAULT_TOL) -> float:
+    """How far apart [m] two answers of one equilibrium solved to ``tol`` [N] may lie.
+
+    Every scaled residual component of a converged answer is at most ``tol``: an unbalanced
+    tip force of up to sqrt(3) tol [N] and tip moment of up to sqrt(3) tol L [N m] (L the
+    arm's length).  They move the tip by at most ``|C_F| sqrt(3) tol + |C_RF| sqrt(3) tol L``
+    (``C_F`` the tip compliance [m/N], ``C_RF`` the tip rotation per tip force [rad/N],
+    whose transpose is the tip displacement per tip moment by reciprocity; spectral
+    norms), for each of the two answers; :data:`BRANCH_MARGIN` times that, and never less
+    than :data:`BRANCH_FLOOR`.  Warm and cold tips farther apart are two equilibria
+    (``solve(..., check_branch=True)``).  The compliance is the state's own (computed when
+    it carries no sensitivities); :data:`FALLBACK_COMPLIANCE` where it has none.
+    """
+    sens = state.sensitivities
+    if sens is None or not sens.forces:
+        from .sensitivity import sensitivities as _sens
+        try:
+            sens = _sens(arm, state, loads, steps=int(steps), tol=float(tol))
+        except InputError:
+            sens = None
+
+    def _norm2(m) -> float:
+        m = np.asarray(m, float)
+        if m.size == 0 or not np.isfinite(m).any():
+            return FALLBACK_COMPLIANCE
+        return float(np.linalg.norm(np.nan_to_num(m), 2))
+
+    c_f = FALLBACK_COMPLIANCE if sens is None else _norm2(sens.tip_force)
+    c_rf = FALLBACK_COMPLIANCE if sens is None else _norm2(sens.tip_rotation_force)
+    per_answer = math.sqrt(3.0) * float(tol) * (c_f + c_rf * arm.length)
+    return max(BRANCH_FLOOR, BRANCH_MARGIN * 2.0 * per_answer)
 
 
 def _snap_note(snaps) -> str:

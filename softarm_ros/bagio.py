@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Optional
 
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-__all__ = ['TYPESTORE', 'BagWriter', 'open_reader', 'custom_metadata', 'McapPrefixReader',
+__all__ = ['TYPESTORE', 'BagWriter', 'open_reader', 'custom_metadata', 'message_count',
            'mcap_file']
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -142,93 +143,15 @@ def custom_metadata(path: Path) -> dict:
         return {}                          # unreadable metadata: the log is still replayed
 
 
-class _Conn:
-    """A topic of a stream-read MCAP (the fields logread uses from rosbags connections)."""
-
-    def __init__(self, topic: str, msgtype: str):
-        self.topic, self.msgtype = topic, msgtype
-
-
-class McapPrefixReader:
-    """Stream-read an MCAP file record by record, without its summary section: the readable
-    prefix of a truncated or damaged file (the rosbags reader needs the summary).
-
-    Same interface as the parts of ``AnyReader`` the replay uses; ``lost`` says where the
-    file stopped being readable (None if it was read to the end).
-    """
-
-    def __init__(self, path: Path):
-        self.path = Path(path)
-        self.lost = None
-        self.connections, self.message_count, self.start_time = [], 0, 0
-        self._msgs = []
-
-    def open(self):
-        import io
-
-        from mcap.records import Channel, Message, Schema
-        from mcap.stream_reader import StreamReader
-        stream, self.lost = _readable_records(self.path.read_bytes())
-        schemas, chans, by_topic = {}, {}, {}
-        try:
-            for rec in StreamReader(io.BytesIO(stream), skip_magic=True,
-                                    validate_crcs=True).records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = rec.name
-                elif isinstance(rec, Channel):
-                    chans[rec.id] = by_topic.setdefault(rec.topic, _Conn(
-                        rec.topic, schemas.get(rec.schema_id, '')))
-                elif isinstance(rec, Message) and rec.channel_id in chans:
-                    self._msgs.append((chans[rec.channel_id], rec.log_time, rec.data))
-        except Exception as err:  # noqa: B902 - the cut record, or a damaged one
-            if self.lost is None:
-                self.lost = f'damaged record ({type(err).__name__}: {err})'
-        self._msgs.sort(key=lambda m: m[1])
-        self.connections = list(by_topic.values())
-        self.message_count = len(self._msgs)
-        self.start_time = self._msgs[0][1] if self._msgs else 0
-
-    def close(self):
-        self._msgs = []
-
-    def messages(self, connections=()):
-        topics = {c.topic for c in connections}
-        return iter([m for m in self._msgs if m[0].topic in topics])
-
-    @staticmethod
-    def deserialize(raw, msgtype):
-        return TYPESTORE.deserialize_cdr(raw, msgtype)
-
-
-_CHUNK, _DATA_END = 0x06, 0x0F
-
-
-def _readable_records(data: bytes) -> tuple:
-    """The complete top-level records of an MCAP byte string (magic dropped), plus the
-    complete records inside a cut, uncompressed last chunk; and where reading stopped."""
-    pos, out, lost = 8, [], None
-    while pos < len(data):
-        if pos + 9 > len(data):
-            lost = f'cut inside a record header at byte {pos} of {len(data)}'
-            break
-        op = data[pos]
-        end = pos + 9 + int.from_bytes(data[pos + 1:pos + 9], 'little')
-        if op == _DATA_END:
-            break
-        if end <= len(data):
-            out.append(data[pos:end])
-            pos = end
-            continue
-        lost = f'cut at byte {len(data)} inside a record of {end - pos} bytes at byte {pos}'
-        body = data[pos + 9:]
-        if op == _CHUNK and len(body) >= 32:
-            n = int.from_bytes(body[28:32], 'little')
-            compression, start = body[32:32 + n], 32 + n + 8
-            if compression == b'' and len(body) > start:
-                out.append(body[start:])     # its complete records are readable
-                lost += ' (the chunk\'s complete messages kept)'
-        break
-    return b''.join(out), lost
+def message_count(path: Path) -> Optional[int]:
+    """The message count a rosbag2 directory's metadata.yaml records (None if unknown)."""
+    import yaml
+    meta = Path(path) / 'metadata.yaml'
+    try:
+        info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+        return int(info['message_count'])
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return None
 
 
 def mcap_file(path: Path):

@@ -12,6 +12,11 @@ Writes ``DIR/calibration.json``, ``DIR/calibrated_arm.yaml`` (the arm file plus 
 ``calibration:`` block that ``load_arm``, the node and the replay apply) and
 ``DIR/calibration.png``.  ``law`` fits the actuator law's ``force_scale`` (finite
 differences: one more solve sweep per Jacobian).
+
+A damaged log (cut, unreadable chunks) or one whose stamps run backwards is refused (exit
+1, one line: a fit would identify the damage, not the arm) unless ``--allow-damaged``;
+skipped messages are counted in ``calibration.json`` and warned of.  ``DIR`` is written
+whole at the end or not at all; an existing one is replaced only with ``--force``.
 """
 from __future__ import annotations
 
@@ -32,6 +37,12 @@ from softarm_model.yamlio import load_yaml
 from .replay.cli import _inputs, _positive_time
 from .replay.logread import LogError, TopicMap, read_log
 from .replay.metrics import to_base_frame
+
+
+class DamagedLog(sm.SoftarmError):
+    """The log is damaged or its time runs backwards: no calibration is fitted (exit 1)."""
+
+    exit_code = 1
 
 
 def _fit_list(text: str) -> tuple:
@@ -68,15 +79,40 @@ def main(argv=None) -> int:
     ap.add_argument('--max-samples', type=cli.int_in(20, 100000), default=240,
                     help='fit samples solved per evaluation (evenly spaced), 20-100000')
     ap.add_argument('--no-plots', action='store_true')
+    ap.add_argument('--allow-damaged', action='store_true',
+                    help='fit a damaged log or one whose time runs backwards (warned of)')
+    cli.add_force(ap)
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     args = ap.parse_args(argv)
     args.steps, args.no_branch_check = None, True
     return cli.run('softarm-calibrate', _run, args)
 
 
+#: Counts of skipped input a fit is warned of (LogData fields).
+SKIPPED = ('bad_pressures', 'rejected_pressures', 'bad_frames', 'incomplete_frames',
+           'bad_wrenches', 'channel_faults', 'unaligned')
+
+
+def _damage(log) -> list:
+    """Why the log cannot be trusted for a fit (damage, stamps running backwards)."""
+    why = [log.truncated] if log.truncated else []
+    if log.clock_jumps:
+        why.append(f'{log.clock_jumps} messages stamped before their topic\'s previous one '
+                   '(the clock ran backwards)')
+    return why
+
+
 def _run(args) -> int:
     inputs = _inputs(args)
-    out = cli.writable(args.out, 'output folder')
+    with cli.output_folder(args.out, args.force, 'output folder') as tmp:
+        code = _calibrate(args, inputs, tmp)
+    print(f'wrote {args.out}/calibration.json, calibrated_arm.yaml'
+          + ('' if args.no_plots else ', calibration.png'))
+    return code
+
+
+def _calibrate(args, inputs, out: Path) -> int:
+    """Read, fit and write into ``out``; the exit code."""
     mapping, arm_path = _arm_mapping(args.arm)
     arm = sm.load_arm(args.arm)
     prior = arm.calibration or Calibration()
@@ -84,6 +120,11 @@ def _run(args) -> int:
     topics = TopicMap.from_mapping(load_yaml(args.topics, what='topics file') or {},
                                    str(args.topics)) if args.topics else TopicMap()
     log = read_log(args.bag, raw, topics, inputs=inputs, tolerance_s=args.tolerance)
+    damage = _damage(log)
+    if damage and not args.allow_damaged:
+        raise DamagedLog(f'{args.bag}: refused: ' + '; '.join(damage)
+                         + ' (--allow-damaged fits it anyway)')
+    skipped = {k: int(getattr(log, k)) for k in SKIPPED if getattr(log, k)}
     if len(log.samples) < 20:
         raise LogError(f'{args.bag}: {len(log.samples)} aligned samples; a calibration needs '
                        'at least 20')
@@ -122,7 +163,8 @@ def _run(args) -> int:
                   evaluations=res.nfev, message=res.message, warnings=list(res.warnings),
                   std_note=('standard errors assume independent residuals and the model '
                             'right; model mismatch biases the estimates beyond them'),
-                  synthetic=bool(log.metadata.get('synthetic')))
+                  synthetic=bool(log.metadata.get('synthetic')),
+                  log_damage=damage, skipped_messages=skipped)
     (out / 'calibration.json').write_text(json.dumps(cli.json_safe(report), indent=1))
     mapping = dict(mapping)
     mapping['calibration'] = res.calibration.to_mapping()
@@ -151,11 +193,11 @@ def _run(args) -> int:
                  if 'lag_rise_s' in d else '')
         print(f"  {name}: offset {d['offset_pa']:.0f} Pa, gain {d['gain']:.4f}{extra}"
               + ('' if d['identified'] else '  (not identified)'))
-    for w in res.warnings:
+    for w in list(res.warnings) + [f'fitted a damaged log: {d}' for d in damage]:
         print(f'WARNING: {w}')
-    print(f'wrote {out}/calibration.json, calibrated_arm.yaml'
-          + ('' if args.no_plots else ', calibration.png'))
-    return 1 if res.warnings else 0          # written, but not a calibration to trust
+    for k, v in skipped.items():
+        print(f'WARNING: {v} {k.replace("_", " ")} skipped by the reader')
+    return 1 if res.warnings or damage else 0    # written, but not a calibration to trust
 
 
 def _plot(path, res, log):

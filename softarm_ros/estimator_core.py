@@ -19,7 +19,13 @@ import numpy as np
 
 import softarm_model as sm
 
-__all__ = ['Settings', 'Sample', 'Outcome', 'EstimatorCore']
+__all__ = ['Settings', 'Sample', 'Outcome', 'EstimatorCore', 'MAX_VARIANCE_PA2']
+
+#: Partial sensor cycles (readings of one stamp, some channels still missing) kept.
+CYCLES_KEPT = 16
+#: A pressure variance above this [Pa^2] (a 100 kPa sigma, the bundled arms' whole range)
+#: is not a sensor's: the reading is rejected, not used with a meaningless covariance.
+MAX_VARIANCE_PA2 = 1e10
 
 
 @dataclass(frozen=True)
@@ -41,12 +47,15 @@ class Settings:
 @dataclass(frozen=True)
 class Sample:
     """One input set to solve: pressures [Pa] in channel order, the loads, the stamp [ns],
-    and each channel's pressure variance [Pa^2] (for the tip covariance)."""
+    each channel's pressure variance [Pa^2] (for the tip covariance), and the stamps [ns]
+    of the readings it was made of, per channel (which input cycle this is: the node
+    reports them on ~/status, the replay keeps them per sample)."""
 
     stamp_ns: int
     pressures: np.ndarray
     loads: sm.Loads
     variances: Optional[np.ndarray] = None
+    input_stamps: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -91,6 +100,8 @@ class EstimatorCore:
         self._seen = np.full(self.n, -(2 ** 62))      # receive time per channel [ns]
         self._stamps = np.zeros(self.n, np.int64)     # input stamp per channel [ns]
         self._var = np.zeros(self.n)                  # reported variance per channel [Pa^2]
+        self._cycles = collections.OrderedDict()      # stamp -> {channel: (p, var)}
+        self._shared_stamps = False                   # the channels' readings share stamps
         self._faults = {}                             # channel index -> current fault
         self._count = np.zeros(self.n, np.int64)      # messages per channel
         self._rate_mark = None                        # (time, counts) of the last summary
@@ -128,7 +139,7 @@ class EstimatorCore:
         return why
 
     def submit_pressures(self, pressures, stamp_ns: int, now_ns: int,
-                         variances=None) -> Optional[str]:
+                         variances=None, input_stamps: tuple = ()) -> Optional[str]:
         """Queue a full pressure vector [Pa]; returns a reason if it was rejected.
 
         ``variances`` [Pa^2] per channel; 0 or None takes ``pressure_variance_pa2``."""
@@ -137,14 +148,23 @@ class EstimatorCore:
         if why:
             return self.report_bad(why)
         var = np.zeros(self.n) if variances is None else np.asarray(variances, float)
+        if (var > MAX_VARIANCE_PA2).any():
+            return self.report_bad(f'pressure variance {float(var.max()):.3g} Pa^2 beyond '
+                                   f'{MAX_VARIANCE_PA2:g} Pa^2 (a 100 kPa sigma): not a sensor')
         var = np.where(np.isfinite(var) & (var > 0), var, self.settings.pressure_variance_pa2)
-        self._queue(p, stamp_ns, now_ns, var)
+        self._queue(p, stamp_ns, now_ns, var, tuple(input_stamps) or (int(stamp_ns),) * self.n)
         return None
 
     def submit_channel(self, index: int, pressure: float, stamp_ns: int,
                        now_ns: int, variance: float = 0.0) -> Optional[str]:
         """Update one channel [Pa].  A sample is queued once every channel has a fresh
         reading since the last sample (one per sensor cycle, however many channels).
+
+        Where the channels' readings share stamps (one acquisition per cycle), a sample is
+        one whole cycle: the readings of one stamp, in whatever order DDS delivered the
+        channel topics (per topic it keeps order, across topics it does not: a late
+        reading would otherwise pair one channel's cycle k + 1 with another's cycle k, and
+        stay out of step).  Partial cycles older than a whole one are dropped.
 
         Sensor faults stop the estimate instead of being masked: a non-finite reading
         invalidates its channel until a finite one arrives, and a channel silent for longer
@@ -171,10 +191,27 @@ class EstimatorCore:
                 self.stats.last_problem = why
                 return why
             self._faults.pop(index, None)
-            self._channel[index] = pressure
-            self._var[index] = variance
-            self._fresh[index] = True
-            self._stamps[index] = stamp_ns
+            cycle = self._cycles.setdefault(int(stamp_ns), {})
+            cycle[index] = (pressure, variance)
+            if len(cycle) == self.n:
+                # One sensor cycle whole (its readings share a stamp): it is the sample,
+                # whatever order its topics arrived in, and older partial cycles never
+                # complete.  Once seen, only whole cycles make samples.
+                self._shared_stamps = True
+                while next(iter(self._cycles)) != int(stamp_ns):
+                    self._cycles.popitem(last=False)
+                self._cycles.popitem(last=False)
+                for i, (p_i, v_i) in cycle.items():
+                    self._channel[i], self._var[i] = p_i, v_i
+                self._fresh[:] = True
+                self._stamps[:] = stamp_ns
+            elif not self._shared_stamps:          # sensors with a stamp of their own each
+                self._channel[index] = pressure
+                self._var[index] = variance
+                self._fresh[index] = True
+                self._stamps[index] = stamp_ns
+            while len(self._cycles) > CYCLES_KEPT:
+                self._cycles.popitem(last=False)
             silent = [i for i in range(self.n) if now_ns - self._seen[i]
                       > self.settings.channel_timeout_s * 1e9]
             for i in silent:
@@ -194,7 +231,8 @@ class EstimatorCore:
             vec = self._channel.copy()
             var = self._var.copy()
             oldest = int(self._stamps.min())
-        return self.submit_pressures(vec, oldest, now_ns, var)
+            stamps = tuple(int(x) for x in self._stamps)
+        return self.submit_pressures(vec, oldest, now_ns, var, stamps)
 
     def submit_wrench(self, force, torque, follower: bool, now_ns: int) -> Optional[str]:
         """Set the measured tip wrench (base frame, or tip frame when ``follower``)."""
@@ -229,7 +267,7 @@ class EstimatorCore:
         return dataclasses.replace(s, tip_force=tuple(np.add(s.tip_force, f)),
                                    tip_moment=tuple(np.add(s.tip_moment, t)))
 
-    def _queue(self, p, stamp_ns, now_ns, var=None):
+    def _queue(self, p, stamp_ns, now_ns, var=None, input_stamps=()):
         with self._lock:
             timeout = self.settings.load_timeout_s
             if (self._wrench is not None and timeout > 0
@@ -239,7 +277,7 @@ class EstimatorCore:
                 self.stats.stale_loads += 1
             if self._pending is not None:
                 self.stats.dropped += 1                  # newest wins, never queued
-            self._pending = Sample(int(stamp_ns), p, self._loads, var)
+            self._pending = Sample(int(stamp_ns), p, self._loads, var, input_stamps)
             self._latest = (self._pending, int(now_ns))
 
     def latest_input(self) -> Optional[tuple]:

@@ -169,12 +169,12 @@ class EstimatorNode(Node):
         if out.state is None:
             self.get_logger().warn(f'no pose published: {out.problem}',
                                    throttle_duration_sec=2.0)
-            self.out.status(2, f'no pose published: {out.problem}')
+            self.out.status(2, f'no pose published: {out.problem}', out.sample)
             return
         st = out.state
         self.out.status(0 if st.validity.in_domain else 1,
                         f'solved ({st.method}, residual {st.residual:.2g} N'
-                        + (', reused' if out.reused else '') + ')')
+                        + (', reused' if out.reused else '') + ')', out.sample)
         if st.snapped and not out.reused:
             self.get_logger().warn('snap: the followed branch ended at a fold; re-solved '
                                    f'(method {st.method})', throttle_duration_sec=1.0)

@@ -127,12 +127,15 @@ class InputConfig:
     base_frame: str = 'softarm_base'
     tip_frame: str = 'softarm_tip'
     values: Mapping = field(default_factory=defaults, compare=False, repr=False)
+    source: Optional[str] = field(default=None, compare=False)   # the parameter file
 
     @classmethod
     def from_values(cls, values: Mapping, *, scene: Optional[sm.Loads] = None,
-                    check_branch: bool = False) -> 'InputConfig':
+                    check_branch: bool = False, source: Optional[str] = None
+                    ) -> 'InputConfig':
         """From parameter values (missing ones at their defaults); ``scene`` replaces the
-        parameters' loads (gravity, cable, friction) when given."""
+        parameters' loads (gravity, cable, friction) when given.  ``source``: the parameter
+        file they come from (then the log's pressure topics must match its input_mode)."""
         v = defaults()
         v.update({k: coerce(k, x) for k, x in values.items()})
         bad = [why for k, x in v.items() if (why := check(k, x))]
@@ -143,13 +146,15 @@ class InputConfig:
                    scale=float(v['pressure_scale']),
                    offset_pa=cv.gauge_offset(v['pressure_reference'],
                                              v['ambient_pressure'], v['pressure_offset']),
-                   base_frame=v['base_frame'], tip_frame=v['tip_frame'], values=v)
+                   base_frame=v['base_frame'], tip_frame=v['tip_frame'], values=v,
+                   source=source)
 
     @classmethod
     def from_file(cls, path, *, scene: Optional[sm.Loads] = None,
                   check_branch: bool = False) -> 'InputConfig':
         """From the node's parameter file (:func:`load_params`)."""
-        return cls.from_values(load_params(path), scene=scene, check_branch=check_branch)
+        return cls.from_values(load_params(path), scene=scene, check_branch=check_branch,
+                               source=str(path))
 
 
 class InputStage:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import sys
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 
 import softarm_model as sm
@@ -19,8 +20,9 @@ def run_node(make_node, prog: str, args=None) -> int:
     try:
         node = make_node()
         rclpy.spin(node)
-    except sm.SoftarmError as err:
-        print(f'{prog}: configuration error: {err}', file=sys.stderr)
+    except (sm.SoftarmError, ParameterException) as err:
+        # rclpy refuses an override outside a declared range in a multi-line message
+        print(f'{prog}: configuration error: {" ".join(str(err).split())}', file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

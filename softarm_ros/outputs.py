@@ -87,12 +87,18 @@ class Outputs:
                                                  stamp_ns, Marker, Point, ColorRGBA))
         return drawn
 
-    def status(self, level: int, message: str):
+    def status(self, level: int, message: str, sample=None):
         """One DiagnosticStatus per cycle on ~/status: solved, or why nothing was published
-        (so "no solution" reads differently from "no input")."""
+        (so "no solution" reads differently from "no input").  With the cycle's ``sample``
+        its values say which input it was: ``stamp_ns`` (the estimate's stamp) and
+        ``input_stamps_ns`` (each channel's reading, channel order, comma-separated)."""
+        values = [] if sample is None else [
+            KeyValue(key='stamp_ns', value=str(int(sample.stamp_ns))),
+            KeyValue(key='input_stamps_ns',
+                     value=','.join(str(int(t)) for t in sample.input_stamps))]
         self.status_pub.publish(DiagnosticStatus(
             level=bytes([level]), name=f'{self.node.get_fully_qualified_name()}: estimate',
-            message=message, hardware_id=self.arm.name))
+            message=message, hardware_id=self.arm.name, values=values))
 
     def diagnostics(self, level: int, message: str, values: dict, now_ns: int):
         """/diagnostics: the solver status with every statistic as a key-value."""

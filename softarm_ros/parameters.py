@@ -6,10 +6,16 @@
 """
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 from typing import Any, Optional
 
+import numpy as np
+
 import softarm_model as sm
+
+from .estimator_core import MAX_VARIANCE_PA2
 
 __all__ = ['ParamSpec', 'SPECS', 'check', 'descriptor']
 
@@ -50,7 +56,8 @@ SPECS = (
               'below 0, flagged above p_max)', 0.0, 1e6),
     ParamSpec('pressure_variance', 275.0 ** 2, 'Pa^2 of each pressure reading where the '
               'sensor reports variance 0 (or sends an array): the tip_pose covariance; '
-              'default (0.275 kPa)^2, TruStability accuracy taken as 2 sigma', 0.0, 1e10),
+              'default (0.275 kPa)^2, TruStability accuracy taken as 2 sigma', 0.0,
+              MAX_VARIANCE_PA2),
     ParamSpec('pressure_resolution', 200.0, 'Pa; inputs unchanged within this reuse the last '
               'result', 0.0, 1e6),
     ParamSpec('max_rate_hz', 500.0, 'cap on solves per second', 0.1, 10000.0),
@@ -63,7 +70,8 @@ SPECS = (
     ParamSpec('fault_hold', 2.0, 's a fault keeps its diagnostic level after it was last '
               'seen', 0.0, 3600.0),
     ParamSpec('steps', sm.DEFAULT_STEPS, 'RK4 steps per segment (solver resolution)', 1, 2000),
-    ParamSpec('tolerance', sm.DEFAULT_TOL, 'shooting residual tolerance in N', 1e-14, 1e-2),
+    ParamSpec('tolerance', sm.DEFAULT_TOL, 'shooting residual tolerance in N',
+              *sm.TOL_RANGE),
     ParamSpec('publish_backbone', True, 'publish backbone (nav_msgs/Path) and markers while '
               'subscribed'),
     ParamSpec('gravity', [0.0, 0.0, 0.0], 'gravity in the base frame, m/s^2 (all zero: none)'),
@@ -81,23 +89,43 @@ SPECS = (
 BY_NAME = {s.name: s for s in SPECS}
 
 
+def _number(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+
+
 def check(name: str, value) -> Optional[str]:
-    """Return why ``value`` is not allowed for parameter ``name`` (None if it is)."""
+    """Return why ``value`` is not allowed for parameter ``name`` (None if it is).
+
+    Types are strict, as in the model: a number is an int or a float (not a bool, not a
+    string), a vector is a list of 3 finite numbers (rclpy gives an ``array('d')``), a
+    flag is a bool."""
     spec = BY_NAME.get(name)
     if spec is None:
         return None
-    if isinstance(spec.default, float) and (isinstance(value, bool) or not isinstance(
-            value, (int, float))):
-        return f'{name}={value!r}: expects a number ({spec.description})'
+    d = spec.default
+    if isinstance(d, bool):
+        if not isinstance(value, (bool, np.bool_)):
+            return f'{name}={value!r}: expects true or false ({spec.description})'
+    elif isinstance(d, float):
+        if not _number(value) or not math.isfinite(value):
+            return f'{name}={value!r}: expects a finite number ({spec.description})'
+    elif isinstance(d, int):
+        if not isinstance(value, numbers.Integral) or isinstance(value, (bool, np.bool_)):
+            return f'{name}={value!r}: expects an integer ({spec.description})'
+    elif isinstance(d, str):
+        if not isinstance(value, str):
+            return f'{name}={value!r}: expects a string ({spec.description})'
+    elif isinstance(d, list):
+        if (isinstance(value, (str, bytes, dict)) or not hasattr(value, '__len__')
+                or len(value) != 3
+                or not all(_number(v) and math.isfinite(v) and abs(v) < 1e9 for v in value)):
+            return f'{name}={value!r}: needs a list of 3 finite numbers ({spec.description})'
+        if name == 'friction_direction' and not any(value):
+            return f'{name} must be non-zero'
     if spec.choices and value not in spec.choices:
         return f'{name}={value!r}; allowed: {list(spec.choices)}'
     if spec.low is not None and not (spec.low <= value <= spec.high):
-        return f'{name}={value!r} outside [{spec.low}, {spec.high}]'
-    if isinstance(spec.default, list):
-        if len(value) != 3 or not all(abs(float(v)) < 1e9 for v in value):
-            return f'{name}={list(value)!r}: needs 3 finite numbers'
-        if name == 'friction_direction' and not any(value):
-            return f'{name} must be non-zero'
+        return f'{name}={value!r} outside [{spec.low:g}, {spec.high:g}]'
     return None
 
 

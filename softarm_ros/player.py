@@ -116,6 +116,9 @@ def main(argv=None) -> int:
         play(args.bag, set(names), args.rate, reliable=args.reliable)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:  # noqa: B902 - Ctrl-C mid-publish: rclpy's RCLError after shutdown
+        if rclpy.ok():
+            raise
     finally:
         rclpy.try_shutdown()
     return 0

@@ -10,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings, strategies as st
 
 import softarm_model as sm
 from softarm_model.calibration import (Calibration, ChannelCalibration, LagFilter, fit,
@@ -49,14 +50,15 @@ def floor(tmp_path_factory):
 
 def test_offsets_and_gains_are_recovered(tmp_path, floor):
     """+1.5 kPa sensor offset and a 1.05 true/recorded gain on 'right': the model offset
-    is -gain x 1.5 kPa (measured: within 5 Pa, gain within 0.05 %; required 0.3 kPa, 1 %),
-    and the held-out error falls from 2.4 mm to the noise floor (0.8 mm)."""
+    is -gain x 1.5 kPa (measured: 5.3 Pa off, gain 0.044 % off; bounds 50 Pa and 0.45 %,
+    the seeds fixed), and the held-out error falls from 2.4 mm to the noise floor (0.8
+    mm)."""
     d = _data(tmp_path, 'og', lag_inflate_s=0, lag_deflate_s=0,
               channel_offsets_pa=(0.0, 1500.0), channel_gains=(1.0, 1.05))
     res = fit(ARM, *d, what=('offsets', 'gains'))
     c = res.calibration.channel('right')
-    assert abs(c.offset_pa - (-1.05 * 1500.0)) < 300.0
-    assert abs(c.gain - 1.05) < 0.01 * 1.05
+    assert abs(c.offset_pa - (-1.05 * 1500.0)) < 50.0
+    assert abs(c.gain - 1.05) < 0.0045 * 1.05
     assert res.identified == {'left': False, 'right': True}
     assert res.calibration.channel('left') == ChannelCalibration()      # left at the prior
     base = floor[1].before['tip_error_m']
@@ -67,13 +69,13 @@ def test_offsets_and_gains_are_recovered(tmp_path, floor):
 
 def test_lag_time_constants_are_recovered(tmp_path, floor):
     """The bundled lag (0.25 s rising, 0.6 s falling) plus offset and gain: time constants
-    within 20 % (measured 5 % and 1.5 %), offset and gain as above, held-out tip error
-    from 14.8 mm to the floor."""
+    within 20 % and 15 % (measured 4.9 % and 1.5 %), offset within 400 Pa and gain 1.5 %
+    (measured 40 Pa, 0.16 %), held-out tip error from 14.8 mm to the floor."""
     d = _data(tmp_path, 'lag', channel_offsets_pa=(0.0, 1500.0), channel_gains=(1.0, 1.05))
     res = fit(ARM, *d, what=('offsets', 'gains', 'lag'))
     c = res.calibration.channel('right')
-    assert abs(c.lag_rise_s - 0.25) < 0.2 * 0.25 and abs(c.lag_fall_s - 0.6) < 0.2 * 0.6
-    assert abs(c.offset_pa - (-1.05 * 1500.0)) < 300.0 and abs(c.gain - 1.05) < 0.0105
+    assert abs(c.lag_rise_s - 0.25) < 0.2 * 0.25 and abs(c.lag_fall_s - 0.6) < 0.15 * 0.6
+    assert abs(c.offset_pa - (-1.05 * 1500.0)) < 400.0 and abs(c.gain - 1.05) < 0.015 * 1.05
     base = floor[1].before['tip_error_m']
     assert res.before['tip_error_m'] > 10 * base and res.after['tip_error_m'] < 1.1 * base
     assert 'by trial: 2 of 3' in res.split
@@ -81,7 +83,7 @@ def test_lag_time_constants_are_recovered(tmp_path, floor):
 
 def test_the_law_force_scale_is_recovered(tmp_path, floor):
     """The true actuators 10 % stronger than the arm file's law (with the bundled lag):
-    fitting lag and law recovers force_scale within 1 % (measured 1.09995) and the
+    fitting lag and law recovers force_scale within 5e-4 (measured 1.09995) and the
     held-out tip error falls from 27.6 mm to the floor."""
     import dataclasses
     true = dataclasses.replace(ARM, law=dataclasses.replace(ARM.law, force_scale=1.1))
@@ -92,7 +94,7 @@ def test_the_law_force_scale_is_recovered(tmp_path, floor):
               [s.loads for s in log.samples],
               np.array([to_base_frame(s.plates_world) for s in log.samples]),
               what=('lag', 'law'))
-    assert abs(res.force_scale - 1.1) < 0.011 and res.force_scale_std < 0.01
+    assert abs(res.force_scale - 1.1) < 5e-4 and res.force_scale_std < 0.01
     base = floor[1].before['tip_error_m']
     assert res.before['tip_error_m'] > 10 * base and res.after['tip_error_m'] < 1.1 * base
 
@@ -132,6 +134,44 @@ def test_the_streaming_filter_matches_the_series_filter():
     np.testing.assert_allclose(step, [0.0, 1 - np.exp(-0.5), 1 - np.exp(-1.5)])
 
 
+def test_an_identity_calibration_returns_every_reading_whatever_its_stamp():
+    """Equal and backward stamps were once dropped (the previous value kept): an identity
+    calibration must be exact on any stamp sequence, with or without a lag elsewhere."""
+    cal = Calibration((('left', ChannelCalibration(lag_rise_s=0.3, lag_fall_s=0.1)),))
+    f = LagFilter(cal, ['left', 'right'])
+    got = [f(1, 10.0, 50e3), f(1, 10.0, 80e3), f(1, 9.9, 90e3), f(1, 10.5, 20e3)]
+    assert got == [50e3, 80e3, 90e3, 20e3]
+    assert f.backward == [0, 1]
+    # With a lag, a reading not newer than the clock is a step of zero duration: no change.
+    assert f(0, 1.0, 10e3) == 10e3
+    assert f(0, 1.0, 90e3) == 10e3 and f(0, 0.5, 0.0) == 10e3
+    assert f(0, 1.3, 90e3) == pytest.approx(10e3 + (1 - np.exp(-1.0)) * 80e3, rel=1e-14)
+    assert f.backward == [1, 1]
+
+
+_stamps = st.lists(st.tuples(st.floats(-1.0, 1.0), st.floats(0.0, 1e5)), min_size=1,
+                   max_size=40)
+
+
+@settings(max_examples=150, deadline=None)
+@given(_stamps, st.sampled_from([(0.0, 0.0), (0.2, 0.0), (0.0, 0.5), (0.2, 0.5)]),
+       st.floats(0.5, 2.0), st.floats(-30e3, 30e3))
+def test_the_message_filter_equals_the_series_filter_on_any_stamp_sequence(
+        steps, lags, gain, offset):
+    """Property: stamps moving forward, standing still or going back, the node's
+    per-message filter and the fit's series filter give the same model pressures."""
+    t = np.cumsum([dt for dt, _p in steps])
+    x = np.array([p for _dt, p in steps])
+    cal = Calibration((('right', ChannelCalibration(offset_pa=offset, gain=gain,
+                                                    lag_rise_s=lags[0],
+                                                    lag_fall_s=lags[1])),))
+    f = LagFilter(cal, ['left', 'right'])
+    live = np.array([f(1, tk, xk) for tk, xk in zip(t, x)])
+    series = cal.apply(t, np.column_stack([x, x]), ['left', 'right'])[:, 1]
+    np.testing.assert_allclose(live, series, rtol=1e-12, atol=1e-9)
+    assert f.backward[1] == int(np.sum(t < np.maximum.accumulate(t)))
+
+
 def test_the_calibration_block_is_validated_on_load(tmp_path):
     data = yaml.safe_load(open(sm.bundled_arm_path('planar_30mm')))
     for block, match in (({'channels': {'middle': {'gain': 1.0}}}, "unknown channel"),
@@ -163,6 +203,15 @@ def test_softarm_calibrate_writes_a_calibrated_arm_that_the_replay_uses(tmp_path
     assert report['after']['tip_error_m'] < report['before']['tip_error_m'] / 5
     assert (out / 'calibration.png').stat().st_size > 1000
     calibrated = sm.load_arm(out / 'calibrated_arm.yaml')
+    # The written arm file is the fit: read back, every value equals the report's (both
+    # are written from one fit), and the fit is the log's truth: offset -1.05 x 1.5 kPa
+    # and gain 1.05 (this fit, with lag and law: measured 29 Pa and 0.2 % off; bounds
+    # 300 Pa and 2 %: an arm file 1 kPa off fails).
+    c = calibrated.calibration.channel('right')
+    for key in ('offset_pa', 'gain', 'lag_rise_s', 'lag_fall_s'):
+        assert getattr(c, key) == report['channels']['right'][key], key
+    assert abs(c.offset_pa - (-1.05 * 1500.0)) < 300.0 and abs(c.gain / 1.05 - 1) < 0.02
+    assert calibrated.calibration.channel('left') == ChannelCalibration()
     assert calibrated.calibration.channel('right').lag_fall_s > 0.4
     # The log's law is the arm file's: the fitted force scale stays near 1 (the gain and
     # the scale trade off a little: 2 %).

@@ -100,6 +100,39 @@ def test_per_channel_inputs_make_one_sample_per_sensor_cycle():
     assert core.stats.dropped == 0
 
 
+def test_a_cycle_is_its_own_readings_whatever_order_the_topics_arrive_in():
+    """DDS keeps order per topic, not across topics: left k, left k+1, right k, right k+1
+    once made the samples (left k+1, right k) and then stayed a cycle out of step.
+    Readings sharing a stamp are one sensor cycle: the samples are the cycles sent, each
+    with its own readings' stamps, and a partial cycle older than a whole one is dropped."""
+    core = EstimatorCore(ARM, sm.Loads())
+    sent = {k: (1e3 * k, 10e3 + 1e3 * k) for k in range(6)}
+    got = []
+
+    def take():
+        while core.has_pending():
+            got.append(core.latest_input()[0])
+            core.solve_next()
+    order = [(0, 0), (1, 0), (0, 1), (0, 2), (1, 1), (0, 3), (1, 2), (1, 3),
+             (0, 4), (1, 5), (0, 5)]            # cycle 4's right reading is lost
+    for ch, k in order:
+        core.submit_channel(ch, sent[k][ch], k * 10_000_000, k * 10_000_000 + ch)
+        take()
+    assert [int(s.stamp_ns) // 10_000_000 for s in got] == [0, 1, 2, 3, 5]
+    for s in got:
+        k = s.stamp_ns // 10_000_000
+        np.testing.assert_array_equal(s.pressures, sent[k])
+        assert s.input_stamps == (s.stamp_ns, s.stamp_ns)
+
+
+def test_sensors_with_stamps_of_their_own_make_cycles_by_arrival():
+    core = EstimatorCore(ARM, sm.Loads())
+    core.submit_channel(0, 1e3, 5, 5)
+    core.submit_channel(1, 2e3, 7, 7)                 # another stamp: no whole cycle
+    s = core.latest_input()[0]
+    assert list(s.pressures) == [1e3, 2e3] and s.stamp_ns == 5 and s.input_stamps == (5, 7)
+
+
 @pytest.mark.parametrize('dead', [0, 1])
 def test_a_dead_channel_is_a_sensor_fault_not_its_last_value(dead):
     """Per channel: a channel silent beyond channel_timeout holds every sample back, is

@@ -30,15 +30,19 @@ def _targets(arm, loads, n, seed):
 @pytest.mark.parametrize('scene', sorted(SCENES))
 def test_reachable_random_targets_are_recovered(scene):
     """>= 99 % of 100 reachable targets to <= 0.1 mm (measured: 100 %, median 3 and 5
-    forward solves, 2.3 and 4.8 ms planar and spatial on this machine)."""
+    forward solves, 2.3 and 4.8 ms planar and spatial on this machine).  Each answer is
+    re-solved truly cold (no start, no shooting unknowns of the inverse's): where that
+    reaches the target the inverse says 'unique', elsewhere 'multiple', and its state is
+    stable."""
     name, loads = SCENES[scene]
     arm = sm.load_arm(name)
     hits = 0
     for target in _targets(arm, loads, 100, seed=11):
         r = sm.inverse(arm, target, loads)
-        st = r.state                                   # forward solve of the answer
-        ok = (r.reachable and st.converged
-              and np.linalg.norm(st.tip_position - target) <= 1e-4
+        cold = sm.solve(arm, r.pressures, loads)       # independent forward solve
+        at = cold.converged and np.linalg.norm(cold.tip_position - target) <= 1e-4
+        ok = (r.reachable and r.stable and r.branch == ('unique' if at else 'multiple')
+              and (at or np.linalg.norm(r.state.tip_position - target) <= 1e-4)
               and np.all(r.pressures >= 0) and np.all(r.pressures <= arm.law.p_max))
         hits += ok
     assert hits >= 99
@@ -154,9 +158,9 @@ def test_softarm_design_inverse_writes_pressures_for_a_csv_of_targets(tmp_path):
     path.write_text('x_m,y_m,z_m\n' + ''.join(f'{t[0]},{t[1]},{t[2]}\n' for t in tips)
                     + '2.0,0.0,0.0\n')
 
-    def run(*args):
+    def run(*args, force=()):
         return subprocess.run([sys.executable, '-m', 'softarm_model.cli_design', '--out',
-                               str(tmp_path / 'out'), 'inverse', '--arm', 'planar_30mm',
+                               str(tmp_path / 'out'), *force, 'inverse', '--arm', 'planar_30mm',
                                *map(str, args)], cwd=ROOT, capture_output=True, text=True,
                               timeout=300)
     res = run('--targets', path)
@@ -167,5 +171,37 @@ def test_softarm_design_inverse_writes_pressures_for_a_csv_of_targets(tmp_path):
         p = [float(r['p_left_pa']), float(r['p_right_pa'])]
         assert np.linalg.norm(sm.solve(arm, p).tip_position - t) <= 1e-4
     (tmp_path / 'bad.csv').write_text('x,y\n1,2\n')
-    bad = run('--targets', tmp_path / 'bad.csv')
-    assert bad.returncode == 2 and bad.stderr.count('\n') == 1 and 'x_m, y_m, z_m' in bad.stderr
+    again = run('--targets', path)
+    assert again.returncode == 2 and 'exists; give --force' in again.stderr
+    bad = run('--targets', tmp_path / 'bad.csv', force=['--force'])
+    assert bad.returncode == 2 and bad.stderr.count('\n') == 1 and 'x,y,z' in bad.stderr
+    # A failed run, even with --force, leaves the earlier folder whole and nothing else.
+    assert not any(p.name.startswith('.out.') for p in tmp_path.iterdir())
+    assert len(list(csv.DictReader(open(tmp_path / 'out' / 'inverse.csv')))) == 4
+
+
+@pytest.mark.parametrize('text, match', [
+    ('x,y,z\n0.1,0,0.2\n1_0,0,0\n', 'line 3'),                # Python's float takes 1_0
+    ('x,y,z\n0.1,0,0.2\n0.1,0,0.2\n0.1,0,0.2\n1e300,0,0\n', 'line 5'),
+    ('x,y,z\n0.1,0,nan\n', 'line 2'),
+    ('x,y,z\n0.1,0\n', 'line 2'),
+    ('x,y,z\n0.1,0,0.2,4\n', 'line 2'),
+    ('0.1,0,0.2\n0.2,0,0.2\n', 'line 1 must be the header'),   # was taken as data
+    ('x,y,zz\n0.1,0,0.2\n', 'line 1 must be the header'),      # a typo: was dropped
+    ('x,y,z\n', 'no target rows'),
+])
+def test_the_targets_csv_names_the_bad_line_and_drops_no_row(tmp_path, text, match):
+    from softarm_model.cli_design import _targets
+    path = tmp_path / 't.csv'
+    path.write_text(text)
+    with pytest.raises(sm.InputError, match=match):
+        _targets(path)
+
+
+def test_the_targets_csv_takes_excels_utf8_byte_order_mark(tmp_path):
+    from softarm_model.cli_design import _targets
+    path = tmp_path / 't.csv'
+    path.write_bytes('\ufeffx,y,z\r\n0.1,0,0.2\r\n\r\n-0.05,0.01,0.15\r\n'.encode())
+    np.testing.assert_array_equal(_targets(path), [[0.1, 0, 0.2], [-0.05, 0.01, 0.15]])
+    path.write_bytes('\ufeffx_m,y_m,z_m\n0.1,0,0.2\n'.encode())
+    np.testing.assert_array_equal(_targets(path), [[0.1, 0, 0.2]])

@@ -188,6 +188,19 @@ def test_invalid_parameter_fails_fast():
     assert rc == 2 and "allowed: ['per_channel', 'array']" in out
 
 
+@pytest.mark.parametrize('param', [{'tolerance': 0.5}, {'steps': 0}, {'tolerance': 1e-3}])
+def test_out_of_range_parameters_at_start_up_fail_in_one_line(param):
+    """rclpy refuses an override outside the declared range with a 20-line traceback and
+    exit 1; the node says it in one line and exits 2.  1e-3 N is inside the old range
+    (1e-2) and outside sm.TOL_RANGE, which every solve enforces."""
+    node = NodeProcess(74, param)
+    rc = node.proc.wait(timeout=60)
+    out = node.proc.stdout.read()
+    lines = [x for x in out.splitlines() if 'configuration error' in x]
+    assert rc == 2 and len(lines) == 1 and 'Traceback' not in out, out
+    assert next(iter(param)) in lines[0]
+
+
 def test_runtime_parameters_are_checked_by_the_callback(array_node):
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
@@ -343,8 +356,7 @@ def test_a_best_effort_wrench_publisher_connects_and_is_applied():
 def test_tip_pose_carries_the_first_order_covariance_of_the_reported_variances():
     """tip_pose (PoseWithCovarianceStamped) while subscribed: the tip plate's pose and the
     6 x 6 covariance of sm.tip_covariance with each FluidPressure's own variance, or the
-    pressure_variance parameter where a sensor reports 0.  Same numbers as the model
-    computes offline (float rounding only: 1e-9 relative)."""
+    pressure_variance parameter where a sensor reports 0."""
     from geometry_msgs.msg import PoseWithCovarianceStamped
     domain = 72
     with graph(domain, {'pressure_variance': 4e4}) as (node, client):
@@ -357,10 +369,26 @@ def test_tip_pose_carries_the_first_order_covariance_of_the_reported_variances()
             pubs['right'].publish(FluidPressure(fluid_pressure=70e3, variance=1e6))
         assert client.wait_for(lambda: client.got['tip_pose'], 20, poke=cycle), node.stop()[2]
         msg = client.got['tip_pose'][-1]
-    st = sm.solve(ARM, [20e3, 70e3], sensitivities=True)
-    want = sm.tip_covariance(st, [4e4, 1e6], check=False).tip_pose
+    # Oracle sharing nothing with sm.tip_covariance: J diag(variances) J^T, with J the
+    # central differences (100 Pa steps, solves to 1e-12 N) of the tip position and of the
+    # tip plate's rotation vector by scipy (R(p) R(p0)^T), in the base frame.  Difference
+    # error O(h^2): measured 9e-6 relative to the largest entry; bound 1e-4.
+    from scipy.spatial.transform import Rotation
+    st = sm.solve(ARM, [20e3, 70e3], tol=1e-12)
+    r0 = Rotation.from_quat(st.plate_poses[-1, 3:])
+    jac = np.zeros((6, 2))
+    for j in range(2):
+        sides = []
+        for sign in (1, -1):
+            p = np.array([20e3, 70e3])
+            p[j] += sign * 100.0
+            s = sm.solve(ARM, p, start=st, tol=1e-12)
+            sides.append(np.concatenate([s.tip_position, (Rotation.from_quat(
+                s.plate_poses[-1, 3:]) * r0.inv()).as_rotvec()]))
+        jac[:, j] = (sides[0] - sides[1]) / 200.0
+    want = jac @ np.diag([4e4, 1e6]) @ jac.T     # left reported 0: pressure_variance 4e4
     got = np.array(msg.pose.covariance).reshape(6, 6)
-    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-4 * np.abs(want).max())
     p, o = msg.pose.pose.position, msg.pose.pose.orientation
     np.testing.assert_allclose([p.x, p.y, p.z, o.x, o.y, o.z, o.w], st.plate_poses[-1],
                                atol=1e-9)

@@ -95,7 +95,7 @@ def test_parameter_file_errors_name_the_file_and_key(tmp_path):
         load_params(_params(tmp_path, stepz=3))
     with pytest.raises(sm.ConfigError, match=r"params.yaml.*pressure_reference.*allowed"):
         load_params(_params(tmp_path, pressure_reference='relative'))
-    with pytest.raises(sm.ConfigError, match=r"params.yaml.*steps.*expects a int"):
+    with pytest.raises(sm.ConfigError, match=r"params.yaml.*steps.*expects an integer"):
         load_params(_params(tmp_path, steps=2.5))
     other = tmp_path / 'other.yaml'
     other.write_text('some_node: {ros__parameters: {steps: 3}}\n')
@@ -171,12 +171,14 @@ def test_a_silent_channel_in_a_log_is_a_fault_as_on_the_node(log, tmp_path):
 def test_the_node_live_and_the_replay_offline_give_the_same_states(live_log, tmp_path,
                                                                    calibrated):
     """The log is played into a real node (softarm-play, recorded timing and stamps) and
-    replayed offline with the node's parameter file.  The estimates the node published
-    match the replay's state for the sample of the same input stamp.  Both solve to the
+    replayed offline with the node's parameter file.  Each estimate the node published is
+    paired with the replay's sample of the same input cycle (the readings' own stamps, per
+    channel: the node's ~/status names them), and every pair must agree.  Both solve to the
     residual tolerance 1e-8 N from different warm starts; the tip compliance of this arm is
     below 1 m/N, so the two differ by < 1e-8 m; the bound is 1e-7 m.  With a calibrated
     arm file (offset, gain and lag filter per channel) the node's input stage applies the
     same calibration as the replay's."""
+    from diagnostic_msgs.msg import DiagnosticStatus
     from geometry_msgs.msg import PointStamped
     from rosgraph import graph
     arm, extra = ARM, {}
@@ -202,6 +204,7 @@ def test_the_node_live_and_the_replay_offline_give_the_same_states(live_log, tmp
     domain = 74 if calibrated else 71
     with graph(domain, {}, ros_args=('--params-file', str(params))) as (node, client):
         client.listen(PointStamped, 'tip')
+        client.listen(DiagnosticStatus, '/softarm_estimator/status')
         assert client.wait_for(lambda: client.node.count_publishers('tip') > 0, 60)
         player = subprocess.Popen([sys.executable, '-m', 'softarm_ros.player', str(live_log),
                                    '--reliable'],
@@ -213,23 +216,29 @@ def test_the_node_live_and_the_replay_offline_give_the_same_states(live_log, tmp
         client.spin(1.0)
         out = player.communicate(timeout=5)[0]
         assert player.returncode == 0, out
-    live = {m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec:
-            (m.point.x, m.point.y, m.point.z) for m in client.got['tip']}
+    # The node publishes a cycle's status, then its estimate (one thread, reliable QoS):
+    # the k-th 'solved' status is the k-th tip, and their stamps say so.
+    solved = [{kv.key: kv.value for kv in m.values} for m in
+              client.got['/softarm_estimator/status'] if m.message.startswith('solved')]
+    tips = client.got['tip']
+    assert len(solved) == len(tips) > 50, (len(solved), len(tips))
+    live = {}
+    for st, m in zip(solved, tips):
+        assert int(st['stamp_ns']) == m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec
+        live[st['input_stamps_ns']] = (m.point.x, m.point.y, m.point.z)
     data = read_log(live_log, arm, inputs=InputConfig.from_file(params))
     res = replay(data, arm, covariance=False)
-    offline = {int(ns): tip for ns, tip in zip(res.input_ns, res.model[:, -1])}
+    offline = {','.join(map(str, s.sample.input_stamps)): tip
+               for s, tip in zip(data.samples, res.model[:, -1])}
     common = sorted(set(live) & set(offline))
-    assert len(common) >= 0.8 * len(offline) and len(offline) > 50, (len(common), len(live))
+    # Cycles the live node assembled from other readings than the log order gives (DDS
+    # keeps order per topic, not across the channel topics: on a loaded machine a delayed
+    # reading of one channel makes a cycle of two sensor cycles; measured 0 to 28 of 125)
+    # are other inputs, with no offline pair.  Every pair is held to 1e-7 m; a unit,
+    # frame or calibration error moves all of them.
+    assert len(common) >= 0.5 * len(offline) and len(offline) > 50, (len(common), len(live))
     d = np.array([np.linalg.norm(np.subtract(live[k], offline[k])) for k in common])
-    # Equal to 1e-7 m, except where the live node assembled a cycle from other readings
-    # than the log order gives: DDS keeps order per topic, not across the channel topics,
-    # so on a loaded machine a delayed reading of one channel makes a cycle of two sensor
-    # cycles (measured with two busy loops beside the test: 0 to 28 of 125 samples, up to
-    # 22 um off, where each input is a unique equilibrium; once in a plain make test, 1
-    # sample).  Bounds: at least half the samples exact (a unit, frame or calibration
-    # error moves all of them), none beyond one ramp cycle's effect (0.8 kPa: 3 mm).
-    exact = float(np.mean(d < 1e-7))
-    assert exact >= 0.5 and d.max() < 3e-3, (exact, d.max(), int(np.argmax(d)), len(d))
+    assert d.max() < 1e-7, (d.max(), int(np.argmax(d)), len(d))
     # And the loads (and the calibration) mattered: without them the tips differ by cm.
     bare = replay(read_log(live_log, ARM), ARM, covariance=False)
     assert np.nanmax(np.linalg.norm(bare.model[:, -1] - res.model[:, -1], axis=1)) > 0.01

@@ -44,6 +44,21 @@ def test_clean_log_replays_with_no_error(tmp_path):
     assert bagio.custom_metadata(tmp_path / 'log')['synthetic'] is True
 
 
+def test_a_wrench_stamped_with_the_first_pressure_cycle_applies_to_it(tmp_path):
+    """The generator writes the first wrench after the first pressures, at the same log
+    time; that cycle was once solved with no load (its sample ~mm off).  Every input
+    stamped at or before a cycle applies before it is solved: the first sample carries the
+    recorded force, and the noiseless log matches the model (the generator's true arm
+    carries that force at every sample) to the solver's tolerance."""
+    path = _log(tmp_path, tip_wrench=((0.1, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    log, res, s = _run(path)
+    assert log.samples[0].stamp_ns == log.start_ns
+    np.testing.assert_array_equal(log.samples[0].loads.tip_force, (0.1, 0.0, 0.0))
+    # Noise-free log: model = truth to ~1e-8 m; 0.01 mm leaves 1000x for the mocap's
+    # float rounding and the solver tolerance.  The first sample once was mm off.
+    assert res.tip_error[0] < 1e-5 and s['tip_error_mm'] < 0.01
+
+
 def test_mocap_noise_is_recovered(tmp_path):
     sigma = 1e-3
     _l, _r, s = _run(_log(tmp_path, pert=Perturbations(0, 0, sigma, 0, 0, 0, 0, seed=3)))
@@ -211,8 +226,10 @@ def test_truncated_log_keeps_what_was_read(tmp_path):
     con.commit()
     con.close()
     part = read_log(path, ARM)
-    assert part.truncated and 'samples kept' in part.truncated
+    assert part.truncated and 'do not deserialize' in part.truncated
     assert 0 < len(part.samples) < len(full.samples)
+    for a, b in zip(part.samples, full.samples):      # the readable first half, unchanged
+        assert a.stamp_ns == b.stamp_ns and np.array_equal(a.plates_world, b.plates_world)
 
 
 def test_cli_writes_every_report(tmp_path):
@@ -292,6 +309,31 @@ def test_player_node_monitor_chain(tmp_path):
     # live chain reproduces the unperturbed log's truth as the offline replay does (< 0.01
     # mm there); the margin covers inputs a slow cycle merges (newest per channel wins).
     assert mean < 0.05
+
+
+def test_ctrl_c_while_the_player_publishes_exits_cleanly(tmp_path, monkeypatch):
+    """Ctrl-C lands in a publish call: rclpy has shut the context down, and publish raises
+    RCLError ('context is invalid'), which once came out as a traceback.  After shutdown
+    any error of the playback is the interrupt: exit 0; before it, errors still propagate."""
+    import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+
+    from softarm_ros import player
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.setenv('ROS_DOMAIN_ID', '77')
+    path = _log(tmp_path)
+
+    def interrupted(*_a, **_k):          # what rclpy's SIGINT handler leaves behind
+        rclpy.shutdown()
+        raise RCLError("publisher's context is invalid")
+    monkeypatch.setattr(player, 'play', interrupted)
+    assert player.main([str(path)]) == 0
+
+    def broken(*_a, **_k):
+        raise RCLError('a real failure')
+    monkeypatch.setattr(player, 'play', broken)
+    with pytest.raises(RCLError):
+        player.main([str(path)])
 
 
 def test_replay_counts_multiple_equilibria_and_reports_them_apart(tmp_path):

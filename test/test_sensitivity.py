@@ -321,12 +321,49 @@ def test_tip_covariance_agrees_with_monte_carlo(name, p, loads):
     st = sm.solve(arm, p, loads, sensitivities=True)
     cov = sm.tip_covariance(st, 1e3 ** 2)
     assert cov.first_order and cov.tip.shape == (3, 3) and cov.tip_pose.shape == (6, 6)
-    np.testing.assert_allclose(cov.tip, cov.plates[-1])
+    assert not cov.plates[0].any()                # the base plate does not move
     rng = np.random.default_rng(0)
     tips = np.array([sm.solve(arm, np.asarray(p) + rng.normal(0, 1e3, len(p)), loads,
                               start=st).tip_position for _ in range(2000)])
     mc = np.cov(tips.T)
     assert np.linalg.norm(mc - cov.tip) / np.linalg.norm(cov.tip) < 0.10
+
+
+@pytest.mark.parametrize('name, p, loads, sigma_pa', [
+    ('planar_30mm', [20e3, 80e3], sm.Loads(tip_force=(-0.67, 0.0, 0.0)), [0.3e3, 2e3]),
+    ('spatial_40mm', [60e3, 20e3, 20e3, 20e3, 30e3, 20e3],
+     sm.Loads(gravity=G, tip_force=(0.0, 0.0, -0.29)), [0.5e3, 1e3, 1.5e3, 2e3, 0.25e3, 3e3]),
+], ids=['planar', 'spatial'])
+def test_the_tip_pose_covariance_agrees_with_monte_carlo_per_channel(name, p, loads,
+                                                                     sigma_pa):
+    """The node publishes ``tip_pose``: position and rotation vector (base frame), 6 x 6.
+    Oracle: 2,000 solves with a different noise per channel, the rotation vector of each
+    tip plate against the nominal one by scipy (``R_i R_0^T`` as a rotation vector).
+    Entries compared in units of the predicted standard deviations: sampling error of a
+    correlation from 2,000 samples ~0.02 (measured max 0.025 planar, 0.073 spatial);
+    bound 0.15.  Mutations it catches: variances applied in reverse channel order (0.56
+    and 10.3 off), the rotation rows' sign flipped (1.9 off).  Directions the first-order
+    covariance says do not move (a planar arm's y and its x, z rotations) must not move
+    in the Monte Carlo either."""
+    from scipy.spatial.transform import Rotation
+    arm = sm.load_arm(name)
+    st = sm.solve(arm, p, loads, sensitivities=True)
+    sigma = np.asarray(sigma_pa)
+    cov = sm.tip_covariance(st, sigma ** 2).tip_pose
+    r0 = Rotation.from_quat(st.plate_poses[-1, 3:])
+    rng = np.random.default_rng(0)
+    rows = []
+    for _ in range(2000):
+        s = sm.solve(arm, np.asarray(p) + rng.normal(0, sigma), loads, start=st)
+        w = (Rotation.from_quat(s.plate_poses[-1, 3:]) * r0.inv()).as_rotvec()
+        rows.append(np.concatenate([s.tip_position, w]))
+    mc = np.cov(np.array(rows).T)
+    d = np.sqrt(np.diag(cov))
+    on = d > 1e-9 * d.max()
+    err = (mc - cov)[np.ix_(on, on)] / np.outer(d[on], d[on])
+    assert np.abs(err).max() < 0.15, err
+    # Rounding of the quaternions: measured 3e-11 of the largest entry; bound 1e-9.
+    assert np.abs(mc[~on]).max(initial=0.0) < 1e-9 * mc.max()
 
 
 def test_first_order_probes_every_noise_direction():

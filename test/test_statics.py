@@ -719,3 +719,58 @@ def test_unpressurized_arms_carry_loads_out_of_their_plane(name):
         assert d[0] <= 1.1e-3 * d[1] + 1e-11, d
         assert d[1] < 1e-7, d
         assert d[2] < 1e-4 + 0.01 * float(np.linalg.norm(tips[0] - [0, 0, arm.length])), d
+
+
+def test_the_branch_check_distance_follows_the_tolerance():
+    """Warm (from 95 % of the pressures) and cold answers compared at ``tol``, 20 random
+    scenes per tolerance.  The fixed 1e-6 m once flagged 11 and 13 of 20 single-equilibrium
+    states 'multiple' at 1e-5 and 1e-4 N.  Oracle: the same pair solved to 1e-11 N:
+    within 1e-8 m it is one equilibrium, beyond 1 cm two (the warm path stays on a branch
+    the cold path does not reach).  Every state must be flagged as its oracle says."""
+    arm = sm.load_arm('planar_30mm')
+    rng = np.random.default_rng(1)
+    multiple = 0
+    for tol in (1e-8, 1e-6, 1e-5, 1e-4):
+        unique = 0
+        for _ in range(20):
+            p = rng.uniform(0, 100e3, 2)
+            loads = sm.Loads(tip_force=tuple(rng.uniform(-0.3, 0.3, 3) * [1, 0, 1]),
+                             gravity=(0, 0, -9.81))
+            prev = sm.solve(arm, p * 0.95, loads, tol=tol)
+            st = sm.solve(arm, p, loads, start=prev, tol=tol, check_branch=True)
+            warm = sm.solve(arm, p, loads, start=st, tol=1e-11)
+            cold = sm.solve(arm, p, loads, tol=1e-11)
+            gap = np.linalg.norm(warm.tip_position - cold.tip_position)
+            assert gap < 1e-8 or gap > 1e-2, gap            # the oracle is unambiguous
+            want = 'unique' if gap < 1e-8 else 'multiple'
+            assert st.branch == want, (tol, p, loads, gap)
+            unique += want == 'unique'
+            multiple += want == 'multiple'
+        assert unique >= 15, (tol, unique)
+    assert multiple >= 3          # measured 6 of 80: both outcomes are exercised
+
+
+def test_branch_distance_is_the_tolerance_bound_of_the_tip():
+    """sqrt(3) tol (|C_F| + L |C_RF|), x2 answers x BRANCH_MARGIN, from the state's own
+    compliance; an independent compliance: central differences of the tip in the tip
+    force (the 3x3 block, to ~1e-6 relative)."""
+    from softarm_model import statics
+    arm = sm.load_arm('planar_30mm')
+    loads = sm.Loads(tip_force=(0.1, 0.0, -0.05))
+    st = sm.solve(arm, [20e3, 60e3], loads, tol=1e-12)
+    h, c = 1e-4, np.zeros((3, 3))
+    for j in range(3):
+        f = np.array(loads.tip_force)
+        tips = []
+        for s in (1, -1):
+            f2 = f.copy()
+            f2[j] += s * h
+            tips.append(sm.solve(arm, [20e3, 60e3], sm.Loads(tip_force=tuple(f2)), start=st,
+                                 tol=1e-12).tip_position)
+        c[:, j] = (tips[0] - tips[1]) / (2 * h)
+    d = sm.branch_distance(arm, st, loads, tol=1e-6)
+    c_rf = st.sensitivities.tip_rotation_force if st.sensitivities else sm.solve(
+        arm, [20e3, 60e3], loads, tol=1e-12, sensitivities=True).sensitivities.tip_rotation_force
+    want = statics.BRANCH_MARGIN * 2 * math.sqrt(3) * 1e-6 * (
+        np.linalg.norm(c, 2) + arm.length * np.linalg.norm(c_rf, 2))
+    assert d == pytest.approx(want, rel=1e-4)

@@ -62,7 +62,8 @@ def main(argv=None) -> int:
     ap.add_argument('--scene', type=Path, help='scene loads YAML (gravity, cables, friction); '
                     "replaces the parameter file's loads")
     ap.add_argument('--topics', type=Path, help='YAML mapping of topic names (bags/README.md)')
-    ap.add_argument('--out', type=Path, help='report folder (default: <bag>_replay)')
+    ap.add_argument('--out', type=Path, help='report folder (default: <bag>_replay); written '
+                    'whole at the end, or not at all')
     ap.add_argument('--tolerance', type=_positive_time, default=0.05,
                     help='s: a measurement pairs with pressures at most this old')
     ap.add_argument('--steps', type=cli.int_in(1, 100000), default=None,
@@ -84,6 +85,7 @@ def main(argv=None) -> int:
     ap.add_argument('--no-branch-check', action='store_true',
                     help='skip the cold solve per sample that finds multiple equilibria '
                          '(about 4x faster; snaps are still counted)')
+    cli.add_force(ap)
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     return cli.run('softarm-replay', _run, ap.parse_args(argv))
 
@@ -98,7 +100,8 @@ def _inputs(args) -> InputConfig:
             raise sm.ConfigError('give --arm ARM, or --params FILE with arm_config')
         args.arm = values['arm_config']
     scene = load_scene(args.scene) if args.scene else None
-    return InputConfig.from_values(values, scene=scene, check_branch=not args.no_branch_check)
+    return InputConfig.from_values(values, scene=scene, check_branch=not args.no_branch_check,
+                                   source=str(args.params) if args.params else None)
 
 
 def _run(args) -> int:
@@ -106,9 +109,18 @@ def _run(args) -> int:
     arm = sm.load_arm(args.arm)
     topics = TopicMap.from_mapping(load_yaml(args.topics, what='topics file') or {},
                                    str(args.topics)) if args.topics else TopicMap()
+    bag = args.bag.resolve()
+    out = args.out or bag.with_name(bag.name.replace('.mcap', '') + '_replay')
+    with cli.output_folder(out, args.force, 'report folder') as tmp:
+        summary = _replay(args, inputs, arm, topics, tmp)
+    print(f'wrote {out}/summary.json, samples.csv' + ('' if args.no_plots else ', *.png')
+          + ('' if args.no_mcap else ', replay_mcap/'))
+    return 0 if summary['samples'] > summary['failures'] else 1
+
+
+def _replay(args, inputs, arm, topics, out: Path) -> dict:
+    """Read, replay and write the report into ``out``; the summary."""
     scene = inputs.scene
-    out = args.out or args.bag.with_name(args.bag.name.replace('.mcap', '') + '_replay')
-    cli.writable(out, 'report folder')
     bar = None
     if not args.quiet:
         from tqdm import tqdm
@@ -151,9 +163,7 @@ def _run(args) -> int:
                                     scene_loads=repr(scene)),
                           base_frame=inputs.base_frame,
                           prefix=inputs.values['tf_prefix'] or 'softarm')
-    print(f'wrote {out}/summary.json, samples.csv' + ('' if args.no_plots else ', *.png')
-          + ('' if args.no_mcap else ', replay_mcap/'))
-    return 0 if summary['samples'] > summary['failures'] else 1
+    return summary
 
 
 if __name__ == '__main__':

@@ -167,6 +167,31 @@ def _pose_row(p) -> list:
             p.orientation.z, p.orientation.w]
 
 
+def _instant_order(reader, connections, rank):
+    """(connection, log time, raw, message) in log order, except that the messages of one
+    log time come in ``rank(topic)`` order (stable): a wrench stamped with a pressure
+    cycle applies to that cycle, as every input stamped at or before a cycle must.  A read
+    error is raised after the messages read before it."""
+    group, err = [], None
+    it = reader.messages(connections=connections)
+    while True:
+        try:
+            conn, t, raw = next(it)
+            msg = reader.deserialize(raw, conn.msgtype)
+        except StopIteration:
+            break
+        except Exception as e:  # noqa: B902 - truncated / corrupt chunk: raised below
+            err = e
+            break
+        if group and t != group[0][1]:
+            yield from sorted(group, key=lambda m: rank(m[0].topic))
+            group = []
+        group.append((conn, t, raw, msg))
+    yield from sorted(group, key=lambda m: rank(m[0].topic))
+    if err is not None:
+        raise err
+
+
 def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
              inputs: Optional[InputConfig] = None, tolerance_s: float = 0.05,
              keep_raw: bool = False, progress=None) -> LogData:
@@ -192,31 +217,52 @@ def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
     if not (isinstance(tolerance_s, (int, float)) and math.isfinite(tolerance_s)
             and tolerance_s > 0):
         raise LogError(f'tolerance must be a finite time > 0 s, got {tolerance_s!r}')
-    damaged = None
     try:
-        reader = None
         reader = bagio.open_reader(path)
         reader.open()
     except Exception as err:  # noqa: B902 - rosbags raises several types for bad files
-        mc = bagio.mcap_file(path)
-        if mc is None:
-            raise LogError(f'cannot open {path} as a rosbag2 directory (with metadata.yaml) '
-                           f'or an .mcap file: {type(err).__name__}: {err}') from err
-        # The rosbags reader needs the MCAP summary: stream-read what is readable instead.
-        reader = bagio.McapPrefixReader(mc)
-        reader.open()
-        damaged = f'{mc.name}: {err}; {reader.lost or "read to the end"}'
-        if not reader.message_count:
-            raise LogError(f'cannot read {path}: no readable message ({damaged})') from err
+        reader = _salvage_reader(path, err)
     try:
+        data = _read(reader, path, arm, topics, inputs, tolerance_s, keep_raw, progress)
+    except _Damaged as err:
+        # The index opened but a chunk or a page did not: read what is readable instead.
+        reader.close()
+        reader = _salvage_reader(path, err.__cause__)
         data = _read(reader, path, arm, topics, inputs, tolerance_s, keep_raw, progress)
     finally:
         reader.close()
-    if damaged and not data.truncated:
-        data.truncated = (f'log damaged: {damaged}; kept the readable prefix, '
-                          f'{(data.end_ns - data.start_ns) / 1e9:.2f} s and '
-                          f'{len(data.samples)} samples')
+    lost = getattr(reader, 'lost', None)
+    if lost:
+        span = (data.end_ns - data.start_ns) / 1e9
+        data.truncated = f'log damaged: {lost}; replayed {span:.2f} s, {len(data.samples)} samples'
     return data
+
+
+class _Damaged(Exception):
+    """rosbags stopped inside the log (its ``__cause__``): salvage instead."""
+
+
+def _salvage_reader(path: Path, err):
+    """The salvage reader of a log rosbags cannot read (:mod:`softarm_ros.salvage`)."""
+    from ..salvage import Db3SalvageReader, McapSalvageReader
+    mc = bagio.mcap_file(path)
+    db = sorted(path.glob('*.db3')) if path.is_dir() else (
+        [path] if path.suffix == '.db3' else [])
+    if mc is not None:
+        reader = McapSalvageReader(mc)
+    elif len(db) == 1:
+        reader = Db3SalvageReader(db[0], bagio.message_count(path))
+    else:
+        raise LogError(f'cannot open {path} as a rosbag2 directory (with metadata.yaml) '
+                       f'or an .mcap file: {type(err).__name__}: {err}') from err
+    try:
+        reader.open()
+    except OSError as e:
+        raise LogError(f'cannot read {path}: {e} (after {type(err).__name__}: {err})') from e
+    if not reader.message_count:
+        raise LogError(f'cannot read {path}: no readable message'
+                       + (f' ({reader.lost})' if reader.lost else '')) from err
+    return reader
 
 
 def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> LogData:
@@ -224,6 +270,13 @@ def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> Log
     if reader.message_count == 0 or not present:
         raise LogError(f'empty log: {path} has no messages')
     mode, layout, body_of, per = _check_topics(present, arm, tm)
+    want = inputs.values.get('input_mode', mode)
+    if inputs.source is not None and want != mode and not (
+            want == 'array' and tm.pressures in present):
+        topics = sorted(per) if want == 'per_channel' else [tm.pressures]
+        raise LogError(f'{inputs.source} sets input_mode {want!r} (topics {topics}), but '
+                       f'the log carries its pressures {mode.replace("_", "-")}: the node '
+                       'would see no input; set input_mode to match the log')
     data = LogData(topics=present, pressure_mode=mode, start_ns=reader.start_time,
                    metadata=bagio.custom_metadata(path) if path.is_dir() else {},
                    config=inputs)
@@ -236,14 +289,15 @@ def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> Log
     tol = int(tolerance_s * 1e9)
     wanted = [c for c in reader.connections if c.topic in per or c.topic in (
         tm.pressures, tm.wrench, tm.plates) or c.topic in body_of]
-    it = reader.messages(connections=wanted)
+    it = _instant_order(reader, wanted, lambda topic: 0 if topic == tm.wrench else 1)
     while True:
         try:
-            conn, t, raw = next(it)
-            msg = reader.deserialize(raw, conn.msgtype)
+            conn, t, raw, msg = next(it)
         except StopIteration:
             break
         except Exception as err:  # noqa: B902 - truncated / corrupt chunk
+            if isinstance(reader, bagio.AnyReader):
+                raise _Damaged() from err
             data.truncated = (f'log damaged after {(data.end_ns - data.start_ns) / 1e9:.2f} s '
                               f'({len(data.samples)} samples kept): {type(err).__name__}: {err}')
             break

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Optional
@@ -53,6 +54,21 @@ class ReplayResult:
 CHI2_3_95 = 7.814727903251178     # 95 % quantile of chi-square with 3 degrees of freedom
 
 
+def mahalanobis2(e: np.ndarray, cov: np.ndarray) -> float:
+    """``e^T cov^+ e`` [-] over the support of ``cov`` [m^2]; inf where ``e`` [m] has a part
+    outside it (a planar arm predicts no spread out of its plane: with no measurement
+    noise, any measured offset there is outside every ellipsoid); nan for a non-finite
+    ``cov``."""
+    if not np.isfinite(cov).all():
+        return math.nan
+    w, v = np.linalg.eigh(0.5 * (cov + cov.T))
+    z = v.T @ e
+    null = w <= 1e-12 * max(float(w.max()), 0.0)
+    if (np.abs(z[null]) > 1e-12).any():
+        return math.inf
+    return float(np.sum(z[~null] ** 2 / w[~null]))
+
+
 def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
            progress=None, covariance: bool = True,
            mocap_sigma_m: float = 0.3e-3) -> ReplayResult:
@@ -100,7 +116,7 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
                 cov = sm.tip_covariance(st, s.sample.variances, check=False).tip
                 sigma[i] = np.sqrt(np.clip(np.diag(cov), 0.0, None))
                 e = meas[i, -1] - model[i, -1]
-                d2[i] = float(e @ np.linalg.solve(cov + meas_cov, e))
+                d2[i] = mahalanobis2(e, cov + meas_cov)
             if not arm.planar:
                 out['dm'][i] = st.bend_direction[0]
         if not arm.planar:

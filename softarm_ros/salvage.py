@@ -1,0 +1,311 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Read what is readable of a damaged log: an MCAP file record by record, a rosbag2
+SQLite file row by row.
+
+Both readers keep every message that parses and deserializes, skip the rest, and say
+what they skipped and where (``lost``: one line; ``spans``: (first, last) log time [ns]
+of each damaged stretch, None where unknown).  They offer the parts of rosbags'
+``AnyReader`` that the replay uses (``connections``, ``message_count``, ``start_time``,
+``messages``, ``deserialize``).
+"""
+from __future__ import annotations
+
+import sqlite3
+import struct
+import zlib
+from pathlib import Path
+from typing import Optional
+
+from .bagio import TYPESTORE
+
+__all__ = ['McapSalvageReader', 'Db3SalvageReader']
+
+_MAGIC = b'\x89MCAP0\r\n'
+_SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _DATA_END = 0x03, 0x04, 0x05, 0x06, 0x0F
+_OPS = frozenset(range(0x01, 0x11))
+
+
+class _Conn:
+    """A topic of a salvaged log (the fields the replay uses from rosbags connections)."""
+
+    def __init__(self, topic: str, msgtype: str):
+        self.topic, self.msgtype = topic, msgtype
+
+
+class _Salvaged:
+    """Messages kept, connections, and what was lost."""
+
+    def __init__(self):
+        self.connections, self.message_count, self.start_time = [], 0, 0
+        self.lost: Optional[str] = None         # what was skipped, one line
+        self.spans: list = []
+        self.damaged_messages = 0
+        self._msgs: list = []
+
+    def _finish(self, damage: list):
+        self._msgs.sort(key=lambda m: m[1])
+        self.message_count = len(self._msgs)
+        self.start_time = self._msgs[0][1] if self._msgs else 0
+        if damage or self.damaged_messages:
+            t0 = self.start_time
+            parts = []
+            for where, first, last in damage:
+                if first is None and last is None:
+                    when = ''
+                elif last is None:
+                    when = f' (after log time {(first - t0) / 1e9:.2f} s)'
+                elif first is None:
+                    when = f' (before log time {(last - t0) / 1e9:.2f} s)'
+                else:
+                    when = f' (log time {(first - t0) / 1e9:.2f}-{(last - t0) / 1e9:.2f} s)'
+                parts.append(f'{where}{when}')
+                self.spans.append((first, last))
+            if self.damaged_messages:
+                parts.append(f'{self.damaged_messages} messages that do not deserialize')
+            self.lost = (f'skipped {"; ".join(parts)}; kept {self.message_count} messages')
+
+    def _keep(self, conn, t: int, raw: bytes) -> bool:
+        try:
+            TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+        except Exception:  # noqa: B902 - any damage in the payload
+            self.damaged_messages += 1
+            return False
+        self._msgs.append((conn, int(t), raw))
+        return True
+
+    def close(self):
+        self._msgs = []
+
+    def messages(self, connections=()):
+        topics = {c.topic for c in connections}
+        return iter([m for m in self._msgs if m[0].topic in topics])
+
+    @staticmethod
+    def deserialize(raw, msgtype):
+        return TYPESTORE.deserialize_cdr(raw, msgtype)
+
+
+def _u(data, pos, n):
+    return int.from_bytes(data[pos:pos + n], 'little')
+
+
+def _string(data, pos):
+    n = _u(data, pos, 4)
+    return data[pos + 4:pos + 4 + n].decode(), pos + 4 + n
+
+
+def _record(data, pos, limit):
+    """(op, body start, end) of a plausible record at ``pos`` within ``limit``, else None."""
+    if pos + 9 > limit or data[pos] not in _OPS:
+        return None
+    end = pos + 9 + _u(data, pos + 1, 8)
+    return (data[pos], pos + 9, end) if end <= limit else None
+
+
+def _in_step(data, pos, limit):
+    """A record at ``pos`` that ends at ``limit`` or where another one starts."""
+    r = _record(data, pos, limit)
+    if r is None:
+        return None
+    if r[2] == limit or _record(data, r[2], limit) is not None:
+        return r
+    return None
+
+
+class McapSalvageReader(_Salvaged):
+    """Every readable message of an MCAP file, whatever its damage.
+
+    Records are walked by their lengths.  A chunk whose CRC fails or that does not
+    decompress is skipped whole (its log time range is reported), except an uncompressed
+    one, which is walked record by record like the file itself; where a length is
+    damaged, the walk resumes at the next offset where records follow one another again.
+    A message is kept when its channel is known (chunks and the summary both carry the
+    channels) and its payload deserializes.
+    """
+
+    def __init__(self, path: Path):
+        super().__init__()
+        self.path = Path(path)
+
+    def open(self):
+        data = self.path.read_bytes()
+        whole = data.endswith(_MAGIC) and len(data) >= 16
+        limit = len(data) - 8 if whole else len(data)
+        self._schemas, self._chans, self._by_topic = {}, {}, {}
+        self._pending = []                    # messages met before their channel
+        self._summary = False                 # past DataEnd: the index, no messages
+        damage = []
+        self._walk(data, len(_MAGIC), limit, damage, top=True)
+        if not whole:
+            damage.append([f'the end of the file (cut at byte {len(data)})',
+                           self._last_t, None])
+        for cid, t, raw in self._pending:
+            conn = self._chans.get(cid)
+            if conn is None:
+                self.damaged_messages += 1
+            else:
+                self._keep(conn, t, raw)
+        self.connections = list(self._by_topic.values())
+        self._finish([d for d in damage if d[0]])
+
+    _last_t = None
+
+    def _walk(self, data, pos, limit, damage, top, cut=False):
+        """Records of ``data[pos:limit]``; damaged stretches skipped to where records
+        follow one another again.  Each damage entry is [what, log time before, after]."""
+        while pos < limit:
+            r = _in_step(data, pos, limit)
+            if r is None and top:
+                r = _record(data, pos, len(data))
+                if r is None and pos + 9 <= len(data) and data[pos] == _CHUNK:
+                    r = (_CHUNK, pos + 9, len(data))       # a cut last chunk
+            if r is None:
+                start = pos
+                pos += 1
+                while pos < limit and _in_step(data, pos, limit) is None:
+                    pos += 1
+                if cut and pos >= limit:
+                    what = ''                              # the cut, reported once
+                elif self._summary:
+                    what = f'damaged summary bytes {start}-{pos} (an index: no message)'
+                elif top:
+                    what = f'damaged bytes {start}-{pos}'
+                else:
+                    what = f'{pos - start} damaged bytes in a chunk'
+                damage.append([what, self._last_t, None])
+                continue
+            op, body, end = r
+            if op == _DATA_END and top:
+                self._summary = True
+            else:
+                self._one(data, op, body, min(end, len(data)), damage)
+            pos = end
+
+    def _one(self, data, op, body, end, damage):
+        try:
+            if op == _SCHEMA:
+                sid = _u(data, body, 2)
+                self._schemas[sid], _p = _string(data, body + 2)
+            elif op == _CHANNEL:
+                cid, sid = _u(data, body, 2), _u(data, body + 2, 2)
+                topic, _p = _string(data, body + 4)
+                if sid in self._schemas:
+                    self._chans[cid] = self._by_topic.setdefault(
+                        topic, _Conn(topic, self._schemas[sid]))
+            elif op == _MESSAGE:
+                cid, t = _u(data, body, 2), _u(data, body + 6, 8)
+                self._pending.append((cid, t, bytes(data[body + 22:end])))
+                for d in damage:
+                    if d[2] is None:
+                        d[2] = t
+                self._last_t = t
+            elif op == _CHUNK:
+                self._chunk(data, body, end, damage)
+        except (UnicodeDecodeError, IndexError, struct.error) as err:
+            damage.append([f'a damaged record at byte {body - 9} ({err})', self._last_t, None])
+
+    def _chunk(self, data, body, end, damage):
+        t_start, t_end = _u(data, body, 8), _u(data, body + 8, 8)
+        size, crc = _u(data, body + 16, 8), _u(data, body + 24, 4)
+        comp, p = _string(data, body + 28)
+        n = _u(data, p, 8)
+        recs = p + 8
+        stop = min(recs + n, end)
+        where = f'chunk at byte {body - 9}'
+        if comp == '':
+            inner = bytes(data[recs:stop])
+            self._walk(inner, 0, len(inner), damage, top=False, cut=stop < recs + n)
+            return
+        try:
+            if comp == 'zstd':
+                import zstandard
+                inner = zstandard.ZstdDecompressor().decompress(bytes(data[recs:stop]),
+                                                                max_output_size=size)
+            elif comp == 'lz4':
+                import lz4.frame
+                inner = lz4.frame.decompress(bytes(data[recs:stop]))
+            else:
+                raise ValueError(f'unknown compression {comp!r}')
+            if crc and zlib.crc32(inner) != crc:
+                raise ValueError('CRC mismatch')
+        except Exception as err:  # noqa: B902 - any decompression failure: the chunk is lost
+            damage.append([f'the {comp} {where} ({err})', t_start, t_end])
+            return
+        self._walk(inner, 0, len(inner), damage, top=False)
+
+
+class Db3SalvageReader(_Salvaged):
+    """Every readable row of a rosbag2 SQLite file (``messages`` looked up one row id at a
+    time, so rows on intact pages are kept where the table's scan would stop)."""
+
+    #: Row ids tried past the last one found before the walk stops.
+    GAP = 5000
+
+    def __init__(self, path: Path, expected: Optional[int] = None):
+        super().__init__()
+        self.path, self.expected = Path(path), expected
+
+    def open(self):
+        import tempfile
+        data = self.path.read_bytes()
+        page = int.from_bytes(data[16:18], 'big') if len(data) >= 100 else 0
+        page = 65536 if page == 1 else page
+        pages = int.from_bytes(data[28:32], 'big') if len(data) >= 100 else 0
+        damage, conns = [], {}
+        if page and pages and len(data) < page * pages:
+            # A cut file: SQLite refuses one shorter than its header says.  A copy padded
+            # with zeros opens, and every row on a page that is still there reads.
+            damage.append([f'the end of the file (cut at byte {len(data)} of '
+                           f'{page * pages})', None, None])
+            data = data + bytes(page * pages - len(data))
+        with tempfile.TemporaryDirectory() as tmp:
+            copy = Path(tmp) / 'salvage.db3'
+            copy.write_bytes(data)
+            self._read(copy, damage, conns)
+        self.connections = list({c.topic: c for c in conns.values()}.values())
+        self._finish([d for d in damage if d[0]])
+
+    def _read(self, path, damage, conns):
+        try:
+            self._rows(path, damage, conns)
+        except sqlite3.Error as err:
+            raise OSError(f'not a readable SQLite file: {err}') from err
+
+    def _rows(self, path, damage, conns):
+        con = sqlite3.connect(f'file:{path}?mode=ro&immutable=1', uri=True)
+        try:
+            try:
+                for tid, name, msgtype in con.execute('SELECT id, name, type FROM topics'):
+                    conns[tid] = _Conn(name, msgtype)
+            except sqlite3.DatabaseError as err:
+                raise OSError(f'no readable topics table: {err}') from err
+            rid, last_found, bad_from, prev_t = 0, 0, None, None
+            limit = self.expected or 0
+            while rid < limit or rid - last_found < self.GAP:
+                rid += 1
+                try:
+                    row = con.execute('SELECT topic_id, timestamp, data FROM messages '
+                                      'WHERE id = ?', (rid,)).fetchone()
+                except sqlite3.DatabaseError:
+                    row = False
+                if row is False:
+                    if bad_from is None:
+                        bad_from = rid
+                    continue
+                if row is None:
+                    continue
+                last_found = rid
+                if bad_from is not None:
+                    damage.append([f'unreadable rows {bad_from}-{rid - 1}', prev_t, row[1]])
+                    bad_from = None
+                conn = conns.get(row[0])
+                if conn is None:
+                    self.damaged_messages += 1
+                else:
+                    self._keep(conn, row[1], bytes(row[2]))
+                prev_t = row[1]
+            if bad_from is not None and bad_from <= limit:
+                damage.append([f'unreadable rows {bad_from}-{limit}', prev_t, None])
+        finally:
+            con.close()
