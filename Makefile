@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 EXTRAS ?= fast,ros,plot,test,dask
 
-.PHONY: run test bench stress lint clean setup
+.PHONY: run test bench stress lint clean setup mutate
 
 setup: $(STAMP)
 
@@ -35,5 +35,13 @@ stress: $(STAMP)
 	$(PY) bench/stress.py
 	$(PY) bench/load_path.py
 
+# Mutation testing (not in CI: hours on two cores): setup.cfg [mutmut] names the modules
+# and the suites.  MUTANTS='softarm_model.calibration*' runs one module's mutants.
+mutate: $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[mutate]'
+	mkdir -p mutants && touch mutants/COLCON_IGNORE    # colcon must not see its copies
+	.ci/isolated $(VENV)/bin/mutmut run $(MUTANTS)
+	$(VENV)/bin/mutmut results
+
 clean:
-	rm -rf $(VENV) build install log .pytest_cache
+	rm -rf $(VENV) build install log .pytest_cache mutants

@@ -29,6 +29,7 @@ setup(
         'plot': ['matplotlib>=3.7', 'tqdm>=4'],
         'test': ['pytest>=7', 'hypothesis>=6', 'colcon-common-extensions', 'wheel', 'ruff'],
         'dask': ['dask>=2024', 'distributed>=2024'],
+        'mutate': ['mutmut>=3.8'],
     },
     zip_safe=True,
     maintainer='softarm developers',

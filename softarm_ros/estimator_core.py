@@ -81,6 +81,7 @@ class _Stats:
     channel_faults: int = 0         # dead or non-finite channel readings
     snaps: int = 0                  # a followed branch ended at a fold and was re-solved
     multiple_equilibria: int = 0    # warm and cold answers differ (check_branch)
+    backward_stamps: int = 0        # readings stamped before their channel's newest
     backbones: int = 0
     markers: int = 0
     last_problem: str = ''
@@ -99,6 +100,7 @@ class EstimatorCore:
         self._fresh = np.zeros(self.n, bool)          # updated since the last sample
         self._seen = np.full(self.n, -(2 ** 62))      # receive time per channel [ns]
         self._stamps = np.zeros(self.n, np.int64)     # input stamp per channel [ns]
+        self._newest = [-(2 ** 62)] * self.n          # newest stamp seen per channel [ns]
         self._var = np.zeros(self.n)                  # reported variance per channel [Pa^2]
         self._cycles = collections.OrderedDict()      # stamp -> {channel: (p, var)}
         self._shared_stamps = False                   # the channels' readings share stamps
@@ -181,6 +183,9 @@ class EstimatorCore:
                 # is timed from now (one never heard of is silent from now on).
                 self._seen[:] = now_ns
             self._count[index] += 1
+            if stamp_ns < self._newest[index]:
+                self.stats.backward_stamps += 1
+            self._newest[index] = max(self._newest[index], int(stamp_ns))
             self._seen[index] = now_ns
             self._last_input_ns = now_ns
             if not np.isfinite(pressure):
@@ -366,6 +371,7 @@ class EstimatorCore:
             'out_of_domain_inputs': st.out_of_domain, 'stale_loads': st.stale_loads,
             'channel_faults': st.channel_faults,
             'branch_snaps': st.snaps, 'multiple_equilibria': st.multiple_equilibria,
+            'backward_stamps': st.backward_stamps,
             'backbones_computed': st.backbones, 'markers_computed': st.markers,
             'solve_time_median_ms': f'{np.median(times):.3f}' if times.size else 'n/a',
             'solve_time_max_ms': f'{times.max():.3f}' if times.size else 'n/a',

@@ -131,6 +131,10 @@ def test_sensors_with_stamps_of_their_own_make_cycles_by_arrival():
     core.submit_channel(1, 2e3, 7, 7)                 # another stamp: no whole cycle
     s = core.latest_input()[0]
     assert list(s.pressures) == [1e3, 2e3] and s.stamp_ns == 5 and s.input_stamps == (5, 7)
+    core.submit_channel(0, 1e3, 4, 8)                 # stamped before channel 0's newest
+    core.submit_channel(1, 1e3, 7, 9)                 # equal: not backward
+    assert core.stats.backward_stamps == 1
+    assert core.summary(9)[2]['backward_stamps'] == 1
 
 
 @pytest.mark.parametrize('dead', [0, 1])

@@ -183,6 +183,35 @@ def test_conversions_scale_offset_and_float32():
     assert cv.stamp_to_ns(cv.fill_stamp(m.header.stamp, 7_000_000_123)) == 7_000_000_123
 
 
+def test_conversions_defaults_and_distinct_components():
+    """Each conversion with its defaults (gauge, scale 1) and with every component distinct,
+    so that a swapped axis, a sign or a default changed shows (mutation survivors)."""
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import FluidPressure
+    from std_msgs.msg import Float64MultiArray
+
+    from softarm_ros import conversions as cv
+    assert cv.pressure_of(FluidPressure(fluid_pressure=12345.5)) == 12345.5
+    assert cv.pressure_of(FluidPressure(fluid_pressure=2.0), 0.5, 3.0) == 5.5
+    a = Float64MultiArray(data=[1.5, -2.0, 7.25])
+    got = cv.pressures_of_array(a)
+    assert got.dtype == np.float64 and list(got) == [1.5, -2.0, 7.25]
+    assert list(cv.pressures_of_array(a, 2.0, 1.0)) == [2.0, -5.0, 13.5]
+    w = WrenchStamped()
+    w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = 1.0, 2.0, 3.0
+    w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = 4.0, 5.0, 6.0
+    f, t = cv.wrench_of(w)
+    assert list(f) == [1.0, 2.0, 3.0] and list(t) == [4.0, 5.0, 6.0]
+    assert cv.input_stamp(Time(sec=0, nanosec=1), 42) == 1           # only 0 is "unset"
+    assert cv.stamp_to_ns(Time(sec=2, nanosec=999_999_999)) == 2_999_999_999
+    rows = np.arange(14.0).reshape(2, 7)
+    frames = cv.plate_frames(rows, '/a/b/')
+    assert [f for f, _ in frames] == ['a/b/plate_0', 'a/b/plate_1', 'a/b/tip']
+    assert np.array_equal(np.array([r for _, r in frames]), rows[[0, 1, 1]])
+    assert [f for f, _ in cv.plate_frames(rows, 'x')] == ['x/plate_0', 'x/plate_1', 'x/tip']
+
+
 def test_plate_and_tip_frames_for_tf(arms):
     from geometry_msgs.msg import TransformStamped
 

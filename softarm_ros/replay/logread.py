@@ -112,6 +112,7 @@ class LogData:
     bad_wrenches: int = 0         # non-finite or unknown-frame wrench messages, skipped
     rejected_pressures: int = 0   # outside [0, p_max] beyond the tolerance, skipped
     channel_faults: int = 0       # a silent (channel_timeout) or non-finite channel
+    backward_stamps: int = 0      # pressure readings stamped before their channel's newest
     config: Optional[InputConfig] = None
     series_t_ns: list = field(default_factory=list)   # every pressure message: log time
     series_pa: list = field(default_factory=list)     # and the measured vector [Pa] then
@@ -357,4 +358,5 @@ def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> Log
             data.samples.append(Aligned(t, latest[0], ready))
             data.sample_series.append(len(data.series_t_ns) - 1)
     data.channel_faults = core.stats.channel_faults
+    data.backward_stamps = core.stats.backward_stamps
     return data

@@ -78,7 +78,8 @@ def table(summary: dict) -> str:
     for key in ('truncated',):
         if summary.get(key):
             lines.append(f'WARNING: {summary[key]}')
-    for key in ('clock_jumps', 'unaligned', 'incomplete_frames', 'bad_pressures',
+    for key in ('clock_jumps', 'backward_stamps', 'unaligned', 'incomplete_frames',
+                'bad_pressures',
                 'bad_frames', 'bad_wrenches'):
         if summary.get(key):
             lines.append(f'note: {summary[key]} {key.replace("_", " ")}')

@@ -162,6 +162,7 @@ def summarize(r: ReplayResult, log: LogData, min_bend_m: float = 0.0) -> dict:
     dur = (log.end_ns - log.start_ns) / 1e9
     out = dict(samples=len(r.t_s), failures=r.failures, unaligned=log.unaligned,
                incomplete_frames=log.incomplete_frames, clock_jumps=log.clock_jumps,
+               backward_stamps=log.backward_stamps,
                bad_pressures=log.bad_pressures, bad_frames=log.bad_frames,
                bad_wrenches=log.bad_wrenches,
                truncated=log.truncated, log_duration_s=dur, wall_s=r.wall_s,
