@@ -46,36 +46,72 @@ def add_force(ap) -> None:
 
 
 @contextlib.contextmanager
-def output_folder(folder: Path, force: bool = False, what: str = 'output folder'):
+def output_folder(folder: Path, force: bool = False, what: str = 'output folder',
+                  inputs: tuple = ()):
     """Yield a fresh temporary folder beside ``folder``; on success it becomes ``folder``.
 
-    An existing ``folder`` is refused (:class:`InputError`) unless ``force``, and then
-    replaced whole.  When the body raises, the temporary folder is removed and ``folder``
-    is left as it was: a failed run leaves nothing behind and never mixes old and new.
+    An existing ``folder`` (a symbolic link included: the link is replaced, never its
+    target) is refused (:class:`InputError`) unless ``force``, and then replaced whole.
+    The current directory, a folder above it, and a folder holding one of ``inputs`` (the
+    log a command reads) are always refused.  When the body raises, the temporary folder
+    is removed and ``folder`` is left as it was: a failed run leaves nothing behind and
+    never mixes old and new; so does a failure of the final renames (the old folder is put
+    back).
     """
+    import os
     folder = Path(folder)
-    if folder.exists() and not force:
+    target = Path(os.path.abspath(folder))          # '..' resolved, links not followed
+    if Path(os.path.abspath('.')).is_relative_to(target):
+        raise InputError(f'the {what} {folder} is the current folder or one above it')
+    for src in inputs:
+        if Path(os.path.abspath(src)).is_relative_to(target):
+            raise InputError(f'the {what} {folder} holds the input {src}')
+
+    def present() -> bool:
+        return folder.exists() or folder.is_symlink()
+    if present() and not force:
         raise InputError(f'the {what} {folder} exists; give --force to replace it')
-    if folder.exists() and not folder.is_dir():
+    if present() and not folder.is_symlink() and not folder.is_dir():
         raise InputError(f'the {what} {folder} is not a folder')
     parent = folder.parent if str(folder.parent) else Path('.')
     try:
         parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f'.{folder.name}.', suffix='.partial', dir=parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o777 & ~umask)                      # as a plain mkdir makes it
     except OSError as err:
         raise InputError(f'cannot write the {what} {folder}: {err.strerror or err}') from err
     try:
         yield tmp
+        if present() and not force:
+            raise InputError(f'the {what} {folder} appeared during the run; nothing written '
+                             '(give --force to replace it)')
+        old = None
+        try:
+            if present():
+                old = Path(tempfile.mkdtemp(prefix=f'.{folder.name}.', suffix='.old',
+                                            dir=parent))
+                folder.rename(old / folder.name)
+            tmp.rename(folder)
+        except OSError as err:
+            kept = old / folder.name if old is not None else None
+            if kept is not None and (kept.exists() or kept.is_symlink()):
+                try:
+                    kept.rename(folder)                # put the old folder back
+                except OSError:
+                    raise InputError(f'cannot write the {what} {folder} '
+                                     f'({err.strerror or err}); the previous one is in '
+                                     f'{kept}') from err
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+            raise InputError(f'cannot write the {what} {folder}: {err.strerror or err}') \
+                from err
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    old = None
-    if folder.exists():
-        old = Path(tempfile.mkdtemp(prefix=f'.{folder.name}.', suffix='.old', dir=parent))
-        folder.rename(old / folder.name)
-    tmp.rename(folder)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
 
 
 def json_safe(value):

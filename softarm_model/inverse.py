@@ -78,7 +78,7 @@ class InverseResult:
 
     @cached_property
     def _cold(self) -> Optional[ArmState]:
-        if self.state is None:
+        if self.state is None or not self.state.converged:
             return None
         m = self.model
         return solve(m.arm, self.pressures, m.loads, steps=m.steps, tol=m.tol)
@@ -91,8 +91,8 @@ class InverseResult:
 
     @property
     def branch(self) -> Optional[str]:
-        """``'unique'`` or ``'multiple'`` (see the class); None without a state."""
-        if self.state is None:
+        """``'unique'`` or ``'multiple'`` (see the class); None without a converged state."""
+        if self.state is None or not self.state.converged:
             return None
         if self.cold_tip is None:
             return 'multiple'

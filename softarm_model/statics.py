@@ -286,10 +286,11 @@ def branch_distance(arm: Arm, state: ArmState, loads: Loads, *, steps: int = DEF
     arm's length).  They move the tip by at most ``|C_F| sqrt(3) tol + |C_RF| sqrt(3) tol L``
     (``C_F`` the tip compliance [m/N], ``C_RF`` the tip rotation per tip force [rad/N],
     whose transpose is the tip displacement per tip moment by reciprocity; spectral
-    norms), for each of the two answers; :data:`BRANCH_MARGIN` times that, and never less
-    than :data:`BRANCH_FLOOR`.  Warm and cold tips farther apart are two equilibria
-    (``solve(..., check_branch=True)``).  The compliance is the state's own (computed when
-    it carries no sensitivities); :data:`FALLBACK_COMPLIANCE` where it has none.
+    norms; in-plane blocks for a state solved in its plane), for each of the two answers;
+    :data:`BRANCH_MARGIN` times that, and never less than :data:`BRANCH_FLOOR`.  Warm and
+    cold tips farther apart are two equilibria (``solve(..., check_branch=True)``).  The
+    compliance is the state's own (computed when it carries no sensitivities);
+    :data:`FALLBACK_COMPLIANCE` where it has none.
     """
     sens = state.sensitivities
     if sens is None or not sens.forces:
@@ -301,12 +302,16 @@ def branch_distance(arm: Arm, state: ArmState, loads: Loads, *, steps: int = DEF
 
     def _norm2(m) -> float:
         m = np.asarray(m, float)
-        if m.size == 0 or not np.isfinite(m).any():
+        if m.size == 0 or np.isinf(m).any() or np.isnan(m).all():
             return FALLBACK_COMPLIANCE
         return float(np.linalg.norm(np.nan_to_num(m), 2))
 
-    c_f = FALLBACK_COMPLIANCE if sens is None else _norm2(sens.tip_force)
-    c_rf = FALLBACK_COMPLIANCE if sens is None else _norm2(sens.tip_rotation_force)
+    # A state solved in its plane has in-plane residuals only: the in-plane blocks.
+    rows = ([0, 2], [1]) if state.bend_plane == 'planar' else ([0, 1, 2], [0, 1, 2])
+    c_f = FALLBACK_COMPLIANCE if sens is None else _norm2(
+        sens.tip_force[np.ix_(rows[0], rows[0])])
+    c_rf = FALLBACK_COMPLIANCE if sens is None else _norm2(
+        sens.tip_rotation_force[np.ix_(rows[1], rows[0])])
     per_answer = math.sqrt(3.0) * float(tol) * (c_f + c_rf * arm.length)
     return max(BRANCH_FLOOR, BRANCH_MARGIN * 2.0 * per_answer)
 

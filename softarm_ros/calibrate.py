@@ -104,7 +104,7 @@ def _damage(log) -> list:
 
 def _run(args) -> int:
     inputs = _inputs(args)
-    with cli.output_folder(args.out, args.force, 'output folder') as tmp:
+    with cli.output_folder(args.out, args.force, 'output folder', inputs=(args.bag,)) as tmp:
         code = _calibrate(args, inputs, tmp)
     print(f'wrote {args.out}/calibration.json, calibrated_arm.yaml'
           + ('' if args.no_plots else ', calibration.png'))

@@ -166,7 +166,9 @@ class EstimatorCore:
         one whole cycle: the readings of one stamp, in whatever order DDS delivered the
         channel topics (per topic it keeps order, across topics it does not: a late
         reading would otherwise pair one channel's cycle k + 1 with another's cycle k, and
-        stay out of step).  Partial cycles older than a whole one are dropped.
+        stay out of step).  Partial cycles older than a whole one are dropped; when
+        :data:`CYCLES_KEPT` stamps in a row complete no cycle, samples are made by arrival
+        again.
 
         Sensor faults stop the estimate instead of being masked: a non-finite reading
         invalidates its channel until a finite one arrives, and a channel silent for longer
@@ -215,7 +217,13 @@ class EstimatorCore:
                 self._var[index] = variance
                 self._fresh[index] = True
                 self._stamps[index] = stamp_ns
-            while len(self._cycles) > CYCLES_KEPT:
+            if len(self._cycles) > CYCLES_KEPT:
+                if self._shared_stamps:
+                    # No whole cycle among the last CYCLES_KEPT stamps: the channels' stamps
+                    # are no longer shared (another sensor, a clock of its own): by arrival.
+                    self._shared_stamps = False
+                    self.stats.last_problem = ('channel stamps no longer shared: samples '
+                                               'are made by arrival')
                 self._cycles.popitem(last=False)
             silent = [i for i in range(self.n) if now_ns - self._seen[i]
                       > self.settings.channel_timeout_s * 1e9]

@@ -24,6 +24,10 @@ __all__ = ['McapSalvageReader', 'Db3SalvageReader']
 _MAGIC = b'\x89MCAP0\r\n'
 _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _DATA_END = 0x03, 0x04, 0x05, 0x06, 0x0F
 _OPS = frozenset(range(0x01, 0x11))
+#: Damaged stretches named in ``lost`` (the rest are counted; ``spans`` holds them all).
+SHOWN = 5
+#: A chunk that says it holds more than this [bytes] once decompressed is not read.
+MAX_CHUNK_BYTES = 1 << 30
 
 
 class _Conn:
@@ -50,7 +54,7 @@ class _Salvaged:
         if damage or self.damaged_messages:
             t0 = self.start_time
             parts = []
-            for where, first, last in damage:
+            for where, first, last in damage[:SHOWN]:
                 if first is None and last is None:
                     when = ''
                 elif last is None:
@@ -60,13 +64,20 @@ class _Salvaged:
                 else:
                     when = f' (log time {(first - t0) / 1e9:.2f}-{(last - t0) / 1e9:.2f} s)'
                 parts.append(f'{where}{when}')
-                self.spans.append((first, last))
+            self.spans = [(first, last) for _w, first, last in damage]
+            if len(damage) > SHOWN:
+                parts.append(f'{len(damage) - SHOWN} more damaged stretches')
             if self.damaged_messages:
                 parts.append(f'{self.damaged_messages} messages that do not deserialize')
             self.lost = (f'skipped {"; ".join(parts)}; kept {self.message_count} messages')
 
-    def _keep(self, conn, t: int, raw: bytes) -> bool:
+    def _keep(self, conn, t: int, raw) -> bool:
+        if not isinstance(raw, (bytes, bytearray, memoryview)):
+            self.damaged_messages += 1
+            return False
+        raw = bytes(raw)
         try:
+            t = int(t)
             TYPESTORE.deserialize_cdr(raw, conn.msgtype)
         except Exception:  # noqa: B902 - any damage in the payload
             self.damaged_messages += 1
@@ -116,12 +127,14 @@ def _in_step(data, pos, limit):
 class McapSalvageReader(_Salvaged):
     """Every readable message of an MCAP file, whatever its damage.
 
-    Records are walked by their lengths.  A chunk whose CRC fails or that does not
-    decompress is skipped whole (its log time range is reported), except an uncompressed
-    one, which is walked record by record like the file itself; where a length is
-    damaged, the walk resumes at the next offset where records follow one another again.
-    A message is kept when its channel is known (chunks and the summary both carry the
-    channels) and its payload deserializes.
+    Top-level records are walked by their lengths.  Where a record does not fit (a damaged
+    length, a cut file), the walk skips to the next offset where records follow one
+    another again, so a damaged chunk header costs that chunk, never the chunks after
+    it; an uncompressed chunk's messages are found the same way inside it.  A compressed
+    chunk that does not decompress, or fails its CRC, is skipped whole (its log time range
+    is reported); an uncompressed one that fails its CRC keeps its messages and is
+    reported as unverified.  A message is kept when its channel is known (chunks and the
+    summary both carry the channels) and its payload deserializes.
     """
 
     def __init__(self, path: Path):
@@ -135,6 +148,8 @@ class McapSalvageReader(_Salvaged):
         self._schemas, self._chans, self._by_topic = {}, {}, {}
         self._pending = []                    # messages met before their channel
         self._summary = False                 # past DataEnd: the index, no messages
+        self._open = []                       # damage entries waiting for a log time
+        self._last_t = None
         damage = []
         self._walk(data, len(_MAGIC), limit, damage, top=True)
         if not whole:
@@ -149,38 +164,38 @@ class McapSalvageReader(_Salvaged):
         self.connections = list(self._by_topic.values())
         self._finish([d for d in damage if d[0]])
 
-    _last_t = None
-
-    def _walk(self, data, pos, limit, damage, top, cut=False):
+    def _walk(self, data, pos, limit, damage, top):
         """Records of ``data[pos:limit]``; damaged stretches skipped to where records
         follow one another again.  Each damage entry is [what, log time before, after]."""
         while pos < limit:
             r = _in_step(data, pos, limit)
-            if r is None and top:
-                r = _record(data, pos, len(data))
-                if r is None and pos + 9 <= len(data) and data[pos] == _CHUNK:
-                    r = (_CHUNK, pos + 9, len(data))       # a cut last chunk
             if r is None:
                 start = pos
                 pos += 1
                 while pos < limit and _in_step(data, pos, limit) is None:
                     pos += 1
-                if cut and pos >= limit:
-                    what = ''                              # the cut, reported once
+                if pos >= limit and not top:
+                    what = f'{pos - start} damaged bytes at the end of a chunk'
                 elif self._summary:
                     what = f'damaged summary bytes {start}-{pos} (an index: no message)'
                 elif top:
                     what = f'damaged bytes {start}-{pos}'
                 else:
                     what = f'{pos - start} damaged bytes in a chunk'
-                damage.append([what, self._last_t, None])
+                self._damage(damage, what)
                 continue
             op, body, end = r
             if op == _DATA_END and top:
                 self._summary = True
-            else:
-                self._one(data, op, body, min(end, len(data)), damage)
+            elif op != _CHUNK or top:              # chunks do not nest
+                self._one(data, op, body, end, damage)
             pos = end
+
+    def _damage(self, damage, what, first=None, last=None):
+        entry = [what, self._last_t if first is None else first, last]
+        damage.append(entry)
+        if last is None:
+            self._open.append(entry)
 
     def _one(self, data, op, body, end, damage):
         try:
@@ -196,14 +211,14 @@ class McapSalvageReader(_Salvaged):
             elif op == _MESSAGE:
                 cid, t = _u(data, body, 2), _u(data, body + 6, 8)
                 self._pending.append((cid, t, bytes(data[body + 22:end])))
-                for d in damage:
-                    if d[2] is None:
-                        d[2] = t
+                for entry in self._open:
+                    entry[2] = t
+                self._open = []
                 self._last_t = t
             elif op == _CHUNK:
                 self._chunk(data, body, end, damage)
         except (UnicodeDecodeError, IndexError, struct.error) as err:
-            damage.append([f'a damaged record at byte {body - 9} ({err})', self._last_t, None])
+            self._damage(damage, f'a damaged record at byte {body - 9} ({err})')
 
     def _chunk(self, data, body, end, damage):
         t_start, t_end = _u(data, body, 8), _u(data, body + 8, 8)
@@ -211,36 +226,49 @@ class McapSalvageReader(_Salvaged):
         comp, p = _string(data, body + 28)
         n = _u(data, p, 8)
         recs = p + 8
-        stop = min(recs + n, end)
         where = f'chunk at byte {body - 9}'
+        if recs + n != end:
+            self._damage(damage, f'the {where} (inconsistent lengths)', t_start, t_end)
+            return
         if comp == '':
-            inner = bytes(data[recs:stop])
-            self._walk(inner, 0, len(inner), damage, top=False, cut=stop < recs + n)
+            inner = bytes(data[recs:end])
+            if crc and zlib.crc32(inner) != crc:
+                self._damage(damage, f'the {where} failed its CRC: its messages kept '
+                             'unverified', t_start, t_end)
+            self._walk(inner, 0, len(inner), damage, top=False)
             return
         try:
             if comp == 'zstd':
                 import zstandard
-                inner = zstandard.ZstdDecompressor().decompress(bytes(data[recs:stop]),
-                                                                max_output_size=size)
+                inner = zstandard.ZstdDecompressor().decompress(
+                    bytes(data[recs:end]), max_output_size=min(size, MAX_CHUNK_BYTES))
             elif comp == 'lz4':
                 import lz4.frame
-                inner = lz4.frame.decompress(bytes(data[recs:stop]))
+                inner = lz4.frame.decompress(bytes(data[recs:end]))
             else:
                 raise ValueError(f'unknown compression {comp!r}')
-            if crc and zlib.crc32(inner) != crc:
-                raise ValueError('CRC mismatch')
+            if len(inner) != size or (crc and zlib.crc32(inner) != crc):
+                raise ValueError('CRC or size mismatch')
         except Exception as err:  # noqa: B902 - any decompression failure: the chunk is lost
-            damage.append([f'the {comp} {where} ({err})', t_start, t_end])
+            self._damage(damage, f'the {comp} {where} ({err})', t_start, t_end)
             return
         self._walk(inner, 0, len(inner), damage, top=False)
 
 
 class Db3SalvageReader(_Salvaged):
     """Every readable row of a rosbag2 SQLite file (``messages`` looked up one row id at a
-    time, so rows on intact pages are kept where the table's scan would stop)."""
+    time, so rows on intact pages are kept where the table's scan would stop).
+
+    rosbag2 numbers messages 1, 2, 3, ...: every id below the last one found that does
+    not read (an error, or no row) is reported.  ``expected`` (metadata.yaml's count, or
+    the table's largest id where that reads) bounds the walk, never beyond what the file's
+    size can hold; without it the walk ends :attr:`GAP` ids after the last row found.
+    """
 
     #: Row ids tried past the last one found before the walk stops.
     GAP = 5000
+    #: A cut file is padded to the size its header gives, at most this many times its own.
+    MAX_PAD = 8
 
     def __init__(self, path: Path, expected: Optional[int] = None):
         super().__init__()
@@ -254,11 +282,15 @@ class Db3SalvageReader(_Salvaged):
         pages = int.from_bytes(data[28:32], 'big') if len(data) >= 100 else 0
         damage, conns = [], {}
         if page and pages and len(data) < page * pages:
+            if page * pages > self.MAX_PAD * len(data):
+                raise OSError(f'its header gives {pages} pages of {page} bytes, more than '
+                              f'{self.MAX_PAD} times the file: not a cut log')
             # A cut file: SQLite refuses one shorter than its header says.  A copy padded
             # with zeros opens, and every row on a page that is still there reads.
             damage.append([f'the end of the file (cut at byte {len(data)} of '
                            f'{page * pages})', None, None])
             data = data + bytes(page * pages - len(data))
+        self._cap = len(data) // 4 + 1          # no file holds more rows than this
         with tempfile.TemporaryDirectory() as tmp:
             copy = Path(tmp) / 'salvage.db3'
             copy.write_bytes(data)
@@ -280,32 +312,36 @@ class Db3SalvageReader(_Salvaged):
                     conns[tid] = _Conn(name, msgtype)
             except sqlite3.DatabaseError as err:
                 raise OSError(f'no readable topics table: {err}') from err
-            rid, last_found, bad_from, prev_t = 0, 0, None, None
-            limit = self.expected or 0
+            limit = self.expected
+            if not limit:
+                try:
+                    limit = con.execute('SELECT max(id) FROM messages').fetchone()[0]
+                except sqlite3.DatabaseError:
+                    limit = None
+            limit = min(int(limit or 0), self._cap)
+            rid, last_found, gap_from, prev_t = 0, 0, None, None
             while rid < limit or rid - last_found < self.GAP:
                 rid += 1
                 try:
                     row = con.execute('SELECT topic_id, timestamp, data FROM messages '
                                       'WHERE id = ?', (rid,)).fetchone()
                 except sqlite3.DatabaseError:
-                    row = False
-                if row is False:
-                    if bad_from is None:
-                        bad_from = rid
-                    continue
+                    row = None
                 if row is None:
+                    gap_from = rid if gap_from is None else gap_from
                     continue
                 last_found = rid
-                if bad_from is not None:
-                    damage.append([f'unreadable rows {bad_from}-{rid - 1}', prev_t, row[1]])
-                    bad_from = None
+                if gap_from is not None:
+                    damage.append([f'unreadable or missing rows {gap_from}-{rid - 1}',
+                                   prev_t, row[1]])
+                    gap_from = None
                 conn = conns.get(row[0])
                 if conn is None:
                     self.damaged_messages += 1
                 else:
-                    self._keep(conn, row[1], bytes(row[2]))
+                    self._keep(conn, row[1], row[2])
                 prev_t = row[1]
-            if bad_from is not None and bad_from <= limit:
-                damage.append([f'unreadable rows {bad_from}-{limit}', prev_t, None])
+            if gap_from is not None and gap_from <= limit:
+                damage.append([f'unreadable or missing rows {gap_from}-{limit}', prev_t, None])
         finally:
             con.close()

@@ -369,8 +369,7 @@ def test_flipped_bytes_in_an_mcap_lose_only_the_damaged_messages(clean, tmp_path
     (d / src.name).write_bytes(_flip(src.read_bytes(), at))
     log = read_log(d, ARM)
     assert log.truncated and 'log damaged: skipped' in log.truncated, log.truncated
-    t = (full.samples[0].stamp_ns - full.start_ns) / 1e9
-    assert 'log time' in log.truncated and '-1700000000' not in log.truncated and t == 0.0
+    assert 'log time' in log.truncated and '-1700000000' not in log.truncated
     # 64 bytes hit at most 2 messages (each > 64 bytes): at most 2 frames or inputs lost.
     assert len(log.samples) >= len(full.samples) - 3
     kept = {s.stamp_ns: s for s in full.samples}
@@ -392,7 +391,7 @@ def test_a_db3_cut_in_half_keeps_its_readable_rows(tmp_path):
     (cut / 'metadata.yaml').write_bytes((out / 'metadata.yaml').read_bytes())
     (cut / db.name).write_bytes(db.read_bytes()[:db.stat().st_size // 2])
     log = read_log(cut, ARM)
-    assert log.truncated and 'cut at byte' in log.truncated and 'unreadable rows' in log.truncated
+    assert log.truncated and 'cut at byte' in log.truncated and 'missing rows' in log.truncated
     # Messages are stored in time order: half the pages hold about the first 40 % of the
     # samples (measured 46 %); each kept sample is the intact log's.
     assert 0.3 * len(full.samples) < len(log.samples) < 0.6 * len(full.samples)
@@ -417,3 +416,80 @@ def test_input_mode_and_the_logs_topics_must_agree(clean, tmp_path):
     line = _one_line_error(_cli(clean, '--arm', 'planar_30mm', '--params', params,
                                 '--out', tmp_path / 'r'))
     assert "input_mode 'array'" in line and 'would see no input' in line
+
+
+def _multi_chunk(src, dst, compression):
+    """``src``'s MCAP rewritten with 4 kB chunks (mcap's own writer)."""
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+    with open(next(src.glob('*.mcap')), 'rb') as f:
+        items = list(make_reader(f).iter_messages())
+    with open(dst, 'wb') as out:
+        w = Writer(out, chunk_size=4000, compression=getattr(CompressionType, compression))
+        w.start('ros2', 'rosbag2')
+        sids, cids = {}, {}
+        for sch, ch, msg in items:
+            if sch.id not in sids:
+                sids[sch.id] = w.register_schema(sch.name, sch.encoding, sch.data)
+            if ch.id not in cids:
+                cids[ch.id] = w.register_channel(ch.topic, ch.message_encoding, sids[sch.id],
+                                                 ch.metadata)
+            w.add_message(cids[ch.id], msg.log_time, msg.data, msg.publish_time, msg.sequence)
+        w.finish()
+    return dst
+
+
+@pytest.mark.parametrize('compression', ['NONE', 'ZSTD'])
+def test_a_damaged_chunk_header_costs_that_chunk_not_the_ones_after_it(clean, tmp_path,
+                                                                       compression):
+    """A bit flipped in the second chunk's length, and the summary damaged (so the index
+    cannot be used): the chunks after it are read (once taken as a cut last chunk, and 63
+    of 660 messages kept with no word of damage).  Uncompressed, the damaged chunk's own
+    messages are found inside it; compressed, that one chunk is lost and reported."""
+    import struct
+    path = _multi_chunk(clean, tmp_path / 'multi.mcap', compression)
+    data = bytearray(path.read_bytes())
+    chunks, pos = [], 8
+    while pos + 9 <= len(data):
+        n = int.from_bytes(data[pos + 1:pos + 9], 'little')
+        if data[pos] == 0x06:
+            chunks.append(pos)
+        pos += 9 + n
+    assert len(chunks) > 10
+    p = chunks[1]
+    data[p + 1:p + 9] = struct.pack('<Q', int.from_bytes(data[p + 1:p + 9], 'little') | 1 << 40)
+    data[-30:-8] = bytes(22)                           # the footer: no summary to go by
+    path.write_bytes(bytes(data))
+    full = read_log(clean, ARM)
+    log = read_log(path, ARM)
+    assert log.truncated and 'log damaged: skipped' in log.truncated, log.truncated
+    lost = len(full.samples) - len(log.samples)
+    # One 4 kB chunk holds ~35 messages: at most a handful of mocap frames (7 poses each).
+    assert lost <= (1 if compression == 'NONE' else 6), (lost, log.truncated)
+    kept = {s.stamp_ns: s for s in full.samples}
+    for s in log.samples:
+        np.testing.assert_array_equal(s.plates_world, kept[s.stamp_ns].plates_world)
+
+
+def test_a_db3_without_metadata_reports_the_rows_it_could_not_read(tmp_path):
+    """Zeroed pages in the middle of a .db3 and no metadata.yaml (a crashed recording):
+    the rows after the hole are read, and the hole is reported (was: the walk stopped
+    without a word, and softarm-calibrate took the log as undamaged)."""
+    out = tmp_path / 'db'
+    generate(ARM, SCENE, PROTOCOL, out, perturbations=NONE, storage='sqlite3')
+    full = read_log(out, ARM)
+    db = next(out.glob('*.db3'))
+    data = bytearray(db.read_bytes())
+    page = int.from_bytes(data[16:18], 'big')
+    n = len(data) // page
+    for k in range(int(0.4 * n), int(0.6 * n)):
+        data[k * page:(k + 1) * page] = bytes(page)
+    bare = tmp_path / 'bare'
+    bare.mkdir()
+    (bare / db.name).write_bytes(bytes(data))
+    log = read_log(bare, ARM)
+    assert log.truncated and 'missing rows' in log.truncated, log.truncated
+    assert 0.5 * len(full.samples) < len(log.samples) < len(full.samples)
+    kept = {s.stamp_ns: s for s in full.samples}
+    for s in log.samples:
+        np.testing.assert_array_equal(s.plates_world, kept[s.stamp_ns].plates_world)

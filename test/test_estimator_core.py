@@ -125,6 +125,27 @@ def test_a_cycle_is_its_own_readings_whatever_order_the_topics_arrive_in():
         assert s.input_stamps == (s.stamp_ns, s.stamp_ns)
 
 
+def test_stamps_that_stop_being_shared_fall_back_to_arrival():
+    """A whole cycle first (shared stamps), then channel 1's stamps drift by 1 ns: after
+    CYCLES_KEPT stamps with no whole cycle, samples are made by arrival again (never a
+    silent stall)."""
+    from softarm_ros.estimator_core import CYCLES_KEPT
+    core = EstimatorCore(ARM, sm.Loads())
+    core.submit_channel(0, 1e3, 10, 10)
+    core.submit_channel(1, 2e3, 10, 10)
+    core.solve_next()
+    solved = 0
+    for k in range(1, 3 * CYCLES_KEPT):
+        t = 10 + 1000 * k
+        core.submit_channel(0, 1e3, t, t)
+        core.submit_channel(1, 2e3 + k, t + 1, t + 1)
+        solved += core.solve_next() is not None
+    # Two partial stamps per cycle: the fallback comes after CYCLES_KEPT / 2 + 1 cycles,
+    # and every cycle after it is a sample.
+    assert solved >= 3 * CYCLES_KEPT - 1 - (CYCLES_KEPT // 2 + 1)
+    assert 'no longer shared' in core.stats.last_problem
+
+
 def test_sensors_with_stamps_of_their_own_make_cycles_by_arrival():
     core = EstimatorCore(ARM, sm.Loads())
     core.submit_channel(0, 1e3, 5, 5)

@@ -752,25 +752,29 @@ def test_the_branch_check_distance_follows_the_tolerance():
 
 def test_branch_distance_is_the_tolerance_bound_of_the_tip():
     """sqrt(3) tol (|C_F| + L |C_RF|), x2 answers x BRANCH_MARGIN, from the state's own
-    compliance; an independent compliance: central differences of the tip in the tip
-    force (the 3x3 block, to ~1e-6 relative)."""
+    compliance, in-plane blocks for a state solved in its plane (its residuals are in-plane
+    only; the out-of-plane compliance is 15x larger and once inflated the bound so).
+    Independent compliance: central differences of the tip position and of its in-plane
+    angle in the in-plane tip force (to ~1e-6 relative)."""
     from softarm_model import statics
     arm = sm.load_arm('planar_30mm')
     loads = sm.Loads(tip_force=(0.1, 0.0, -0.05))
-    st = sm.solve(arm, [20e3, 60e3], loads, tol=1e-12)
-    h, c = 1e-4, np.zeros((3, 3))
-    for j in range(3):
-        f = np.array(loads.tip_force)
-        tips = []
-        for s in (1, -1):
-            f2 = f.copy()
-            f2[j] += s * h
-            tips.append(sm.solve(arm, [20e3, 60e3], sm.Loads(tip_force=tuple(f2)), start=st,
-                                 tol=1e-12).tip_position)
+    p = [20e3, 60e3]
+    st = sm.solve(arm, p, loads, tol=1e-12)
+    assert st.bend_plane == 'planar'
+    h, c, c_rf = 1e-4, np.zeros((2, 2)), np.zeros(2)
+    for j, axis in enumerate((0, 2)):
+        tips, angles = [], []
+        for sign in (1, -1):
+            f = np.array(loads.tip_force)
+            f[axis] += sign * h
+            s = sm.solve(arm, p, sm.Loads(tip_force=tuple(f)), start=st, tol=1e-12)
+            r = s.tip_rotation
+            tips.append(s.tip_position[[0, 2]])
+            angles.append(math.atan2(r[0, 2], r[2, 2]))       # about y
         c[:, j] = (tips[0] - tips[1]) / (2 * h)
+        c_rf[j] = (angles[0] - angles[1]) / (2 * h)
     d = sm.branch_distance(arm, st, loads, tol=1e-6)
-    c_rf = st.sensitivities.tip_rotation_force if st.sensitivities else sm.solve(
-        arm, [20e3, 60e3], loads, tol=1e-12, sensitivities=True).sensitivities.tip_rotation_force
     want = statics.BRANCH_MARGIN * 2 * math.sqrt(3) * 1e-6 * (
-        np.linalg.norm(c, 2) + arm.length * np.linalg.norm(c_rf, 2))
+        np.linalg.norm(c, 2) + arm.length * np.linalg.norm(c_rf))
     assert d == pytest.approx(want, rel=1e-4)

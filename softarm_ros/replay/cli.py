@@ -111,7 +111,7 @@ def _run(args) -> int:
                                    str(args.topics)) if args.topics else TopicMap()
     bag = args.bag.resolve()
     out = args.out or bag.with_name(bag.name.replace('.mcap', '') + '_replay')
-    with cli.output_folder(out, args.force, 'report folder') as tmp:
+    with cli.output_folder(out, args.force, 'report folder', inputs=(args.bag,)) as tmp:
         summary = _replay(args, inputs, arm, topics, tmp)
     print(f'wrote {out}/summary.json, samples.csv' + ('' if args.no_plots else ', *.png')
           + ('' if args.no_mcap else ', replay_mcap/'))

@@ -228,10 +228,12 @@ def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
     except _Damaged as err:
         # The index opened but a chunk or a page did not: read what is readable instead.
         reader.close()
+        reader = None
         reader = _salvage_reader(path, err.__cause__)
         data = _read(reader, path, arm, topics, inputs, tolerance_s, keep_raw, progress)
     finally:
-        reader.close()
+        if reader is not None:
+            reader.close()
     lost = getattr(reader, 'lost', None)
     if lost:
         span = (data.end_ns - data.start_ns) / 1e9
