@@ -9,7 +9,7 @@ in-plane directions, gravity on/off in any mounting, near-straight spatial bends
 compressive axial loads on unpressurized upright arms.  Every solve must end converged
 (finite, residual <= tol) or with a typed failure; anything else is a bug.  Also: tip paths
 along fine pressure and load ramps (jumps only at flagged bifurcations) and warm-vs-cold
-agreement.  Usage: ``python bench/stress.py [--n 10000] [--seed 0] [--jobs 2]``.
+agreement.  Usage: ``python bench/stress.py [--n 10000] [--seed 0] [--jobs 2] [--no-confirm]``.
 """
 from __future__ import annotations
 
@@ -220,11 +220,14 @@ def main(argv=None):
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--jobs', type=int, default=2)
     ap.add_argument('--ramps', type=int, default=20)
+    ap.add_argument('--no-confirm', action='store_true',
+                    help='do not re-try failures along the two loading protocols (each costs '
+                         'two 50-step ramps, 3-11 s: most of the run)')
     args = ap.parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     sm.solve(sm.load_arm('planar_30mm'), [0, 1e3], sm.Loads(tip_force=(0.1, 0, 0)))
     t0 = time.perf_counter()
-    seeds = [(args.seed * 1_000_003 + i,) for i in range(args.n)]
+    seeds = [(args.seed * 1_000_003 + i, not args.no_confirm) for i in range(args.n)]
     with mp.Pool(args.jobs) as pool:
         recs = pool.map(one, seeds, chunksize=50)
     wall = time.perf_counter() - t0
@@ -246,7 +249,8 @@ def main(argv=None):
         p99_time_ms=1e3 * float(np.percentile(times, 99)),
         worst_time_ms=1e3 * worst['time'], worst_seed=worst['seed'],
         max_evaluations=max((r.get('evaluations', 0) for r in recs), default=0),
-        failures_confirmed=sum(r['outcome'] == 'failed' and r['confirmed'] for r in recs),
+        failures_confirmed=sum(r['outcome'] == 'failed' and bool(r['confirmed'])
+                               for r in recs),
         failures_missed=len(missed), missed=missed[:20],
         bugs=[r for r in recs if r['outcome'] == 'BUG'][:20])
     summary['ramps'] = ramps(args.ramps, args.seed)

@@ -136,13 +136,14 @@ def test_random_pressures_modes():
                                  ['compare', '--n', '300', '--loads', '0.2',
                                   '--processes', '1']])
 def test_design_cli(tmp_path, cmd):
+    out = tmp_path / 'out'
     res = subprocess.run([sys.executable, '-m', 'softarm_model.cli_design', '--out',
-                          str(tmp_path), *cmd], cwd=ROOT, capture_output=True, text=True,
+                          str(out), *cmd], cwd=ROOT, capture_output=True, text=True,
                          timeout=600)
     assert res.returncode == 0, res.stderr
-    data = json.loads((tmp_path / f'{cmd[0]}.json').read_text())
+    data = json.loads((out / f'{cmd[0]}.json').read_text())
     assert data
-    assert list(tmp_path.glob('*.png'))
+    assert list(out.glob('*.png'))
 
 
 def test_batch_on_a_dask_cluster_of_worker_processes():

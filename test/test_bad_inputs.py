@@ -120,8 +120,8 @@ def _design(*args):
                                   ['capacity', '--arms', 'spatial_40mm'],
                                   ['capacity', '--arms', 'no_such_arm']])
 def test_softarm_design_refuses_bad_options_in_one_line(tmp_path, args):
-    res = _design('--out', str(tmp_path), *args)
-    assert res.returncode == 2 and 'Traceback' not in res.stderr
+    res = _design('--out', str(tmp_path / 'out'), *args)
+    assert res.returncode == 2 and 'Traceback' not in res.stderr and 'exists' not in res.stderr
     assert len([x for x in res.stderr.splitlines() if 'error' in x]) == 1, res.stderr
 
 
