@@ -4,6 +4,7 @@
 or the right answer; never a traceback, a hang or converged=True on a wrong answer."""
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -218,3 +219,47 @@ def test_integers_beyond_float_range_are_typed_errors():
                  lambda: sm.solve(arm, np.array([10 ** 400, 0], dtype=object))):
         with pytest.raises(sm.InputError, match='finite'):
             make()
+
+
+def test_output_folders_are_written_whole_and_never_replace_what_they_must_not(
+        tmp_path, monkeypatch):
+    """cli.output_folder: the current folder, one above it, and one holding the input are
+    refused; a dangling link counts as existing and is replaced, not followed; a failed
+    body leaves nothing; a folder that appears during the run is not overwritten; the
+    result has a plain mkdir's permissions."""
+    import os
+
+    from softarm_model import _cli as cli
+    monkeypatch.chdir(tmp_path)
+
+    def run(out, force=False, inputs=(), body=None):
+        with cli.output_folder(Path(out), force, inputs=inputs) as tmp:
+            (tmp / 'x').write_text('new')
+            if body:
+                body()
+    for out in ('.', '..', str(tmp_path)):
+        with pytest.raises(sm.InputError, match='current folder or one above'):
+            run(out, force=True)
+    (tmp_path / 'bag').mkdir()
+    with pytest.raises(sm.InputError, match='holds the input'):
+        run('bag', force=True, inputs=('bag/log.mcap',))
+    os.symlink(tmp_path / 'nowhere', 'link')
+    with pytest.raises(sm.InputError, match='exists; give --force'):
+        run('link')
+    run('link', force=True)
+    assert not os.path.islink('link') and (tmp_path / 'link' / 'x').read_text() == 'new'
+    assert not (tmp_path / 'nowhere').exists()
+
+    def boom():
+        raise RuntimeError('the run failed')
+    with pytest.raises(RuntimeError):
+        run('out', body=boom)
+    assert sorted(os.listdir(tmp_path)) == ['bag', 'link']
+    with pytest.raises(sm.InputError, match='appeared during the run'):
+        run('out', body=lambda: (tmp_path / 'out').mkdir())
+    assert list((tmp_path / 'out').iterdir()) == []      # the other one, untouched
+    run('fresh')
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / 'fresh').stat().st_mode & 0o777 == 0o777 & ~umask
+    assert not [p for p in os.listdir(tmp_path) if p.startswith('.')]
