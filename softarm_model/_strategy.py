@@ -56,6 +56,55 @@ WARM_ITER = 8
 WARM_FIRST_STEP = 0.05
 
 
+#: The predictor extrapolates a secant: it is used for pressure steps up to this fraction
+#: of the law's p_max (sensor-rate steps are well below; across larger jumps it could
+#: extrapolate onto another equilibrium, where a plain warm start fails and re-solves).
+PREDICTOR_STEP = 0.05
+
+
+def _slope_rows(g, n_u: int, n_p: int):
+    """``g`` as rows of floats where it is a finite (n_u, n_p) float array, else None
+    (plain floats: these arrays are a few elements, where numpy's per-call cost rules)."""
+    if type(g) is not np.ndarray or g.shape != (n_u, n_p):
+        return None
+    rows = g.tolist()
+    return rows if math.isfinite(math.fsum(map(math.fsum, rows))) else None
+
+
+def predictor(start, p, u, same_loads: bool, p_max: float):
+    """The secant predictor ``u + slope @ dp`` of the unknowns at pressures ``p`` [Pa]
+    from ``start`` (whose unknowns are ``u``), or None where it does not apply (other
+    loads, no finite slope of these sizes, a pressure step beyond :data:`PREDICTOR_STEP`
+    of ``p_max``)."""
+    if not same_loads:
+        return None
+    rows = _slope_rows(start.unknowns_slope, len(u), len(p))
+    if rows is None:
+        return None
+    dp = (p - start.pressures).tolist()
+    lim = PREDICTOR_STEP * p_max
+    if not all(-lim <= x <= lim for x in dp):          # (NaN fails too)
+        return None
+    return np.array([ui + math.fsum([a * b for a, b in zip(row, dp)])
+                     for ui, row in zip(u.tolist(), rows)])
+
+
+def secant(start, p, u):
+    """Broyden's update of the slope d(unknowns)/d(pressures) from ``start`` to ``(p, u)``
+    (from zero on the first warm step): the change along the last pressure step is
+    matched exactly, the other directions are kept."""
+    n_u, n_p = len(u), len(p)
+    rows = _slope_rows(start.unknowns_slope, n_u, n_p) or [[0.0] * n_p for _ in range(n_u)]
+    dp = (p - start.pressures).tolist()
+    dd = math.fsum([x * x for x in dp])
+    if dd == 0.0 or not math.isfinite(dd):
+        return np.array(rows).reshape(n_u, n_p)
+    du = (u - start.shooting_unknowns).tolist()
+    scaled = [x / dd for x in dp]
+    return np.array([[gij + (d - math.fsum([a * b for a, b in zip(row, dp)])) * sj
+                      for gij, sj in zip(row, scaled)] for d, row in zip(du, rows)])
+
+
 class Solution(NamedTuple):
     """What the strategy found (``statics`` turns it into an :class:`ArmState`)."""
 
@@ -178,7 +227,6 @@ def _start_unknowns(start, n_m, n_f, three_d):
 
 def _warm(pb: _Problem, p, start, three_d) -> Optional[Solution]:
     """Newton from the start, else the path from its inputs (None: solve cold)."""
-    from .statics import _slope
     ca, cl, n_m = pb.compile(pb.loads, three_d)
     n_u = n_m + cl.n_f
     got = _start_unknowns(start, n_m, cl.n_f, three_d)
@@ -192,7 +240,7 @@ def _warm(pb: _Problem, p, start, three_d) -> Optional[Solution]:
     start_loads = start.loads if isinstance(start.loads, Loads) else None
     same_loads = start_loads is pb.loads or (start_loads is not None
                                              and start_loads == pb.loads)
-    slope = _slope(start, p, u, same_loads, pb.arm.law.p_max) if same else None
+    u_pred = predictor(start, p, u, same_loads, pb.arm.law.p_max) if same else None
     it = nfev = 0
     status = None
     # A warm step is a continuation step: Newton from the start (or its prediction) must
@@ -202,8 +250,8 @@ def _warm(pb: _Problem, p, start, three_d) -> Optional[Solution]:
     # Broyden): the index comes with the step instead of an integration of its own.
     dirs = (directions(ca, n_m, cl.n_f) if have_j and pb.assessable(three_d) else None)
     tgn = None if dirs is None else dirs.tangent
-    if slope is not None:
-        u_pred, j_pred = u + slope @ (p - start.pressures), jac.copy()
+    if u_pred is not None:
+        j_pred = jac.copy()
         status, it, nfev, norm, node = _shoot(ca, cl, p, out, u_pred, j_pred, True, 1.0,
                                               n_m, pb.tol, warm_iter, exact_first=tgn is not None,
                                               contract=pb.continuation, full_steps=True,

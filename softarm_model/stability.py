@@ -138,7 +138,7 @@ def directions(ca, n_m: int, n_f: int) -> Directions:
 
 def _block_scales(ca, cl, dirs: Directions) -> tuple:
     """:func:`_scale` of each block of ``dirs``, memoized on the compiled loads."""
-    key = ('_block_scales', len(dirs.blocks), tuple(len(b[2]) for b in dirs.blocks))
+    key = ('_block_scales', dirs.oop, len(dirs.blocks[0][2]))    # which blocks (directions)
     hit = cl.__dict__.get(key)
     if hit is None:
         hit = cl.__dict__[key] = tuple(_scale(ca, cl, b[2]) for b in dirs.blocks)
@@ -205,10 +205,13 @@ def count(ca, cl, loads, p, u, out, n_m: int, tol: float, alpha: float, dirs: Di
     scr, res = _scratch(ca)
     counts, worst = [], 0.0
     scales = _block_scales(ca, cl, dirs)
-    cables = len(cl.cab_t) > 0
+    stiff = tip = None
+    if len(cl.cab_t):
+        stiff = _cable_stiffness(cl, _view(ca, out, 'backbone')[-1].tolist(), alpha)
+        tip = tg.node[-1] if n_m == 3 else tg.node[-1].tolist()
     for k, (cr, cm, cp) in enumerate(dirs.blocks):
         maslov_index(tg.node, rot, mom, cr, cm, cp, scales[k], scr, res)
-        value, step, loss = res[0], res[1], res[3]
+        value, step, _asym, loss = res.tolist()
         if step > worst:
             worst = step
         if not math.isfinite(value):
@@ -219,12 +222,11 @@ def count(ca, cl, loads, p, u, out, n_m: int, tol: float, alpha: float, dirs: Di
             return Stability(None, None, 'not_assessed', f'conjugate-point count unresolved '
                              f'({value:.3f}, phase step {step:.2f} rad, inverse loss '
                              f'{loss:.1e})', step)
-        n = int(round(value))
-        if cables:
-            n = _cable_index(ca, cl, tg, n, n_m, k, dirs.col_fy, alpha, out)
+        n = round(value)
+        if stiff is not None:
+            n = _cable_index(tip, n, n_m, k, dirs.col_fy, stiff)
         counts.append(n)
     index = sum(counts)
-    worst = float(worst)
     if (index > 0 or worst > REFINE_PHASE) and _level < REFINE_LEVELS:
         finer = _refined(ca, cl, loads, p, u, n_m, tol, alpha, _level)
         if finer is not None and finer.index != index:
@@ -304,57 +306,60 @@ def _width(ca) -> bool:
     return _has_width(ca.arm)
 
 
-def _cable_index(ca, cl, tg, frozen: int, n_m: int, block: int, col_fy: int, alpha: float,
-                 out) -> int:
+def _cable_index(tip, frozen: int, n_m: int, block: int, col_fy: int, k) -> int:
     """The index of one block (a planar arm's in-plane ``block`` 0 or out-of-plane 1;
-    the whole 3-D problem) with the cables' lateral stiffness (module docstring)."""
-    tip = tg.node[-1]
-    k = _cable_stiffness(cl, _view(ca, out, 'backbone')[-1], alpha)
+    the whole 3-D problem) with the cables' lateral stiffness ``k`` (3 x 3 nested lists,
+    :func:`_cable_stiffness`; module docstring).  ``tip``: the tangent's tip node, an
+    array in 3-D, nested lists of floats in the plane."""
     if n_m == 3:
         jmm, jmf = tip[12:15, 0:3], tip[12:15, 3:6]
         xrm, xrf = tip[0:3, 0:3], tip[0:3, 3:6]
         c = xrf - xrm @ np.linalg.solve(jmm, jmf)
         c = 0.5 * (c + c.T)
-        return frozen - _negative(c) + _negative(c + c @ k @ c)
+        return frozen - _negative(c) + _negative(c + c @ np.array(k) @ c)
     if block == 0:                      # in the plane: x, z (2 x 2, in floats)
-        jmm = float(tip[13, 0])
-        f1, f2 = float(tip[13, 1]) / jmm, float(tip[13, 2]) / jmm
-        m0, m2 = float(tip[0, 0]), float(tip[2, 0])
-        a = float(tip[0, 1]) - m0 * f1
-        d = float(tip[2, 2]) - m2 * f2
-        b = 0.5 * (float(tip[0, 2]) - m0 * f2 + float(tip[2, 1]) - m2 * f1)
-        kxx, kxz, kzz = float(k[0, 0]), float(k[0, 2]), float(k[2, 2])
+        t = tip                         # (plain floats: numpy's per-item cost rules here)
+        jmm = t[13][0]
+        f1, f2 = t[13][1] / jmm, t[13][2] / jmm
+        m0, m2 = t[0][0], t[2][0]
+        a = t[0][1] - m0 * f1
+        d = t[2][2] - m2 * f2
+        b = 0.5 * (t[0][2] - m0 * f2 + t[2][1] - m2 * f1)
+        kxx, kxz, kzz = k[0][0], k[0][2], k[2][2]
         # c k c for c = [[a, b], [b, d]], k = [[kxx, kxz], [kxz, kzz]]
         t00, t01 = a * kxx + b * kxz, a * kxz + b * kzz
         t10, t11 = b * kxx + d * kxz, b * kxz + d * kzz
         s00, s01, s11 = t00 * a + t01 * b, t00 * b + t01 * d, t10 * b + t11 * d
         return frozen - _negative2(a, b, d) + _negative2(a + s00, b + s01, d + s11)
     o = col_fy - 4                      # out of the plane: y (1 x 1)
-    j00, j01 = float(tip[12, o]), float(tip[12, o + 1])
-    j10, j11 = float(tip[14, o]), float(tip[14, o + 1])
-    f0, f1 = float(tip[12, col_fy]), float(tip[14, col_fy])
+    t = tip
+    j00, j01, f0 = t[12][o], t[12][o + 1], t[12][col_fy]
+    j10, j11, f1 = t[14][o], t[14][o + 1], t[14][col_fy]
     det = j00 * j11 - j01 * j10
     s0, s1 = (j11 * f0 - j01 * f1) / det, (j00 * f1 - j10 * f0) / det
-    c = float(tip[1, col_fy]) - float(tip[1, o]) * s0 - float(tip[1, o + 1]) * s1
-    return frozen - int(c < 0.0) + int(c + c * float(k[1, 1]) * c < 0.0)
+    c = t[1][col_fy] - t[1][o] * s0 - t[1][o + 1] * s1
+    return frozen - int(c < 0.0) + int(c + c * k[1][1] * c < 0.0)
 
 
-def _cable_stiffness(cl, pt, alpha: float):
-    """The cables' lateral stiffness at the tip point ``pt`` [N/m]: sum of
+def _cable_stiffness(cl, pt, alpha: float) -> list:
+    """The cables' lateral stiffness at the tip point ``pt`` (x, y, z) [m], in N/m: sum of
     alpha t / |d| (I - u u^T) over the cables (u = d / |d|, d from the tip to the anchor);
-    a numpy 3 x 3 array."""
-    k = np.zeros((3, 3))
+    3 x 3 nested lists of floats."""
+    kxx = kxy = kxz = kyy = kyz = kzz = 0.0
     px, py, pz = float(pt[0]), float(pt[1]), float(pt[2])
-    for t, a in zip(cl.cab_t, cl.cab_a):
-        dx, dy, dz = float(a[0]) - px, float(a[1]) - py, float(a[2]) - pz
+    for t, a in zip(cl.cab_t.tolist(), cl.cab_a.tolist()):
+        dx, dy, dz = a[0] - px, a[1] - py, a[2] - pz
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         if dist > 0.0 and math.isfinite(dist):
-            g = alpha * float(t) / dist
-            u = (dx / dist, dy / dist, dz / dist)
-            for i in range(3):
-                for j in range(3):
-                    k[i, j] += g * ((i == j) - u[i] * u[j])
-    return k
+            g = alpha * t / dist
+            ux, uy, uz = dx / dist, dy / dist, dz / dist
+            kxx += g * (1.0 - ux * ux)
+            kyy += g * (1.0 - uy * uy)
+            kzz += g * (1.0 - uz * uz)
+            kxy -= g * ux * uy
+            kxz -= g * ux * uz
+            kyz -= g * uy * uz
+    return [[kxx, kxy, kxz], [kxy, kyy, kyz], [kxz, kyz, kzz]]
 
 
 def _negative2(a: float, b: float, d: float) -> int:

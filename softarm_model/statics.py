@@ -28,7 +28,7 @@ from . import _newton as nw
 from ._check import as_float, integer
 from ._compile import CompiledArm, compile_arm
 from ._paths import _buffers, _fixed_plane_twist, _unloaded
-from ._strategy import solve_loaded
+from ._strategy import PREDICTOR_STEP, secant, solve_loaded  # noqa: F401 (re-export)
 from .stability import UNASSESSED, UNLOADED
 from .design import BEND_PLANES, Arm
 from .errors import InputError
@@ -256,7 +256,7 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
     new_slope = None
     if (converged and sol.warm_kept and isinstance(start.loads, Loads)
             and (start.loads is loads or start.loads == loads)):
-        new_slope = _secant(start, p, sol.u, len(sol.u))
+        new_slope = secant(start, p, sol.u)
     state = _state(sol.ca, p, sol.out, status, sol.method, sol.norm, sol.iterations,
                    sol.evaluations, sol.u, sol.jac, sol.cl.dropped, sol.node,
                    '; '.join(notes) or None, plane=sol.plane, start=sol.start,
@@ -334,40 +334,6 @@ def _usable_start(start: ArmState, n_ch: int) -> bool:
     return (isinstance(u, np.ndarray) and u.ndim == 1 and isinstance(j, np.ndarray)
             and j.shape == (len(u), len(u)) and isinstance(p, np.ndarray)
             and p.shape == (n_ch,))
-
-
-#: The predictor extrapolates a secant: it is used for pressure steps up to this fraction
-#: of the law's p_max (sensor-rate steps are well below; across larger jumps it could
-#: extrapolate onto another equilibrium, where a plain warm start fails and re-solves).
-PREDICTOR_STEP = 0.05
-
-
-def _slope(start: ArmState, p, u, same_loads: bool, p_max: float):
-    """The start state's secant slope if it applies here (same loads, same sizes, finite,
-    a small pressure step)."""
-    g = start.unknowns_slope
-    if (not same_loads or not isinstance(g, np.ndarray) or g.shape != (len(u), len(p))
-            or not np.isfinite(g).all()):
-        return None
-    step = float(np.abs(p - start.pressures).max(initial=0.0))
-    if not step <= PREDICTOR_STEP * p_max:
-        return None
-    return g
-
-
-def _secant(start: ArmState, p, u, n_u: int):
-    """Broyden's update of the slope d(unknowns)/d(pressures) from ``start`` to ``(p, u)``
-    (from zero on the first warm step): the change along the last pressure step is
-    matched exactly, the other directions are kept."""
-    dp = p - start.pressures
-    g = start.unknowns_slope
-    if (not isinstance(g, np.ndarray) or g.shape != (n_u, len(p))
-            or not np.isfinite(g).all()):
-        g = np.zeros((n_u, len(p)))
-    dd = float(dp @ dp)
-    if dd == 0.0 or not math.isfinite(dd):
-        return g
-    return g + np.outer(u - start.shooting_unknowns - g @ dp, dp / dd)
 
 
 def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, dropped, node,
