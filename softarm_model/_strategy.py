@@ -394,9 +394,15 @@ def _direct(pb, ca, cl, p, out, n_m, n_u, three_d, monitor) -> Optional[Solution
     if guess is None:
         return None
     u, jac = np.zeros(n_u), np.zeros((n_u, n_u))
+    # An arm solved in its plane alone runs exact Newton to the end: every evaluation, the
+    # converged one included, may carry the stability tangent (one column more), and the
+    # index comes without an integration of its own.
+    dirs = (directions(ca, n_m, cl.n_f)
+            if n_m == 1 and ca.arm.planar_only and pb.assessable(three_d) else None)
     status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, pb.tol,
                                         min(pb.max_iter, fw.CORRECTOR_ITER), cold=True,
-                                        contract=True, finish_plain=n_m >= 2)
+                                        contract=True, finish_plain=n_m >= 2,
+                                        tgn=None if dirs is None else dirs.tangent)
     if status != nw.SH_CONVERGED:
         return None
     # The predictor test: Newton may move the predictor (the cold guess, the Euler step
@@ -405,8 +411,12 @@ def _direct(pb, ca, cl, p, out, n_m, n_u, three_d, monitor) -> Optional[Solution
     if (np.linalg.norm((u - guess) / us)
             > DIRECT_REACH * np.linalg.norm(guess / us) + fw.MOVE_FLOOR):
         return None
-    stab = pb.stability(ca, cl, p, u, out, n_m, three_d)
+    if dirs is not None:
+        stab = count(ca, cl, pb.loads, p, u, out, n_m, pb.tol, 1.0, dirs)
+    else:
+        stab = pb.stability(ca, cl, p, u, out, n_m, three_d)
+        fe += 1
     if monitor and stab.index != 0:
         return None
     return Solution(status, u, jac, norm, node, ca, cl, out, _plane(pb, three_d), 'shooting',
-                    it, fe + 1, stab, (), 'cold', None, False)
+                    it, fe, stab, (), 'cold', None, False)
