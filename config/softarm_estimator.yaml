@@ -4,8 +4,8 @@
 /**:
   ros__parameters:
     arm_config: planar_30mm
-    base_frame: softarm_base
-    tip_frame: softarm_tip
+    base_frame: ''
+    tip_frame: ''
     input_mode: per_channel
     array_type: float64
     pressure_scale: 1.0
@@ -39,3 +39,5 @@
     - 0.0
     tf_prefix: ''
     diagnostics_period: 1.0
+    check_branch: false
+    autostart: true

@@ -169,22 +169,22 @@ def fill_markers(msg, state: sm.ArmState, arm: sm.Arm, frame_id: str, stamp_ns: 
     return msg
 
 
-def plate_frames(state, prefix: str) -> list:
-    """(child frame, pose row x y z qx qy qz qw) of every plate and the tip, in the base
-    frame: ``<prefix>/plate_<k>`` (base plate 0) and ``<prefix>/tip`` (the tip plate).
+def plate_frames(state, frames, first: int = 0) -> list:
+    """(child frame, pose row x y z qx qy qz qw) of the plates from ``first`` on and the
+    tip, in the base frame, named by ``frames`` (:class:`~softarm_ros.frames.ArmFrames`).
     ``state`` is an :class:`~softarm_model.ArmState` or its ``plate_poses`` (n, 7)."""
     poses = np.asarray(getattr(state, 'plate_poses', state))
-    pre = prefix.strip('/')
-    name = (lambda f: f'{pre}/{f}') if pre else (lambda f: f)
-    rows = [(name(f'plate_{k}'), row) for k, row in enumerate(poses)]
-    return rows + [(name('tip'), poses[-1])]
+    rows = [(frames.plate(k), poses[k]) for k in range(first, len(poses))]
+    return rows + [(frames.tip, poses[-1])]
 
 
-def fill_transforms(state: sm.ArmState, parent: str, prefix: str, stamp_ns: int,
-                    transform_cls) -> list:
-    """geometry_msgs/TransformStamped of :func:`plate_frames`, children of ``parent``."""
+def fill_transforms(state: sm.ArmState, frames, stamp_ns: int, transform_cls,
+                    first: int = 1) -> list:
+    """geometry_msgs/TransformStamped of :func:`plate_frames` (from plate ``first``: plate 0
+    is fixed, on /tf_static), children of ``frames.base``."""
+    parent = frames.base
     out = []
-    for child, row in plate_frames(state, prefix):
+    for child, row in plate_frames(state, frames, first):
         t = transform_cls()
         fill_stamp(t.header.stamp, stamp_ns)
         t.header.frame_id, t.child_frame_id = parent, child

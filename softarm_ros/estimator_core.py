@@ -82,6 +82,7 @@ class _Stats:
     snaps: int = 0                  # a followed branch ended at a fold and was re-solved
     multiple_equilibria: int = 0    # warm and cold answers differ (check_branch)
     backward_stamps: int = 0        # readings stamped before their channel's newest
+    resets: int = 0                 # reset() calls (the followed branch dropped)
     backbones: int = 0
     markers: int = 0
     last_problem: str = ''
@@ -116,7 +117,16 @@ class EstimatorCore:
         self._stale_warned = False
         self._prev: Optional[sm.ArmState] = None
         self._last_solved: Optional[Sample] = None
+        self._reset = False                           # drop the branch at the next solve
         self.stats = _Stats()
+
+    def reset(self):
+        """Forget the followed branch: the next solve starts cold (from the unloaded
+        shape, as a first solve does) and no earlier result is reused.  Thread-safe: the
+        solver thread applies it before its next solve."""
+        with self._lock:
+            self._reset = True
+            self.stats.resets += 1
 
     # ----------------------------------------------------------------- inputs
 
@@ -332,6 +342,9 @@ class EstimatorCore:
         ``'pressures'``: the pressure columns only, see :func:`softarm_model.solve`)."""
         with self._lock:
             sample, self._pending = self._pending, None
+            if self._reset:
+                self._prev = self._last_solved = None
+                self._reset = False
         if sample is None:
             return None
         last = self._last_solved
@@ -379,13 +392,16 @@ class EstimatorCore:
             'out_of_domain_inputs': st.out_of_domain, 'stale_loads': st.stale_loads,
             'channel_faults': st.channel_faults,
             'branch_snaps': st.snaps, 'multiple_equilibria': st.multiple_equilibria,
-            'backward_stamps': st.backward_stamps,
+            'backward_stamps': st.backward_stamps, 'resets': st.resets,
+            'check_branch': self.settings.check_branch,
             'backbones_computed': st.backbones, 'markers_computed': st.markers,
             'solve_time_median_ms': f'{np.median(times):.3f}' if times.size else 'n/a',
             'solve_time_max_ms': f'{times.max():.3f}' if times.size else 'n/a',
             'iterations': last.iterations if last else 'n/a',
             'residual_N': f'{last.residual:.3g}' if last else 'n/a',
             'path': last.method if last else 'n/a',
+            'start': last.start if last else 'n/a',
+            'branch': last.branch if last else 'n/a',
             'last_problem': st.last_problem or 'none',
         }
         if now_ns is not None:

@@ -18,11 +18,12 @@ import time
 
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float32MultiArray, Float64MultiArray
+from std_srvs.srv import Trigger
 
 import softarm_model as sm
 
@@ -33,8 +34,14 @@ from .outputs import Outputs
 from .parameters import SPECS, check, descriptor
 
 
-class EstimatorNode(Node):
-    """Thin ROS edge around :class:`EstimatorCore`."""
+class EstimatorNode(LifecycleNode):
+    """Thin ROS edge around :class:`EstimatorCore`, a managed (lifecycle) node.
+
+    *configure* loads the arm and the parameters and prepares the solver kernels;
+    *activate* subscribes and starts the solver thread; *deactivate* and *cleanup* undo
+    them.  ``autostart`` (default true) runs configure and activate at start-up.
+    ``~/reset`` (std_srvs/Trigger) forgets the followed branch: the next cycle solves cold.
+    """
 
     def __init__(self, **kwargs):
         super().__init__('softarm_estimator', **kwargs)
@@ -43,32 +50,108 @@ class EstimatorNode(Node):
         bad = [why for s in SPECS if (why := check(s.name, self._p(s.name)))]
         if bad:
             raise sm.ConfigError('; '.join(bad), source='parameters')
-        self.arm = sm.load_arm(self._p('arm_config'))
-        config = InputConfig.from_values(self._values())
-        self.core = EstimatorCore(self.arm, config.scene, config.settings)
-        self.stage = InputStage(self.core, config)     # the replay's input path too
-        self.frame = self._p('base_frame')
-        over = QoSOverridingOptions.with_default_policies()
-        self.out = Outputs(self, self.arm, over, self._p('tf_prefix'))
-        self.get_logger().info('preparing the solver kernels before subscribing (compiled on '
-                               'a first start, then loaded from the disk cache)')
-        self.get_logger().info(f'solver ready in {sm.warm_up(self.arm):.1f} s')
-        self._subscribe(over)
-        self.add_on_set_parameters_callback(self._on_parameters)
+        self.arm = self.core = self.stage = self.out = None
+        self._over = QoSOverridingOptions.with_default_policies()
+        self._subs, self._worker, self._diag_timer, self._failed = [], None, None, None
+        self._active = False
         self._wake = threading.Event()
         self._stop = threading.Event()
-        self._worker = threading.Thread(target=self._work, name='softarm_solver', daemon=True)
-        self._worker.start()
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        if self._p('autostart'):
+            self.trigger_configure()
+            if self._failed is not None:
+                raise self._failed              # one line and exit 2, as before
+            self.trigger_activate()
+
+    # ----------------------------------------------------------------- life cycle
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        """Load the arm and the parameters, create the publishers, prepare the kernels."""
+        self._failed = None
+        try:
+            arm = sm.load_arm(self._p('arm_config'))
+            config = InputConfig.from_values(self._values(), namespace=self.get_namespace())
+        except sm.SoftarmError as err:
+            self._failed = err
+            self.get_logger().error(f'configure failed: {" ".join(str(err).split())}')
+            return TransitionCallbackReturn.FAILURE
+        self.arm = arm
+        self.core = EstimatorCore(arm, config.scene, config.settings)
+        self.stage = InputStage(self.core, config)     # the replay's input path too
+        self.out = Outputs(self, arm, self._over, config.frames)
+        self.get_logger().info('preparing the solver kernels before subscribing (compiled on '
+                               'a first start, then loaded from the disk cache)')
+        self.get_logger().info(f'solver ready in {sm.warm_up(arm):.1f} s')
         self._diag_timer = self.create_timer(self._p('diagnostics_period'),
                                              self._publish_diagnostics)
         self.get_logger().info(
-            f'arm {self.arm.name!r} ({len(self.arm.segments)} segments, channels '
-            f'{list(self.arm.channels)}), input {self._p("input_mode")}, frame {self.frame}')
+            f'arm {arm.name!r} ({len(arm.segments)} segments, channels '
+            f'{list(arm.channels)}), input {self._p("input_mode")}, frames '
+            f'{config.frames.base} (outputs), {config.frames.tip} (tip)')
         self.get_logger().info(
             f'pressure input taken as {self._p("pressure_reference")} pressure: gauge [Pa] = '
             f'{config.scale:g} x reading - {config.offset_pa:g} Pa'
             + ('' if self._p('pressure_reference') == 'absolute' else
                " (set pressure_reference: absolute for absolute sensors)"))
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        """Subscribe and start the solver thread."""
+        self._subscribe(self._over)
+        self._stop.clear()
+        self._worker = threading.Thread(target=self._work, name='softarm_solver', daemon=True)
+        self._worker.start()
+        self._active = True
+        self.get_logger().info('active: estimating')
+        return super().on_activate(state)
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        """Unsubscribe and stop the solver thread (the followed branch is kept)."""
+        self._halt()
+        self.get_logger().info('inactive: no estimates until activated')
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        """Destroy the publishers and forget the arm (configure loads it again)."""
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        self._halt()
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _halt(self):
+        self._active = False
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        self._subs = []
+        self._stop.set()
+        self._wake.set()
+        if self._worker is not None:
+            self._worker.join(timeout=2.0)
+            self._worker = None
+
+    def _release(self):
+        if self._diag_timer is not None:
+            self.destroy_timer(self._diag_timer)
+            self._diag_timer = None
+        if self.out is not None:
+            self.out.destroy()
+        self.arm = self.core = self.stage = self.out = None
+
+    def _on_reset(self, request, response):
+        """~/reset: forget the followed branch; the next cycle solves cold."""
+        if self.core is None:
+            response.success, response.message = False, 'not configured: nothing to reset'
+            return response
+        self.core.reset()
+        self.get_logger().info('reset: the followed branch is dropped; the next cycle '
+                               'solves cold')
+        response.success = True
+        response.message = 'the followed branch is dropped: the next cycle solves cold'
+        return response
 
     # ----------------------------------------------------------------- set-up helpers
 
@@ -84,16 +167,16 @@ class EstimatorNode(Node):
         sensor = qos_profile_sensor_data
         if self._p('input_mode') == 'array':
             kind = Float64MultiArray if self._p('array_type') == 'float64' else Float32MultiArray
-            self.create_subscription(kind, 'pressures', self._on_array, sensor,
-                                     qos_overriding_options=over)
+            self._subs.append(self.create_subscription(
+                kind, 'pressures', self._on_array, sensor, qos_overriding_options=over))
         else:
             for i, ch in enumerate(self.arm.channels):
-                self.create_subscription(FluidPressure, f'pressure/{ch}',
-                                         lambda m, i=i: self._on_channel(i, m), sensor,
-                                         qos_overriding_options=over)
+                self._subs.append(self.create_subscription(
+                    FluidPressure, f'pressure/{ch}', lambda m, i=i: self._on_channel(i, m),
+                    sensor, qos_overriding_options=over))
         # Sensor-data QoS (best effort): F/T publishers of either reliability connect.
-        self.create_subscription(WrenchStamped, 'tip_wrench', self._on_wrench, sensor,
-                                 qos_overriding_options=over)
+        self._subs.append(self.create_subscription(
+            WrenchStamped, 'tip_wrench', self._on_wrench, sensor, qos_overriding_options=over))
 
     # ----------------------------------------------------------------- callbacks: convert, queue
 
@@ -127,14 +210,17 @@ class EstimatorNode(Node):
             if why:
                 return SetParametersResult(successful=False, reason=why)
         try:
-            config = InputConfig.from_values(self._values(**changes))
+            config = InputConfig.from_values(self._values(**changes),
+                                             namespace=self.get_namespace())
         except sm.InputError as err:
             return SetParametersResult(successful=False, reason=str(err))
+        if self.core is None:                 # not configured: configure reads them
+            return SetParametersResult(successful=True)
         self.core.settings, self.core.scene = config.settings, config.scene
         self.stage.config = config
-        if 'base_frame' in changes:
-            self.frame = changes['base_frame']
-        if 'diagnostics_period' in changes:          # takes effect: a new timer
+        if self.out is not None:
+            self.out.frames = config.frames
+        if 'diagnostics_period' in changes and self._diag_timer is not None:
             self.destroy_timer(self._diag_timer)
             self._diag_timer = self.create_timer(float(changes['diagnostics_period']),
                                                  self._publish_diagnostics)
@@ -178,19 +264,22 @@ class EstimatorNode(Node):
         if st.snapped and not out.reused:
             self.get_logger().warn('snap: the followed branch ended at a fold; re-solved '
                                    f'(method {st.method})', throttle_duration_sec=1.0)
-        drawn = self.out.estimate(st, self.frame, out.sample.stamp_ns,
+        drawn = self.out.estimate(st, out.sample.stamp_ns,
                                   self._p('publish_backbone'), out.sample.variances)
         self.core.stats.backbones += 'backbone' in drawn
         self.core.stats.markers += 'markers' in drawn
 
     def _publish_diagnostics(self):
-        self.out.diagnostics(*self.core.summary(self._now()), self._now())
+        if self.out is None:
+            return
+        level, message, values = self.core.summary(self._now())
+        if not self._active:
+            level, message = 1, 'inactive (lifecycle): no estimates until activated'
+        self.out.diagnostics(level, message, values, self._now())
 
     def destroy_node(self):
         """Stop the solver thread, then destroy the node."""
-        self._stop.set()
-        self._wake.set()
-        self._worker.join(timeout=2.0)
+        self._halt()
         return super().destroy_node()
 
 

@@ -23,6 +23,7 @@ import softarm_model as sm
 from softarm_model.yamlio import load_yaml
 
 from . import conversions as cv
+from .frames import ArmFrames, arm_frames
 from .estimator_core import EstimatorCore, Settings
 from .parameters import BY_NAME, SPECS, check
 
@@ -124,29 +125,32 @@ class InputConfig:
     scene: sm.Loads = field(default_factory=sm.Loads)
     scale: float = 1.0
     offset_pa: float = 0.0
-    base_frame: str = 'softarm_base'
+    base_frame: str = 'softarm_base'            # softarm_ros.frames (from_values)
     tip_frame: str = 'softarm_tip'
+    frames: ArmFrames = field(default_factory=arm_frames, compare=False)
     values: Mapping = field(default_factory=defaults, compare=False, repr=False)
     source: Optional[str] = field(default=None, compare=False)   # the parameter file
 
     @classmethod
     def from_values(cls, values: Mapping, *, scene: Optional[sm.Loads] = None,
-                    check_branch: bool = False, source: Optional[str] = None
-                    ) -> 'InputConfig':
+                    check_branch: bool = False, source: Optional[str] = None,
+                    namespace: str = '') -> 'InputConfig':
         """From parameter values (missing ones at their defaults); ``scene`` replaces the
         parameters' loads (gravity, cable, friction) when given.  ``source``: the parameter
-        file they come from (then the log's pressure topics must match its input_mode)."""
+        file they come from (then the log's pressure topics must match its input_mode).
+        ``namespace``: the node's (the frames' prefix without ``tf_prefix``)."""
         v = defaults()
         v.update({k: coerce(k, x) for k, x in values.items()})
         bad = [why for k, x in v.items() if (why := check(k, x))]
         if bad:
             raise sm.ConfigError('; '.join(bad), source='parameters')
-        return cls(settings=_settings(v, check_branch),
+        frames = arm_frames(v['tf_prefix'], namespace, v['base_frame'], v['tip_frame'])
+        return cls(settings=_settings(v, check_branch or v['check_branch']),
                    scene=_scene(v) if scene is None else scene,
                    scale=float(v['pressure_scale']),
                    offset_pa=cv.gauge_offset(v['pressure_reference'],
                                              v['ambient_pressure'], v['pressure_offset']),
-                   base_frame=v['base_frame'], tip_frame=v['tip_frame'], values=v,
+                   base_frame=frames.base, tip_frame=frames.tip, frames=frames, values=v,
                    source=source)
 
     @classmethod
@@ -198,12 +202,14 @@ class InputStage:
         return self.core.submit_pressures(p, now_ns, now_ns)
 
     def wrench(self, msg, now_ns: int) -> Optional[str]:
-        """geometry_msgs/WrenchStamped in the base or the tip frame."""
+        """geometry_msgs/WrenchStamped in the base frame (or the base plate's, or none: a
+        dead load) or the tip frame (a follower load)."""
         c = self.config
         frame = msg.header.frame_id
-        if frame not in (c.base_frame, c.tip_frame, ''):
-            return self.core.report_bad(f'unknown wrench frame {frame!r}; use '
-                                        f'{c.base_frame!r} or {c.tip_frame!r}')
+        if frame not in (c.base_frame, c.tip_frame, c.frames.plate(0), ''):
+            return self.core.report_bad(
+                f'unknown wrench frame {frame!r}; use {c.base_frame!r} (or '
+                f'{c.frames.plate(0)!r}: base axes) or {c.tip_frame!r} (tip axes)')
         force, torque = cv.wrench_of(msg)
         return self.core.submit_wrench(force, torque, frame == c.tip_frame, now_ns)
 

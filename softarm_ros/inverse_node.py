@@ -29,8 +29,8 @@ from .outputs import RELIABLE
 from .parameters import BY_NAME, ParamSpec, check, descriptor
 
 #: The estimator's parameters this node reads, plus its own.
-SHARED = ('arm_config', 'base_frame', 'steps', 'tolerance', 'gravity', 'cable_tension',
-          'cable_anchor', 'friction_mu', 'friction_direction')
+SHARED = ('arm_config', 'base_frame', 'tf_prefix', 'steps', 'tolerance', 'gravity',
+          'cable_tension', 'cable_anchor', 'friction_mu', 'friction_direction')
 OWN = (ParamSpec('target_tolerance', 1e-4, 'm: a target is reached within this distance',
                  1e-7, 0.1),)
 
@@ -52,8 +52,8 @@ class InverseNode(Node):
             raise sm.ConfigError('; '.join(bad), source='parameters')
         self.arm = sm.load_arm(values['arm_config'])
         self.config = InputConfig.from_values({k: v for k, v in values.items()
-                                               if k in SHARED})
-        self.tol, self.frame, self.last = tol, values['base_frame'], None
+                                               if k in SHARED}, namespace=self.get_namespace())
+        self.tol, self.frame, self.last = tol, self.config.base_frame, None
         self.pub = self.create_publisher(Float64MultiArray, 'pressure_command', RELIABLE)
         self.status = self.create_publisher(DiagnosticStatus, '~/status', RELIABLE)
         self.get_logger().info(f'solver ready in {sm.warm_up(self.arm):.1f} s')

@@ -29,8 +29,8 @@ RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 class Outputs:
     """Publishers of one estimator node (all names relative, so namespaces apply)."""
 
-    def __init__(self, node, arm: sm.Arm, qos_override, tf_prefix: str = ''):
-        self.node, self.arm = node, arm
+    def __init__(self, node, arm: sm.Arm, qos_override, frames):
+        self.node, self.arm, self.frames = node, arm, frames
         self.poses = node.create_publisher(PoseArray, 'plate_poses', RELIABLE,
                                            qos_overriding_options=qos_override)
         self.tip = node.create_publisher(PointStamped, 'tip', RELIABLE,
@@ -41,29 +41,46 @@ class Outputs:
         self.markers = node.create_publisher(MarkerArray, 'markers', RELIABLE)
         self.diag = node.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE)
         self.status_pub = node.create_publisher(DiagnosticStatus, '~/status', RELIABLE)
-        self.tf_prefix = tf_prefix or node.get_namespace().strip('/') or 'softarm'
-        self.tf = self._tf_broadcaster()
+        self.tf, self.tf_static = self._tf_broadcasters()
 
-    def _tf_broadcaster(self):
-        """tf2_ros's broadcaster where it is importable (a lab machine), else None."""
+    def destroy(self):
+        """Destroy the publishers (a lifecycle cleanup; configure creates them again)."""
+        for pub in (self.poses, self.tip, self.tip_pose, self.path, self.markers, self.diag,
+                    self.status_pub):
+            self.node.destroy_publisher(pub)
+        for tf in (self.tf, self.tf_static):
+            if tf is not None:
+                self.node.destroy_publisher(tf.pub_tf)
+        self.tf = self.tf_static = None
+
+    def _tf_broadcasters(self):
+        """tf2_ros's broadcasters where it is importable (a lab machine), else None; the
+        fixed base plate goes on /tf_static once (``<prefix>base -> <prefix>plate_0``)."""
         try:
-            from tf2_ros import TransformBroadcaster
+            from tf2_ros import StaticTransformBroadcaster, TransformBroadcaster
         except ImportError:
-            self.node.get_logger().info('tf2_ros not importable: plate and tip frames are '
-                                        'not broadcast on /tf')
-            return None
-        return TransformBroadcaster(self.node)
+            self.node.get_logger().warn('tf2_ros not importable: plate and tip frames are '
+                                        'not broadcast on /tf (install ros-jazzy-tf2-ros)')
+            return None, None
+        static = StaticTransformBroadcaster(self.node)
+        t = TransformStamped()
+        cv.fill_stamp(t.header.stamp, self.node.get_clock().now().nanoseconds)
+        t.header.frame_id, t.child_frame_id = self.frames.base, self.frames.plate(0)
+        t.transform.rotation.w = 1.0
+        static.sendTransform(t)
+        return TransformBroadcaster(self.node), static
 
     def wants_covariance(self) -> bool:
         """tip_pose has a subscriber: solve with sensitivities (else skipped)."""
         return self.tip_pose.get_subscription_count() > 0
 
-    def estimate(self, st: sm.ArmState, frame: str, stamp_ns: int, backbone: bool,
+    def estimate(self, st: sm.ArmState, stamp_ns: int, backbone: bool,
                  variances=None) -> set:
         """Publish one estimate; returns which optional outputs were computed.
 
         ``variances`` [Pa^2] per channel give ``tip_pose``'s covariance (first order,
         without the +-2 sigma check: the diagnostics report the Jacobian's condition)."""
+        frame = self.frames.base
         self.poses.publish(cv.fill_pose_array(PoseArray(), st, frame, stamp_ns, Pose))
         self.tip.publish(cv.fill_point(PointStamped(), st.tip_position, frame, stamp_ns))
         drawn = set()
@@ -74,7 +91,7 @@ class Outputs:
                 self.tip_pose.publish(cv.fill_pose_covariance(PoseWithCovarianceStamped(), st,
                                                               cov, frame, stamp_ns))
         if self.tf is not None:
-            self.tf.sendTransform(cv.fill_transforms(st, frame, self.tf_prefix, stamp_ns,
+            self.tf.sendTransform(cv.fill_transforms(st, self.frames, stamp_ns,
                                                      TransformStamped))
         if not backbone:
             return drawn

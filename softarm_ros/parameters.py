@@ -36,8 +36,11 @@ class ParamSpec:
 SPECS = (
     ParamSpec('arm_config', 'planar_30mm', 'arm YAML file path, or the name of a bundled arm',
               read_only=True),
-    ParamSpec('base_frame', 'softarm_base', 'frame_id of every output (arm base plate)'),
-    ParamSpec('tip_frame', 'softarm_tip', 'frame_id that marks a tip wrench as a follower load'),
+    ParamSpec('base_frame', '', 'frame_id of every output (the arm base plate); empty: '
+              '<prefix>base (softarm_ros.frames: prefix tf_prefix, else the namespace, else '
+              'softarm_)'),
+    ParamSpec('tip_frame', '', 'frame of the tip plate: a wrench stamped in it is a follower '
+              'load; empty: <prefix>tip'),
     ParamSpec('input_mode', 'per_channel', "pressure input: 'per_channel' FluidPressure "
               "topics pressure/<channel>, or 'array' (one topic 'pressures')",
               choices=('per_channel', 'array'), read_only=True),
@@ -82,9 +85,16 @@ SPECS = (
               0.0, 10.0),
     ParamSpec('friction_direction', [-1.0, 0.0, 0.0], 'direction of the friction tip load, '
               'base frame'),
-    ParamSpec('tf_prefix', '', 'prefix of the broadcast plate and tip frames '
-              '(<prefix>/plate_<k>, <prefix>/tip); empty: the node namespace', read_only=True),
+    ParamSpec('tf_prefix', '', 'prefix of the arm\'s frames, verbatim (<prefix>base, '
+              '<prefix>plate_<k>, <prefix>tip); empty: the node namespace and a slash, or '
+              'softarm_ outside one', read_only=True),
     ParamSpec('diagnostics_period', 1.0, 's between /diagnostics messages', 0.05, 60.0),
+    ParamSpec('check_branch', False, 'after each warm solve also solve cold and count the '
+              'cycles whose two answers differ (multiple_equilibria in /diagnostics); about '
+              'doubles the solve time'),
+    ParamSpec('autostart', True, 'configure and activate the lifecycle node at start-up '
+              '(false: wait for lifecycle transitions, e.g. from a lifecycle manager)',
+              read_only=True),
 )
 BY_NAME = {s.name: s for s in SPECS}
 

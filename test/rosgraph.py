@@ -95,6 +95,17 @@ class Client:
     def wait_matched(self, pub, timeout: float = 10.0) -> bool:
         return self.wait_for(lambda: pub.get_subscription_count() > 0, timeout)
 
+    def call(self, srv_type, name: str, request=None, timeout: float = 10.0):
+        """Call service ``name`` and return its response (AssertionError on a timeout)."""
+        cli = self.node.create_client(srv_type, name)
+        try:
+            assert self.wait_for(cli.service_is_ready, timeout), f'no service {name}'
+            future = cli.call_async(request if request is not None else srv_type.Request())
+            assert self.wait_for(future.done, timeout), f'{name} did not answer'
+            return future.result()
+        finally:
+            self.node.destroy_client(cli)
+
     def close(self):
         self.executor.shutdown()
         self.node.destroy_node()

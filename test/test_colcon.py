@@ -1,7 +1,6 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
 """The lab-machine path: colcon builds the package (ament_python) into an install space."""
-import ast
 import os
 import shutil
 import subprocess
@@ -16,7 +15,7 @@ COLCON = Path(sys.executable).parent / 'colcon'
 
 
 @pytest.mark.skipif(not COLCON.exists(), reason='colcon-common-extensions not installed')
-def test_colcon_build_installs_marker_model_and_executables(tmp_path):
+def test_colcon_build_installs_marker_model_and_executables(tmp_path, monkeypatch):
     src = tmp_path / 'ws' / 'src' / 'softarm_ros'
     shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
         '.venv', '.git', 'build', 'install', 'log', '__pycache__', '*.egg-info', 'out',
@@ -32,18 +31,19 @@ def test_colcon_build_installs_marker_model_and_executables(tmp_path):
     assert (inst / 'share' / 'softarm_ros' / 'config' / 'arms' / 'planar_30mm.yaml').is_file()
     exe = inst / 'lib' / 'softarm_ros' / 'softarm_estimator'
     assert exe.is_file() and os.access(exe, os.X_OK)      # where `ros2 run` looks
-    # The launch file is installed and parses (launch itself is not installable here), and
-    # every file it names exists in the install space.
-    launch = inst / 'share' / 'softarm_ros' / 'launch' / 'softarm_estimator.launch.py'
-    tree = ast.parse(launch.read_text())
-    fns = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)]
-    assert 'generate_launch_description' in fns
-    named = [[e.value for e in n.elts if isinstance(e, ast.Constant)]
-             for n in ast.walk(tree) if isinstance(n, ast.List)
-             and any(isinstance(e, ast.Name) and e.id == 'share' for e in n.elts)]
-    assert sorted(named) == [['config', 'softarm_estimator.yaml'], ['rviz', 'softarm.rviz']]
-    for parts in named:
-        assert (inst / 'share' / 'softarm_ros').joinpath(*parts).is_file(), parts
+    # The installed launch file runs (against stand-ins of launch and launch_ros, which
+    # are not installable here), and every file it names exists in the install space.
+    from test_launch import launch_file
+    share = inst / 'share' / 'softarm_ros'
+    declared, build = launch_file(monkeypatch, share)
+    nodes = build(dict(declared, rviz='true', with_inverse='true'))
+    files = [nodes[0].kwargs['parameters'][0],
+             next(n for n in nodes if n.kwargs['executable'] == 'rviz2').kwargs['arguments'][1]]
+    assert files == [f'{share}/config/softarm_estimator.yaml', f'{share}/rviz/softarm.rviz']
+    assert all(Path(f).is_file() for f in files), files
+    for n in nodes:
+        if n.kwargs['package'] == 'softarm_ros':
+            assert (inst / 'lib' / 'softarm_ros' / n.kwargs['executable']).is_file()
     import yaml
     rviz = yaml.safe_load((inst / 'share' / 'softarm_ros' / 'rviz' / 'softarm.rviz').read_text())
     topics = {d['Topic']['Value'] for d in rviz['Visualization Manager']['Displays']

@@ -242,3 +242,21 @@ def test_snaps_and_multiple_equilibria_are_counted_in_the_diagnostics():
     assert n_multiple >= 3 and n_snaps >= 1
     _level, _msg, values = core.summary()
     assert values['multiple_equilibria'] == n_multiple and values['branch_snaps'] == n_snaps
+
+
+def test_reset_drops_the_followed_branch_and_the_reused_result():
+    """After reset() the next sample is solved cold (as a first one), even where it
+    equals the last within the resolution (no reuse of the forgotten state)."""
+    core = EstimatorCore(ARM, sm.Loads(gravity=(0.0, 0.0, -9.81)),
+                         Settings(pressure_resolution_pa=200.0))
+    starts = []
+    for k, p in enumerate((40e3, 40.5e3, 40.5e3)):
+        core.submit_pressures(np.array([0.0, p]), k * 10 ** 7, k * 10 ** 7)
+        out = core.solve_next()
+        starts.append('reused' if out.reused else out.state.start)
+    assert starts == ['cold', 'warm', 'reused']
+    core.reset()
+    core.submit_pressures(np.array([0.0, 40.5e3]), 4 * 10 ** 7, 4 * 10 ** 7)
+    out = core.solve_next()
+    assert not out.reused and out.state.start == 'cold'
+    assert core.summary()[2]['resets'] == 1

@@ -30,3 +30,23 @@ def test_every_source_file_has_the_licence_header():
     missing = [str(p.relative_to(ROOT)) for d in SOURCES for p in (ROOT / d).rglob('*.py')
                if 'SPDX-License-Identifier: Apache-2.0' not in p.read_text()[:300]]
     assert not missing, missing
+
+
+def test_every_ros_package_imported_is_an_exec_depend():
+    """package.xml names every ROS package the code imports (rosdep installs from it; a
+    lab machine without tf2_ros would lose TF silently otherwise)."""
+    import ast
+    import re
+    import xml.etree.ElementTree as ET
+    deps = {e.text for e in ET.parse(ROOT / 'package.xml').getroot().iter('exec_depend')}
+    ros = re.compile(r'^(rclpy|rcl_interfaces|launch|launch_ros|tf2_ros|std_srvs|'
+                     r'builtin_interfaces|[a-z0-9_]+_msgs)$')
+    seen = set()
+    for path in list((ROOT / 'softarm_ros').rglob('*.py')) + list((ROOT / 'launch').glob('*.py')):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module] if isinstance(node, ast.ImportFrom) and node.module
+                     and not node.level else [])
+            seen.update(n.split('.')[0] for n in names if ros.match(n.split('.')[0]))
+    assert {'rclpy', 'tf2_ros', 'std_srvs', 'sensor_msgs'} <= seen     # the scan sees them
+    assert seen <= deps, f'imported but not in package.xml: {sorted(seen - deps)}'

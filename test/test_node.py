@@ -267,6 +267,25 @@ def test_the_parameter_file_applies_to_a_namespaced_node(tmp_path):
         tip = client.got['/arm1/tip'][-1].point
         ref = sm.solve(sm.load_arm('spatial_40mm'), [60e3, 0, 0, 0, 0, 0]).tip_position
         assert np.linalg.norm([tip.x - ref[0], tip.y - ref[1], tip.z - ref[2]]) < EXACT
+        # The frames follow the namespace: outputs in arm1/base, a wrench stamped in
+        # arm1/tip is a follower load (softarm_tip, another arm's default, is refused).
+        assert client.got['/arm1/tip'][-1].header.frame_id == 'arm1/base'
+        wpub = client.publisher(WrenchStamped, '/arm1/tip_wrench')
+        assert client.wait_matched(wpub, 10)
+        spatial = sm.load_arm('spatial_40mm')
+
+        def reaches(p, loads):
+            ref = sm.solve(spatial, [p, 0, 0, 0, 0, 0], loads).tip_position
+            msg = Float64MultiArray(data=[p, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+            def at_ref():
+                q = client.got['/arm1/tip'][-1].point
+                return np.linalg.norm([q.x - ref[0], q.y - ref[1], q.z - ref[2]]) < EXACT
+            return client.wait_for(at_ref, 10, poke=lambda: pub.publish(msg))
+        _wrench_out(client, wpub, 'softarm_tip', (0.0, -0.5, 0.0))
+        assert reaches(61e3, sm.Loads())
+        _wrench_out(client, wpub, 'arm1/tip', (-0.2, 0.0, 0.0))
+        assert reaches(62e3, sm.Loads(tip_force_local=(-0.2, 0.0, 0.0)))
 
 
 
@@ -425,3 +444,67 @@ def test_the_inverse_node_commands_pressures_for_a_target():
     assert np.linalg.norm(sm.solve(ARM, cmd).tip_position - target) <= 1e-4
     ok = [s for s in client.got['/softarm_inverse/status'] if s.level == b'\x00']
     assert ok and 'reached' in ok[0].message
+
+
+def test_a_managed_node_waits_for_its_transitions_and_resets_on_request():
+    """autostart false: no estimates until configure and activate (lifecycle_msgs
+    services, as a lifecycle manager calls them); deactivate stops them; ~/reset makes the
+    next cycle solve cold; check_branch compares each warm answer with a cold one."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+    from std_srvs.srv import Trigger
+    domain = 78
+    params = {'autostart': False, 'input_mode': 'array', 'diagnostics_period': 0.1,
+              'check_branch': True, 'pressure_resolution': 0.0,
+              'gravity': '[0.0, 0.0, -9.81]'}       # loaded: warm solves (unloaded: closed form)
+    with graph(domain, params) as (node, client):
+        name = '/softarm_estimator'
+
+        def state():
+            return client.call(GetState, f'{name}/get_state', timeout=30).current_state.label
+
+        def change(tid):
+            return client.call(ChangeState, f'{name}/change_state',
+                               ChangeState.Request(transition=Transition(id=tid))).success
+
+        def send(p_right):
+            pub.publish(Float64MultiArray(data=[0.0, float(p_right)]))
+            client.spin(0.05)
+        client.listen(PointStamped, 'tip')
+        client.listen(DiagnosticArray, '/diagnostics')
+        pub = client.publisher(Float64MultiArray, 'pressures')
+        assert state() == 'unconfigured', node.stop()[2]
+        assert not client.call(Trigger, f'{name}/reset').success     # nothing to reset
+        for _ in range(10):
+            send(40e3)
+        assert not client.got['tip'] and not client.got['/diagnostics']
+        assert change(Transition.TRANSITION_CONFIGURE) and state() == 'inactive'
+        assert client.wait_for(lambda: client.got['/diagnostics'], 10)
+        assert _diag(client)['_level'] == b'\x01' and 'inactive' in _diag(client)['_message']
+        for _ in range(5):
+            send(40e3)
+        assert not client.got['tip'], 'an inactive node published an estimate'
+        assert change(Transition.TRANSITION_ACTIVATE) and state() == 'active'
+        assert client.wait_matched(pub, 30)
+        p = iter(np.linspace(40e3, 45e3, 400))
+        assert client.wait_for(lambda: len(client.got['tip']) >= 3, 10,
+                               poke=lambda: send(next(p)))
+        assert client.wait_for(lambda: _diag(client).get('start') == 'warm', 5,
+                               poke=lambda: send(next(p)))
+        d = _diag(client)
+        assert d['check_branch'] == 'True' and d['branch'] == 'unique', d
+        assert client.call(Trigger, f'{name}/reset').success
+        n0 = len(client.got['tip'])
+        send(next(p))
+        assert client.wait_for(lambda: len(client.got['tip']) > n0, 5)
+        client.got['/diagnostics'].clear()
+        assert client.wait_for(lambda: _diag(client).get('resets') == '1', 5)
+        assert _diag(client)['start'] == 'cold'      # the cycle after the reset
+        assert change(Transition.TRANSITION_DEACTIVATE) and state() == 'inactive'
+        client.spin(0.3)
+        n1 = len(client.got['tip'])
+        for _ in range(10):
+            send(next(p))
+        assert len(client.got['tip']) == n1, 'a deactivated node went on publishing'
+        assert change(Transition.TRANSITION_CLEANUP) and state() == 'unconfigured'
+        assert node.alive()

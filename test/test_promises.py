@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import softarm_model as sm
+from softarm_ros.frames import arm_frames
 from softarm_model import kinematics as km
 
 from conftest import ROOT
@@ -206,10 +207,29 @@ def test_conversions_defaults_and_distinct_components():
     assert cv.input_stamp(Time(sec=0, nanosec=1), 42) == 1           # only 0 is "unset"
     assert cv.stamp_to_ns(Time(sec=2, nanosec=999_999_999)) == 2_999_999_999
     rows = np.arange(14.0).reshape(2, 7)
-    frames = cv.plate_frames(rows, '/a/b/')
+    frames = cv.plate_frames(rows, arm_frames(namespace='/a/b/'))
     assert [f for f, _ in frames] == ['a/b/plate_0', 'a/b/plate_1', 'a/b/tip']
     assert np.array_equal(np.array([r for _, r in frames]), rows[[0, 1, 1]])
-    assert [f for f, _ in cv.plate_frames(rows, 'x')] == ['x/plate_0', 'x/plate_1', 'x/tip']
+    assert [f for f, _ in cv.plate_frames(rows, arm_frames('x_'), 1)] == ['x_plate_1', 'x_tip']
+
+
+def test_one_naming_rule_for_the_arm_frames():
+    """<prefix>base, <prefix>plate_<k>, <prefix>tip: prefix tf_prefix verbatim, else the
+    namespace and a slash, else softarm_ (the defaults softarm_base and softarm_tip);
+    base_frame and tip_frame set by hand win."""
+    from softarm_ros.inputs import InputConfig
+    f = arm_frames()
+    assert (f.base, f.plate(0), f.plate(12), f.tip) == (
+        'softarm_base', 'softarm_plate_0', 'softarm_plate_12', 'softarm_tip')
+    f = arm_frames(namespace='/lab/arm1')
+    assert (f.base, f.plate(3), f.tip) == ('lab/arm1/base', 'lab/arm1/plate_3', 'lab/arm1/tip')
+    f = arm_frames('left_', '/arm1')
+    assert (f.base, f.tip) == ('left_base', 'left_tip')
+    assert arm_frames('', '/arm1', 'world_mount', 'ee').base == 'world_mount'
+    assert arm_frames('', '/arm1', 'world_mount', 'ee').tip == 'ee'
+    cfg = InputConfig.from_values({}, namespace='/arm2')
+    assert (cfg.base_frame, cfg.tip_frame) == ('arm2/base', 'arm2/tip')
+    assert InputConfig.from_values({'tf_prefix': 'r_'}).tip_frame == 'r_tip'
 
 
 def test_plate_and_tip_frames_for_tf(arms):
@@ -218,11 +238,15 @@ def test_plate_and_tip_frames_for_tf(arms):
     from softarm_ros import conversions as cv
     st = sm.solve(arms['planar_two_segment'], {'base_right': 50e3, 'tip_left': 30e3},
                   sm.Loads(tip_force=(-0.2, 0, 0)))
-    frames = cv.plate_frames(st, '/arm1')
+    arm1 = arm_frames(namespace='/arm1')
+    frames = cv.plate_frames(st, arm1)
     assert [f for f, _ in frames] == [f'arm1/plate_{k}' for k in range(13)] + ['arm1/tip']
-    msgs = cv.fill_transforms(st, 'softarm_base', 'arm1', 5_000_000_007, TransformStamped)
-    for m, row in zip(msgs, list(st.plate_poses) + [st.plate_poses[-1]]):
-        assert m.header.frame_id == 'softarm_base' and m.header.stamp.nanosec == 7
+    msgs = cv.fill_transforms(st, arm1, 5_000_000_007, TransformStamped)
+    # plate 0 is fixed (on /tf_static): /tf carries plates 1.. and the tip
+    assert [m.child_frame_id for m in msgs] == [f'arm1/plate_{k}' for k in range(1, 13)] + [
+        'arm1/tip']
+    for m, row in zip(msgs, list(st.plate_poses[1:]) + [st.plate_poses[-1]]):
+        assert m.header.frame_id == 'arm1/base' and m.header.stamp.nanosec == 7
         t, q = m.transform.translation, m.transform.rotation
         # A frame's rotation maps plate axes into the base frame: its z axis is the plate's
         # cross-section normal, the backbone tangent there.
@@ -231,7 +255,7 @@ def test_plate_and_tip_frames_for_tf(arms):
     qx, qy, qz, qw = st.plate_poses[-1, 3:]
     ez = np.array([2 * (qx * qz + qw * qy), 2 * (qy * qz - qw * qx), 1 - 2 * (qx * qx + qy * qy)])
     assert np.allclose(ez, st.tip_rotation[:, 2], atol=1e-12)
-    assert [f for f, _ in cv.plate_frames(st, '')][-1] == 'tip'
+    assert [f for f, _ in cv.plate_frames(st, arm_frames())][-1] == 'softarm_tip'
 
 
 def test_absolute_sensors_zero_stamps_and_marker_lifetime(arms):

@@ -261,7 +261,7 @@ def test_cli_writes_every_report(tmp_path):
 
 def _check_tf(path, n_plates):
     """/tf of the output MCAP: mocap -> softarm_base (the logged base plate), then the
-    node's plate and tip frames.  Composing mocap -> base -> softarm/tip gives the
+    node's plate and tip frames.  Composing mocap -> base -> softarm_tip gives the
     /softarm/tip point written beside it (float rounding: < 1e-12 m)."""
     from rosbags.highlevel import AnyReader
     from scipy.spatial.transform import Rotation
@@ -277,7 +277,7 @@ def _check_tf(path, n_plates):
                 p = rd.deserialize(raw, conn.msgtype).pose.position
                 base_meas[t] = np.array([p.x, p.y, p.z])
     assert len(tfs) == len(tips) > 50
-    names = [f'softarm/plate_{k}' for k in range(n_plates)] + ['softarm/tip']
+    names = [f'softarm_plate_{k}' for k in range(n_plates)] + ['softarm_tip']
     for t, frames in tfs.items():
         assert [(f.header.frame_id, f.child_frame_id) for f in frames] == [
             ('mocap', 'softarm_base')] + [('softarm_base', c) for c in names]

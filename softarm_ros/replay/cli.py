@@ -161,8 +161,7 @@ def _replay(args, inputs, arm, topics, out: Path) -> dict:
                                     scene=str(args.scene) if args.scene else None,
                                     params=str(args.params) if args.params else None,
                                     scene_loads=repr(scene)),
-                          base_frame=inputs.base_frame,
-                          prefix=inputs.values['tf_prefix'] or 'softarm')
+                          frames=inputs.frames)
     return summary
 
 

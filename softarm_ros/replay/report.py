@@ -171,14 +171,17 @@ def write_plots(folder: Path, r: ReplayResult, spatial: bool, levels_kpa=(0, 40,
 
 
 def write_mcap(path: Path, log: LogData, r: ReplayResult, log_samples, meta: dict = None,
-               base_frame: str = 'softarm_base', prefix: str = 'softarm'):
+               frames=None):
     """The log's input and measurement topics plus the prediction (mocap frame, to overlay):
     ``/softarm/plate_poses`` (PoseArray), ``/softarm/tip`` (PointStamped) and ``/tf``
-    (tf2_msgs/TFMessage): ``mocap -> base_frame`` at the measured base plate, and the
-    node's frames ``base_frame -> <prefix>/plate_<k>``, ``<prefix>/tip`` as predicted.  The
+    (tf2_msgs/TFMessage): ``mocap -> <prefix>base`` at the measured base plate, and the
+    node's frames (:mod:`softarm_ros.frames`, default ``softarm_``) ``<prefix>base ->
+    <prefix>plate_<k>``, ``<prefix>tip`` as predicted.  The
     output keeps the log's ``custom_data`` (``synthetic`` and all) and adds ``replay``:
     ``meta`` (the arm and the scene)."""
     import shutil
+    from ..frames import arm_frames
+    frames = arm_frames() if frames is None else frames
     if Path(path).is_dir() and (Path(path) / 'metadata.yaml').is_file():
         shutil.rmtree(path)                  # our own earlier output
     with bagio.BagWriter(Path(path), 'mcap') as out:
@@ -195,6 +198,6 @@ def write_mcap(path: Path, log: LogData, r: ReplayResult, log_samples, meta: dic
             poses[:, 3:] = (rot * Rotation.from_quat(poses[:, 3:])).as_quat()
             out.pose_array('/softarm/plate_poses', s.stamp_ns, 'mocap', poses)
             out.point('/softarm/tip', s.stamp_ns, 'mocap', poses[-1, :3])
-            out.tf('/tf', s.stamp_ns, [('mocap', base_frame, base)] + [
-                (base_frame, child, row) for child, row in cv.plate_frames(r.model_poses[i],
-                                                                           prefix)])
+            out.tf('/tf', s.stamp_ns, [('mocap', frames.base, base)] + [
+                (frames.base, child, row) for child, row in cv.plate_frames(r.model_poses[i],
+                                                                            frames)])
