@@ -89,11 +89,12 @@ class EstimatorNode(LifecycleNode):
             f'arm {arm.name!r} ({len(arm.segments)} segments, channels '
             f'{list(arm.channels)}), input {self._p("input_mode")}, frames '
             f'{config.frames.base} (outputs), {config.frames.tip} (tip)')
+        self._described = self.stage.describe(_arm_file(self._p('arm_config')))
         self.get_logger().info(
-            f'pressure input taken as {self._p("pressure_reference")} pressure: gauge [Pa] = '
-            f'{config.scale:g} x reading - {config.offset_pa:g} Pa'
+            f'pressure input: {self._described["pressure_conversion"]}'
             + ('' if self._p('pressure_reference') == 'absolute' else
                " (set pressure_reference: absolute for absolute sensors)"))
+        self.get_logger().info(f'calibration: {self._described["calibration"]}')
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
@@ -273,6 +274,7 @@ class EstimatorNode(LifecycleNode):
         if self.out is None:
             return
         level, message, values = self.core.summary(self._now())
+        values.update(self._described)
         if not self._active:
             level, message = 1, 'inactive (lifecycle): no estimates until activated'
         self.out.diagnostics(level, message, values, self._now())
@@ -281,6 +283,17 @@ class EstimatorNode(LifecycleNode):
         """Stop the solver thread, then destroy the node."""
         self._halt()
         return super().destroy_node()
+
+
+def _arm_file(arm_config: str) -> str:
+    """The arm file an ``arm_config`` names (a path, or a bundled arm's file)."""
+    from pathlib import Path
+    if Path(arm_config).is_file():
+        return str(Path(arm_config).resolve())
+    try:
+        return str(sm.bundled_arm_path(arm_config))
+    except sm.SoftarmError:
+        return arm_config
 
 
 def main(args=None):

@@ -179,6 +179,28 @@ class InputStage:
         self.calibrate = LagFilter(cal, core.arm.channels) if cal is not None else None
         self.measured = np.full(core.n, np.nan)
 
+    def describe(self, arm_file: str = '') -> dict:
+        """What is applied to each reading, in words: ``pressure_conversion`` (the input
+        conversion, the same for every channel) and ``calibration`` (``none``, or the arm
+        file's ``calibration:`` block per channel: gain, offset, lags).  The node logs them
+        at configure and reports them in /diagnostics."""
+        c = self.config
+        conversion = (f'gauge [Pa] = {c.scale:g} x reading - {c.offset_pa:g} Pa '
+                      f'({c.values["pressure_reference"]} input)')
+        if self.calibrate is None:
+            return {'pressure_conversion': conversion, 'calibration': 'none'}
+        parts = []
+        for name, ch in zip(self.core.arm.channels, self.calibrate.cal):
+            if (ch.gain, ch.offset_pa, ch.lag_rise_s, ch.lag_fall_s) == (1.0, 0.0, 0.0, 0.0):
+                parts.append(f'{name}: identity')
+                continue
+            lag = (f'lag(p; rise {ch.lag_rise_s:g} s, fall {ch.lag_fall_s:g} s)'
+                   if ch.lag_rise_s or ch.lag_fall_s else 'p')
+            parts.append(f'{name}: max(0, {ch.gain:g} x {lag} {ch.offset_pa:+g} Pa)')
+        where = f' (from {arm_file})' if arm_file else ''
+        return {'pressure_conversion': conversion,
+                'calibration': 'model pressure = ' + '; '.join(parts) + where}
+
     def channel(self, index: int, msg, now_ns: int) -> Optional[str]:
         """sensor_msgs/FluidPressure of channel ``index`` (stamp 0: the receive time)."""
         c = self.config

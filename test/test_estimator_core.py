@@ -260,3 +260,23 @@ def test_reset_drops_the_followed_branch_and_the_reused_result():
     out = core.solve_next()
     assert not out.reused and out.state.start == 'cold'
     assert core.summary()[2]['resets'] == 1
+
+
+def test_the_applied_conversion_and_calibration_are_named(tmp_path):
+    """InputStage.describe: what the node logs at configure and reports in /diagnostics."""
+    from softarm_ros.inputs import InputConfig, InputStage
+    data = yaml.safe_load(open(sm.bundled_arm_path('planar_30mm')))
+    data['calibration'] = {'channels': {'right': {'offset_pa': -800.0, 'gain': 1.04,
+                                                  'lag_rise_s': 0.2, 'lag_fall_s': 0.5}}}
+    path = tmp_path / 'calibrated.yaml'
+    path.write_text(yaml.safe_dump(data))
+    arm = sm.load_arm(path)
+    config = InputConfig.from_values({'pressure_scale': 1000.0, 'pressure_offset': 250.0})
+    d = InputStage(EstimatorCore(arm, sm.Loads()), config).describe(str(path))
+    assert d['pressure_conversion'] == 'gauge [Pa] = 1000 x reading - 250 Pa (gauge input)'
+    assert d['calibration'] == ('model pressure = left: identity; right: max(0, 1.04 x '
+                                f'lag(p; rise 0.2 s, fall 0.5 s) -800 Pa) (from {path})')
+    plain = InputStage(EstimatorCore(ARM, sm.Loads()), InputConfig.from_values(
+        {'pressure_reference': 'absolute'})).describe()
+    assert plain == {'pressure_conversion': 'gauge [Pa] = 1 x reading - 101325 Pa '
+                                            '(absolute input)', 'calibration': 'none'}

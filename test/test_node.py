@@ -113,6 +113,9 @@ def test_bad_inputs_are_skipped_and_reported(array_node):
     assert client.wait_for(lambda: int(_diag(client).get('convergence_failures', 0)) >= 1, 5)
     d = _diag(client)
     assert int(d['bad_inputs']) - int(before.get('bad_inputs', 0)) >= 7
+    # the conversion applied and the calibration in use are named (the bundled arm has none)
+    assert d['pressure_conversion'] == 'gauge [Pa] = 1 x reading - 0 Pa (gauge input)'
+    assert d['calibration'] == 'none'
     _wrench_out(client, wpub, 'softarm_base', (0.0, 0.0, 0.0))
     tip, _ = _send(client, pub, [0.0, 45e3])                   # still serving
     assert all(math.isfinite(v) for v in (tip.point.x, tip.point.y, tip.point.z))
