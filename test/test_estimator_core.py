@@ -280,3 +280,33 @@ def test_the_applied_conversion_and_calibration_are_named(tmp_path):
         {'pressure_reference': 'absolute'})).describe()
     assert plain == {'pressure_conversion': 'gauge [Pa] = 1 x reading - 101325 Pa '
                                             '(absolute input)', 'calibration': 'none'}
+
+
+def test_inverse_commands_read_back_as_the_model_pressures(tmp_path):
+    """softarm_inverse's per-channel readings, fed to the estimator's own input path (kPa,
+    absolute sensors, a calibration with lags held long enough to settle), give back the
+    model pressures the inverse found."""
+    from types import SimpleNamespace
+
+    from softarm_ros.inputs import InputConfig, InputStage
+    from softarm_ros.inverse_node import command_readings
+    data = yaml.safe_load(open(sm.bundled_arm_path('planar_30mm')))
+    data['calibration'] = {'channels': {'right': {'offset_pa': -800.0, 'gain': 1.04,
+                                                  'lag_rise_s': 0.2, 'lag_fall_s': 0.5}}}
+    path = tmp_path / 'calibrated.yaml'
+    path.write_text(yaml.safe_dump(data))
+    arm = sm.load_arm(path)
+    config = InputConfig.from_values({'pressure_scale': 1000.0,
+                                      'pressure_reference': 'absolute'})
+    want = np.array([12e3, 61e3])
+    readings = command_readings(want, config, arm.calibration, arm.channels)
+    stage = InputStage(EstimatorCore(arm, sm.Loads()), config)
+    for t in range(100):                     # 10 s at 10 Hz: the lags settle
+        for k, value in enumerate(readings):
+            stamp = SimpleNamespace(sec=t // 10, nanosec=(t % 10) * 10 ** 8)
+            msg = SimpleNamespace(fluid_pressure=float(value), variance=0.0,
+                                  header=SimpleNamespace(stamp=stamp))
+            stage.channel(k, msg, t * 10 ** 8)
+    sample, _received = stage.core.latest_input()
+    # the lag's residue after 10 s is exp(-10 / 0.2) of the step: below 1e-6 Pa
+    np.testing.assert_allclose(sample.pressures, want, rtol=0, atol=1e-6)

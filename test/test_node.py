@@ -418,35 +418,76 @@ def test_tip_pose_carries_the_first_order_covariance_of_the_reported_variances()
 
 
 def test_the_inverse_node_commands_pressures_for_a_target():
-    """softarm_inverse on a real graph: a target made by a forward solve at (20, 60) kPa
-    gives a pressure_command whose forward solve puts the tip within 0.1 mm of it; a
-    target in another frame is rejected with an ERROR status and no command."""
+    """softarm_inverse on a real graph, kPa sensors (pressure_scale 1000): a target made by
+    a forward solve at (20, 60) kPa gives per-channel, stamped commands in kPa whose
+    forward solve puts the tip within 0.1 mm of it; a target in another frame, or out of
+    reach (unreachable: hold), commands nothing (ERROR); parameters take effect at runtime
+    (unreachable: closest, gravity, max_step_pa) or are refused (arm_config)."""
     from diagnostic_msgs.msg import DiagnosticStatus
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
     domain = 73
     target = sm.solve(ARM, [20e3, 60e3]).tip_position
-    with graph(domain, {}, name='softarm_inverse') as (node, client):
-        client.listen(Float64MultiArray, 'pressure_command')
+    with graph(domain, {'pressure_scale': 1000.0}, name='softarm_inverse') as (node, client):
+        for ch in ARM.channels:
+            client.listen(FluidPressure, f'pressure_command/{ch}')
         client.listen(DiagnosticStatus, '/softarm_inverse/status')
+        client.listen(DiagnosticArray, '/diagnostics')
         pub = client.publisher(PointStamped, 'target_tip')
         assert client.wait_matched(pub, 30), node.stop()[2]
-        msg = PointStamped()
-        msg.header.frame_id = 'softarm_base'
-        msg.point.x, msg.point.y, msg.point.z = (float(v) for v in target)
-        assert client.wait_for(lambda: client.got['pressure_command'], 30,
-                               poke=lambda: pub.publish(msg)), node.stop()[2]
-        client.spin(0.5)                        # targets still in flight are answered
-        cmd = np.array(client.got['pressure_command'][-1].data)
-        msg.header.frame_id = 'camera'
-        n = len(client.got['pressure_command'])
-        pub.publish(msg)
-        assert client.wait_for(lambda: any(s.level == b'\x02' for s in
-                                           client.got['/softarm_inverse/status']), 10)
-        client.spin(0.3)
-        assert len(client.got['pressure_command']) == n
-    assert cmd.shape == (2,)
-    assert np.linalg.norm(sm.solve(ARM, cmd).tip_position - target) <= 1e-4
-    ok = [s for s in client.got['/softarm_inverse/status'] if s.level == b'\x00']
-    assert ok and 'reached' in ok[0].message
+
+        def commands():
+            return len(client.got['pressure_command/right'])
+
+        def aim(point, frame='softarm_base', expect=True):
+            n, k = commands(), len(client.got['/softarm_inverse/status'])
+            msg = PointStamped()
+            msg.header.frame_id = frame
+            msg.point.x, msg.point.y, msg.point.z = (float(v) for v in point)
+            pub.publish(msg)
+            assert client.wait_for(lambda: len(client.got['/softarm_inverse/status']) > k,
+                                   30), node.stop()[2]
+            client.spin(0.2)
+            assert (commands() > n) == expect, client.got['/softarm_inverse/status'][-1]
+            status = client.got['/softarm_inverse/status'][-1]
+            if not expect:
+                return status, None
+            msgs = [client.got[f'pressure_command/{ch}'][-1] for ch in ARM.channels]
+            assert all(m.header.stamp.sec > 0 for m in msgs)           # stamped: now
+            return status, 1e3 * np.array([m.fluid_pressure for m in msgs])   # kPa -> Pa
+
+        def set_param(name, value):
+            req = SetParameters.Request(parameters=[
+                Parameter(name, value=value).to_parameter_msg()])
+            return client.call(SetParameters, '/softarm_inverse/set_parameters',
+                               req).results[0].successful
+        status, cmd = aim(target)
+        assert status.level == b'\x00' and 'reached' in status.message
+        assert np.linalg.norm(sm.solve(ARM, cmd).tip_position - target) <= 1e-4
+        assert client.got['/diagnostics'][-1].status[0].message == status.message
+        status, _ = aim(target, frame='camera', expect=False)
+        assert status.level == b'\x02'
+        far = target + np.array([0.5, 0.0, 0.0])
+        status, _ = aim(far, expect=False)                              # hold
+        assert status.level == b'\x02' and 'holding' in status.message
+        assert set_param('unreachable', 'closest')
+        status, cmd = aim(far)
+        assert status.level == b'\x01' and 'closest tip' in status.message
+        assert not set_param('arm_config', 'planar_20mm')               # read-only
+        assert not set_param('unreachable', 'maybe')
+        # gravity takes effect: a target made under gravity is reached under gravity
+        g = sm.Loads(gravity=(-9.81, 0.0, 0.0))
+        target_g = sm.solve(ARM, [30e3, 50e3], g).tip_position
+        assert set_param('gravity', [-9.81, 0.0, 0.0])
+        status, cmd = aim(target_g)
+        assert status.level == b'\x00', status.message
+        assert np.linalg.norm(sm.solve(ARM, cmd, g).tip_position - target_g) <= 1e-4
+        # max_step_pa: the command moves at most 5 kPa per channel towards the answer
+        assert set_param('max_step_pa', 5000)
+        before = cmd
+        status, cmd = aim(sm.solve(ARM, [60e3, 5e3], g).tip_position)
+        assert status.level == b'\x01' and 'rate-limited' in status.message
+        assert np.abs(cmd - before).max() <= 5000.0 + 1e-6 and np.abs(cmd - before).max() > 4e3
 
 
 def test_a_managed_node_waits_for_its_transitions_and_resets_on_request():
