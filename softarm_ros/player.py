@@ -3,8 +3,11 @@
 """softarm-play: publish a log's input topics live, with the recorded timing.
 
 A small stand-in for ``ros2 bag play`` (not on PyPI): reads with rosbags, publishes with
-rclpy on the recorded topic names, keeps the recorded header stamps, and exits when the log
-ends.  Only the topics named on the command line (default: pressures and the tip wrench).
+rclpy on the recorded topic names, keeps the recorded header stamps (``--restamp``: stamps
+of now, for nodes on the wall clock), and exits when the log ends.  ``--clock`` also
+publishes ``/clock`` (rosgraph_msgs/Clock) with the log time, before every message and
+every :data:`CLOCK_PERIOD_S` while waiting, for nodes with ``use_sim_time``.  Only the
+topics named on the command line (default: pressures and the tip wrench).
 """
 from __future__ import annotations
 
@@ -18,6 +21,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from . import bagio
+
+CLOCK_PERIOD_S = 0.01     # /clock while waiting between messages (ros2 bag play: 40 Hz)
 
 _TYPES = {
     'sensor_msgs/msg/FluidPressure': ('sensor_msgs.msg', 'FluidPressure'),
@@ -46,14 +51,30 @@ def _convert(msg, cls):
     return out
 
 
+def _stamp(msg, ns: int):
+    if hasattr(msg, 'header'):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(ns), 10 ** 9)
+
+
 def play(path: Path, topics, rate: float = 1.0, start_delay: float = 1.0, log=print,
-         reliable: bool = False) -> int:
+         reliable: bool = False, restamp: bool = False, clock: bool = False) -> int:
     """Publish ``topics`` of the log at ``rate`` times real time; returns messages sent.
 
     Pressures go out with the sensor-data QoS (best effort) as a sensor would, or with
     ``reliable`` as reliable, depth 1000 (with a subscriber overridden to match, nothing
-    is dropped on a busy machine)."""
+    is dropped on a busy machine).  ``restamp``: header stamps of the wall clock at
+    publishing; ``clock``: ``/clock`` carries the log time (module docstring)."""
     node = rclpy.create_node('softarm_player')
+    clock_pub = None
+    if clock:
+        from rosgraph_msgs.msg import Clock
+        clock_pub = node.create_publisher(Clock, '/clock', 10)
+
+    def tick(t_ns: int):
+        if clock_pub is not None:
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = divmod(int(t_ns), 10 ** 9)
+            clock_pub.publish(c)
     reader = bagio.open_reader(path)
     reader.open()
     sent = 0
@@ -77,11 +98,19 @@ def play(path: Path, topics, rate: float = 1.0, start_delay: float = 1.0, log=pr
         for conn, t, raw in reader.messages(connections=conns):
             if t_log0 is None:
                 t_log0 = t
-            wait = t_wall0 + (t - t_log0) / 1e9 / rate - time.monotonic()
+            due = t_wall0 + (t - t_log0) / 1e9 / rate
+            while clock_pub is not None and due - time.monotonic() > CLOCK_PERIOD_S:
+                time.sleep(CLOCK_PERIOD_S)
+                now = t_log0 + (time.monotonic() - t_wall0) * rate * 1e9
+                tick(min(int(now), t))
+            wait = due - time.monotonic()
             if wait > 0:
                 time.sleep(wait)
-            pubs[conn.topic].publish(_convert(reader.deserialize(raw, conn.msgtype),
-                                              classes[conn.topic]))
+            tick(t)
+            msg = _convert(reader.deserialize(raw, conn.msgtype), classes[conn.topic])
+            if restamp:
+                _stamp(msg, time.time_ns())
+            pubs[conn.topic].publish(msg)
             sent += 1
         log(f'softarm-play: sent {sent} messages in {time.monotonic() - t_wall0:.1f} s')
     finally:
@@ -98,6 +127,11 @@ def main(argv=None) -> int:
     ap.add_argument('--rate', type=float, default=1.0, help='playback speed factor')
     ap.add_argument('--reliable', action='store_true',
                     help='publish pressures reliable (depth 1000) instead of best effort')
+    ap.add_argument('--restamp', action='store_true',
+                    help='stamp every message with the wall clock at publishing (for nodes '
+                         'on the wall clock; default: the recorded stamps)')
+    ap.add_argument('--clock', action='store_true',
+                    help='publish /clock with the log time (for use_sim_time nodes)')
     args, ros_args = ap.parse_known_args(argv)
     if not (args.rate > 0 and args.rate < float('inf')):
         print(f'softarm-play: error: --rate must be a finite factor > 0, got {args.rate}',
@@ -113,7 +147,8 @@ def main(argv=None) -> int:
         return 2
     rclpy.init(args=ros_args)
     try:
-        play(args.bag, set(names), args.rate, reliable=args.reliable)
+        play(args.bag, set(names), args.rate, reliable=args.reliable, restamp=args.restamp,
+             clock=args.clock)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:  # noqa: B902 - Ctrl-C mid-publish: rclpy's RCLError after shutdown

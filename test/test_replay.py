@@ -352,3 +352,51 @@ def test_replay_counts_multiple_equilibria_and_reports_them_apart(tmp_path):
     assert 'mean_error_mm_multiple' in s and 'mean_error_mm_unique' in s
     # The log's truth follows the same branch as the replay: no error on either set.
     assert s['tip_error_mm_multiple'] < 0.01 and s['tip_error_mm_unique'] < 0.01
+
+
+def test_player_clock_and_restamp_on_a_real_graph(tmp_path):
+    """softarm-play --clock publishes /clock with the log time (each message's log time
+    before it, non-decreasing, within the log); --restamp stamps with the wall clock."""
+    import time
+
+    from rosbags.highlevel import AnyReader
+    from rosgraph import Client
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import FluidPressure
+    path = _log(tmp_path)
+    with AnyReader([path], default_typestore=bagio.TYPESTORE) as rd:
+        conns = [c for c in rd.connections if c.topic == '/pressure/right']
+        times = [t for _c, t, _raw in rd.messages(connections=conns)]
+        played = [c for c in rd.connections if 'pressure' in c.topic or 'wrench' in c.topic]
+        span = [t for _c, t, _raw in rd.messages(connections=played)]
+        recorded = [rd.deserialize(raw, c.msgtype).header.stamp
+                    for c, _t, raw in rd.messages(connections=conns)]
+    recorded = {s.sec * 10 ** 9 + s.nanosec for s in recorded}
+    domain = 80
+    client = Client(domain)
+    try:
+        client.listen(Clock, '/clock', qos=10000)
+        client.listen(FluidPressure, '/pressure/right', qos=10000)     # --reliable
+        wall0 = time.time_ns()
+        player = subprocess.Popen([sys.executable, '-m', 'softarm_ros.player', str(path),
+                                   '--clock', '--restamp', '--rate', '4', '--reliable'],
+                                  cwd=ROOT,
+                                  env=ros_env(domain), text=True, stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT)
+        end = time.monotonic() + 60
+        while player.poll() is None and time.monotonic() < end:
+            client.spin(0.05)
+        client.spin(0.3)
+        wall1 = time.time_ns()
+        assert player.wait(5) == 0, player.communicate()[0]
+    finally:
+        client.close()
+    clocks = [c.clock.sec * 10 ** 9 + c.clock.nanosec for c in client.got['/clock']]
+    assert len(clocks) > len(times) and clocks == sorted(clocks)
+    assert span[0] <= clocks[0] and clocks[-1] == span[-1]   # within the log, to its end
+    assert set(times) <= set(clocks)                # each message's log time went out
+    stamps = [m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec
+              for m in client.got['/pressure/right']]
+    assert len(stamps) == len(times)
+    assert all(wall0 <= s <= wall1 for s in stamps) and not set(stamps) & recorded
+
