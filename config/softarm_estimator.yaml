@@ -39,5 +39,8 @@
     - 0.0
     tf_prefix: ''
     diagnostics_period: 1.0
+    model_position_sigma: -1.0
+    model_rotation_sigma: -1.0
+    wrench_force_sigma: 0.0
     check_branch: false
     autostart: true

@@ -135,6 +135,19 @@ def json_safe(value):
     return value
 
 
+def nonnegative(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    import argparse
+    import math
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f'must be a finite number >= 0, got {text!r}')
+    return v
+
+
 def int_in(lo: int, hi: int):
     """An argparse ``type``: an integer in [lo, hi], else a one-line usage error."""
     import argparse

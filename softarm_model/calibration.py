@@ -51,9 +51,20 @@ class ChannelCalibration:
 
 @dataclass(frozen=True)
 class Calibration:
-    """Per-channel calibrations, by channel name (absent channels: identity)."""
+    """Per-channel calibrations, by channel name (absent channels: identity), and the
+    model error left on the fit's held-out samples, ``model_position_sigma_m`` [m] per
+    axis (None: not known): the floor that, added to the predicted pressure noise and the
+    motion capture's, puts 95 % of the held-out tips inside their 95 % ellipsoids
+    (``softarm-calibrate``); the node's tip covariance floor."""
 
     channels: tuple = ()          # ((name, ChannelCalibration), ...)
+    model_position_sigma_m: Optional[float] = None
+
+    def __post_init__(self):
+        r = self.model_position_sigma_m
+        if r is not None and (isinstance(r, bool) or not isinstance(r, numbers.Real)
+                              or not (math.isfinite(r) and 0.0 <= r <= 1.0)):
+            raise InputError(f'model_position_sigma_m={r!r} must be a number in [0, 1] m')
 
     def channel(self, name: str) -> ChannelCalibration:
         return dict(self.channels).get(name, ChannelCalibration())
@@ -70,14 +81,23 @@ class Calibration:
             if c.lag_rise_s or c.lag_fall_s:
                 d.update(lag_rise_s=float(c.lag_rise_s), lag_fall_s=float(c.lag_fall_s))
             out[name] = d
-        return {'channels': out}
+        block = {'channels': out}
+        if self.model_position_sigma_m is not None:
+            block['model_error'] = {'position_sigma_m': float(self.model_position_sigma_m)}
+        return block
 
     @classmethod
     def from_mapping(cls, data, channels: Sequence[str], source: str = '<mapping>'):
         """Validated ``calibration:`` block; errors name the source and the key."""
-        if not isinstance(data, Mapping) or set(data) - {'channels'}:
-            raise ConfigError(f'calibration must be a mapping with one key channels, got '
-                              f'{data!r}', source=source, key='calibration')
+        if not isinstance(data, Mapping) or set(data) - {'channels', 'model_error'}:
+            raise ConfigError(f'calibration must be a mapping with the keys channels and '
+                              f'(optional) model_error, got {data!r}', source=source,
+                              key='calibration')
+        error = data.get('model_error')
+        if error is not None and (not isinstance(error, Mapping)
+                                  or set(error) != {'position_sigma_m'}):
+            raise ConfigError(f'allowed keys: [\'position_sigma_m\']; got {error!r}',
+                              source=source, key='calibration.model_error')
         chans = data.get('channels')
         chans = {} if chans is None else chans
         if not isinstance(chans, Mapping):
@@ -100,7 +120,11 @@ class Calibration:
                     raise ConfigError(str(err), source=source,
                                       key=f'{key}.{field_name}') from err
             out.append((name, ChannelCalibration(**dict(block))))
-        return cls(tuple(out))
+        try:
+            return cls(tuple(out), None if error is None else error['position_sigma_m'])
+        except InputError as err:
+            raise ConfigError(str(err), source=source,
+                              key='calibration.model_error.position_sigma_m') from err
 
     def apply(self, t_s: np.ndarray, series: np.ndarray, names: Sequence[str]) -> np.ndarray:
         """Model pressures [Pa] of a measured series (n, n_channels) at times ``t_s``."""

@@ -78,6 +78,9 @@ def main(argv=None) -> int:
                     help='s: a measurement pairs with pressures at most this old')
     ap.add_argument('--max-samples', type=cli.int_in(20, 100000), default=240,
                     help='fit samples solved per evaluation (evenly spaced), 20-100000')
+    ap.add_argument('--mocap-sigma-mm', type=cli.nonnegative, default=0.3,
+                    help='motion-capture noise per axis [mm] (the model-error floor is what '
+                         'this and the pressure noise leave unexplained; as softarm-replay)')
     ap.add_argument('--no-plots', action='store_true')
     ap.add_argument('--allow-damaged', action='store_true',
                     help='fit a damaged log or one whose time runs backwards (warned of)')
@@ -109,6 +112,26 @@ def _run(args) -> int:
     print(f'wrote {args.out}/calibration.json, calibrated_arm.yaml'
           + ('' if args.no_plots else ', calibration.png'))
     return code
+
+
+def _model_floor(args, raw, res, inputs, topics) -> float:
+    """The model-error floor of the calibrated arm [m per axis]: replayed through the
+    calibration (as the node applies it), its held-out tips against their predicted
+    pressure-noise covariance plus the motion capture's
+    (:func:`softarm_ros.covariance.fit_position_floor`)."""
+    from .covariance import ModelError, fit_position_floor
+    from .replay.run import replay
+    arm = dataclasses.replace(raw, calibration=res.calibration)
+    log = read_log(args.bag, arm, topics, inputs=inputs, tolerance_s=args.tolerance)
+    held = np.asarray(res.held_out, bool)
+    if len(held) != len(log.samples):
+        return None
+    r = replay(log, arm, dataclasses.replace(inputs.settings, check_branch=False),
+               covariance=True, mocap_sigma_m=args.mocap_sigma_mm / 1e3,
+               floor=ModelError(0.0, 0.0, 'none'))
+    e = r.measured[:, -1] - r.model[:, -1]
+    meas = 2.0 * (args.mocap_sigma_mm / 1e3) ** 2 * np.eye(3)      # tip and base plate
+    return fit_position_floor(e[held], r.tip_cov[held], meas)
 
 
 def _calibrate(args, inputs, out: Path) -> int:
@@ -165,9 +188,12 @@ def _calibrate(args, inputs, out: Path) -> int:
                             'right; model mismatch biases the estimates beyond them'),
                   synthetic=bool(log.metadata.get('synthetic')),
                   log_damage=damage, skipped_messages=skipped)
-    (out / 'calibration.json').write_text(json.dumps(cli.json_safe(report), indent=1))
     mapping = dict(mapping)
-    mapping['calibration'] = res.calibration.to_mapping()
+    cal = dataclasses.replace(res.calibration, model_position_sigma_m=_model_floor(
+        args, raw, res, inputs, topics))
+    report['model_position_sigma_m'] = cal.model_position_sigma_m
+    (out / 'calibration.json').write_text(json.dumps(cli.json_safe(report), indent=1))
+    mapping['calibration'] = cal.to_mapping()
     if res.force_scale is not None:
         law_spec = dict(mapping.get('actuator_law') or {'type': 'mckibben'})
         law_spec['force_scale'] = float(res.force_scale)

@@ -27,6 +27,7 @@ from std_srvs.srv import Trigger
 
 import softarm_model as sm
 
+from .covariance import model_error
 from .estimator_core import EstimatorCore
 from .inputs import InputConfig, InputStage, coerce
 from .noderun import run_node
@@ -80,6 +81,8 @@ class EstimatorNode(LifecycleNode):
         self.core = EstimatorCore(arm, config.scene, config.settings)
         self.stage = InputStage(self.core, config)     # the replay's input path too
         self.out = Outputs(self, arm, self._over, config.frames)
+        self.out.floor = model_error(arm, self._p('model_position_sigma'),
+                                     self._p('model_rotation_sigma'))
         self.get_logger().info('preparing the solver kernels before subscribing (compiled on '
                                'a first start, then loaded from the disk cache)')
         self.get_logger().info(f'solver ready in {sm.warm_up(arm):.1f} s')
@@ -95,6 +98,10 @@ class EstimatorNode(LifecycleNode):
             + ('' if self._p('pressure_reference') == 'absolute' else
                " (set pressure_reference: absolute for absolute sensors)"))
         self.get_logger().info(f'calibration: {self._described["calibration"]}')
+        f = self.out.floor
+        self.get_logger().info(
+            f'tip_pose covariance floor: {1e3 * f.position_sigma_m:g} mm, '
+            f'{f.rotation_sigma_rad:g} rad per axis ({f.source})')
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
@@ -221,6 +228,9 @@ class EstimatorNode(LifecycleNode):
         self.stage.config = config
         if self.out is not None:
             self.out.frames = config.frames
+            values = self._values(**changes)
+            self.out.floor = model_error(self.arm, values['model_position_sigma'],
+                                         values['model_rotation_sigma'])
         if 'diagnostics_period' in changes and self._diag_timer is not None:
             self.destroy_timer(self._diag_timer)
             self._diag_timer = self.create_timer(float(changes['diagnostics_period']),
@@ -247,8 +257,10 @@ class EstimatorNode(LifecycleNode):
                                             throttle_duration_sec=2.0)
 
     def _solve_and_publish(self):
-        out = self.core.solve_next(
-            sensitivities='pressures' if self.out.wants_covariance() else False)
+        force_sigma = self._p('wrench_force_sigma')
+        out = self.core.solve_next(sensitivities=(
+            (True if force_sigma > 0 else 'pressures') if self.out.wants_covariance()
+            else False))
         if out is None:
             return
         if self.core.take_stale_warning():
@@ -265,8 +277,8 @@ class EstimatorNode(LifecycleNode):
         if st.snapped and not out.reused:
             self.get_logger().warn('snap: the followed branch ended at a fold; re-solved '
                                    f'(method {st.method})', throttle_duration_sec=1.0)
-        drawn = self.out.estimate(st, out.sample.stamp_ns,
-                                  self._p('publish_backbone'), out.sample.variances)
+        drawn = self.out.estimate(st, out.sample.stamp_ns, self._p('publish_backbone'),
+                                  out.sample.variances, force_sigma)
         self.core.stats.backbones += 'backbone' in drawn
         self.core.stats.markers += 'markers' in drawn
 

@@ -15,11 +15,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-import numpy as np
 
 import softarm_model as sm
 
 from . import conversions as cv
+from .covariance import model_error, tip_pose_covariance
 
 __all__ = ['RELIABLE', 'Outputs']
 
@@ -31,6 +31,7 @@ class Outputs:
 
     def __init__(self, node, arm: sm.Arm, qos_override, frames):
         self.node, self.arm, self.frames = node, arm, frames
+        self.floor = model_error(arm)
         self.poses = node.create_publisher(PoseArray, 'plate_poses', RELIABLE,
                                            qos_overriding_options=qos_override)
         self.tip = node.create_publisher(PointStamped, 'tip', RELIABLE,
@@ -75,18 +76,19 @@ class Outputs:
         return self.tip_pose.get_subscription_count() > 0
 
     def estimate(self, st: sm.ArmState, stamp_ns: int, backbone: bool,
-                 variances=None) -> set:
+                 variances=None, force_sigma_n: float = 0.0) -> set:
         """Publish one estimate; returns which optional outputs were computed.
 
-        ``variances`` [Pa^2] per channel give ``tip_pose``'s covariance (first order,
-        without the +-2 sigma check: the diagnostics report the Jacobian's condition)."""
+        ``variances`` [Pa^2] per channel give ``tip_pose``'s covariance
+        (:func:`softarm_ros.covariance.tip_pose_covariance`: first order without the
+        +-2 sigma check, the tip-force noise ``force_sigma_n`` [N], the model floor)."""
         frame = self.frames.base
         self.poses.publish(cv.fill_pose_array(PoseArray(), st, frame, stamp_ns, Pose))
         self.tip.publish(cv.fill_point(PointStamped(), st.tip_position, frame, stamp_ns))
         drawn = set()
         if st.sensitivities is not None and variances is not None and self.wants_covariance():
-            cov = sm.tip_covariance(st, variances, check=False).tip_pose
-            if np.all(np.isfinite(cov)):
+            cov = tip_pose_covariance(st, variances, self.floor, force_sigma_n)
+            if cov is not None:
                 drawn.add('covariance')
                 self.tip_pose.publish(cv.fill_pose_covariance(PoseWithCovarianceStamped(), st,
                                                               cov, frame, stamp_ns))

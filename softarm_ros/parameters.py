@@ -89,6 +89,15 @@ SPECS = (
               '<prefix>plate_<k>, <prefix>tip); empty: the node namespace and a slash, or '
               'softarm_ outside one', read_only=True),
     ParamSpec('diagnostics_period', 1.0, 's between /diagnostics messages', 0.05, 60.0),
+    ParamSpec('model_position_sigma', -1.0, 'm per axis: the model-error floor of the '
+              'tip_pose covariance; negative: the arm file\'s calibration model_error, else '
+              '5 mm '
+              '(softarm_ros.covariance)', -1.0, 1.0),
+    ParamSpec('model_rotation_sigma', -1.0, 'rad per axis: the rotation floor of the '
+              'tip_pose covariance; negative: 0.05 rad', -1.0, 3.2),
+    ParamSpec('wrench_force_sigma', 0.0, 'N per axis of the tip force (wrench or configured '
+              'load) in the tip_pose covariance; 0: none (> 0 costs the tip-force '
+              'sensitivities)', 0.0, 1e3),
     ParamSpec('check_branch', False, 'after each warm solve also solve cold and count the '
               'cycles whose two answers differ (multiple_equilibria in /diagnostics); about '
               'doubles the solve time'),

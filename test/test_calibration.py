@@ -177,7 +177,7 @@ def test_the_calibration_block_is_validated_on_load(tmp_path):
     for block, match in (({'channels': {'middle': {'gain': 1.0}}}, "unknown channel"),
                          ({'channels': {'right': {'gain': 3.0}}}, r'gain=3.0.*\[0.5, 2\]'),
                          ({'channels': {'right': {'lag': 1.0}}}, 'allowed keys'),
-                         ({'chanels': {}}, 'one key channels')):
+                         ({'chanels': {}}, r'keys channels and \(optional\) model_error')):
         path = tmp_path / 'arm.yaml'
         path.write_text(yaml.safe_dump(data | {'calibration': block}))
         with pytest.raises(sm.ConfigError, match=f'arm.yaml.*calibration.*{match}'):
@@ -246,11 +246,17 @@ def test_the_bundled_planar_log_calibrates_and_the_replay_uses_the_result(tmp_pa
                           str(out / 'calibrated_arm.yaml'), '--scene',
                           str(ROOT / 'bags' / 'planar_30mm_cable.scene.yaml'), '--out',
                           str(tmp_path / 'rep'), '--quiet', '--no-plots', '--no-mcap',
-                          '--no-branch-check', '--no-covariance'], cwd=ROOT,
+                          '--no-branch-check'], cwd=ROOT,
                          capture_output=True, text=True, timeout=600)
     assert rep.returncode == 0, rep.stderr
     s = json.loads((tmp_path / 'rep' / 'summary.json').read_text())
     assert s['tip_error_mm'] < 2.5                    # 11.6 mm with the bundled arm
+    # The model-error floor (fitted: 95 % of the held-out tips inside their ellipsoids) is
+    # in the arm file and the report; with it the whole log's coverage is near 95 %
+    # (measured 94.0 %; 93.2 % without the floor, 6 % uncalibrated).
+    floor = sm.load_arm(out / 'calibrated_arm.yaml').calibration.model_position_sigma_m
+    assert floor == report['model_position_sigma_m'] and 0.0 <= floor < 1e-3
+    assert 0.92 <= s['inside_95_fraction'] <= 0.98, s['inside_95_fraction']
 
 
 def test_before_and_after_cover_the_same_held_out_samples():

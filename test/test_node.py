@@ -378,10 +378,13 @@ def test_a_best_effort_wrench_publisher_connects_and_is_applied():
 def test_tip_pose_carries_the_first_order_covariance_of_the_reported_variances():
     """tip_pose (PoseWithCovarianceStamped) while subscribed: the tip plate's pose and the
     6 x 6 covariance of sm.tip_covariance with each FluidPressure's own variance, or the
-    pressure_variance parameter where a sensor reports 0."""
+    pressure_variance parameter where a sensor reports 0, plus the model-error floor
+    (model_position_sigma, model_rotation_sigma): full rank."""
     from geometry_msgs.msg import PoseWithCovarianceStamped
     domain = 72
-    with graph(domain, {'pressure_variance': 4e4}) as (node, client):
+    floor = np.diag([0.5e-3 ** 2] * 3 + [0.01 ** 2] * 3)
+    with graph(domain, {'pressure_variance': 4e4, 'model_position_sigma': 0.5e-3,
+                        'model_rotation_sigma': 0.01}) as (node, client):
         client.listen(PoseWithCovarianceStamped, 'tip_pose')
         pubs = {c: client.publisher(FluidPressure, f'pressure/{c}') for c in ARM.channels}
         assert all(client.wait_matched(p, 30) for p in pubs.values()), node.stop()[2]
@@ -409,8 +412,9 @@ def test_tip_pose_carries_the_first_order_covariance_of_the_reported_variances()
                 s.plate_poses[-1, 3:]) * r0.inv()).as_rotvec()]))
         jac[:, j] = (sides[0] - sides[1]) / 200.0
     want = jac @ np.diag([4e4, 1e6]) @ jac.T     # left reported 0: pressure_variance 4e4
-    got = np.array(msg.pose.covariance).reshape(6, 6)
+    got = np.array(msg.pose.covariance).reshape(6, 6) - floor
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-4 * np.abs(want).max())
+    assert np.linalg.matrix_rank(got + floor) == 6      # planar arm: rank 1 without the floor
     p, o = msg.pose.pose.position, msg.pose.pose.orientation
     np.testing.assert_allclose([p.x, p.y, p.z, o.x, o.y, o.z, o.w], st.plate_poses[-1],
                                atol=1e-9)

@@ -40,16 +40,6 @@ def _pressure_list(text: str) -> tuple:
     return v
 
 
-def _nonnegative(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f'must be a finite number >= 0, got {text!r}')
-    return v
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='softarm-replay', description=__doc__.split('\n')[0])
     ap.add_argument('bag', type=Path, help='rosbag2 directory (mcap or sqlite3) or .mcap file')
@@ -71,10 +61,10 @@ def main(argv=None) -> int:
                          f'{sm.DEFAULT_STEPS})')
     ap.add_argument('--levels-kpa', type=_pressure_list, default=LEVELS_KPA,
                     help="held levels of the paper's Tables 1-3, e.g. 0,40,80 (default)")
-    ap.add_argument('--min-bend-mm', type=_nonnegative, default=0.0,
+    ap.add_argument('--min-bend-mm', type=cli.nonnegative, default=0.0,
                     help='bend direction only where both tips are this far off the base axis '
                          '(default 0: every sample)')
-    ap.add_argument('--mocap-sigma-mm', type=_nonnegative, default=0.3,
+    ap.add_argument('--mocap-sigma-mm', type=cli.nonnegative, default=0.3,
                     help='motion-capture noise per axis [mm] in the 95 %% ellipsoid test '
                          '(default 0.3, the bundled logs)')
     ap.add_argument('--no-covariance', action='store_true',

@@ -69,7 +69,7 @@ def table(summary: dict) -> str:
                      f"{summary['bend_plane_r2_regression_min']:.4f}; max RMSE "
                      f"{summary['bend_plane_rmse_max_mm']:.2f} mm")
     if 'inside_95_fraction' in summary:
-        lines.append(f"predicted tip sigma (pressure noise) median "
+        lines.append(f"predicted tip sigma (pressure noise, model floor) median "
                      f"{summary['tip_sigma_mm_median']:.2f} mm; measured tip inside the 95 % "
                      f"ellipsoid in {100 * summary['inside_95_fraction']:.1f} % of samples "
                      "(95 % if noise explained the error)")

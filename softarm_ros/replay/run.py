@@ -13,6 +13,7 @@ import numpy as np
 
 import softarm_model as sm
 
+from ..covariance import ModelError, model_error, tip_pose_covariance
 from ..estimator_core import EstimatorCore, Settings
 from . import metrics
 from .logread import LogData
@@ -49,6 +50,7 @@ class ReplayResult:
     fit_r2_regression: np.ndarray = field(default_factory=lambda: np.zeros(0))   # y on x
     tip_sigma: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # model, [m]
     mahalanobis2: np.ndarray = field(default_factory=lambda: np.zeros(0))    # tip error
+    tip_cov: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 3)))  # model [m^2]
 
 
 CHI2_3_95 = 7.814727903251178     # 95 % quantile of chi-square with 3 degrees of freedom
@@ -71,7 +73,7 @@ def mahalanobis2(e: np.ndarray, cov: np.ndarray) -> float:
 
 def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
            progress=None, covariance: bool = True,
-           mocap_sigma_m: float = 0.3e-3) -> ReplayResult:
+           mocap_sigma_m: float = 0.3e-3, floor: Optional[ModelError] = None) -> ReplayResult:
     """Solve every aligned sample (warm-started) and compute the paper's metrics.
 
     The samples carry their pressures and loads from the node's input stage (see
@@ -79,14 +81,21 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
     was read with, branch check on.  With ``settings.check_branch`` each sample is also
     solved cold, so samples where the model has more than one equilibrium are counted and
     summarized apart.  With ``covariance`` each sample also gets the model's first-order
-    tip covariance from its pressure variances (``pressure_variance``, or the sensors'),
-    and the measured tip is tested against the 95 % ellipsoid of that covariance plus the
-    measurement's (``mocap_sigma_m`` per axis on the tip and on the base plate).
+    tip covariance, the node's (:func:`softarm_ros.covariance.tip_pose_covariance`: its
+    pressure variances, ``pressure_variance`` or the sensors', and the model-error
+    ``floor``, default the parameters' or the arm file's calibration, else none), and the
+    measured tip is tested
+    against the 95 % ellipsoid of that covariance plus the measurement's
+    (``mocap_sigma_m`` per axis on the tip and on the base plate).
     """
     if settings is None:                 # as read, plus the branch check
         settings = dataclasses.replace(log.config.settings if log.config is not None
                                        else Settings(), check_branch=True)
     core = EstimatorCore(arm, sm.Loads(), settings)
+    if floor is None:
+        v = log.config.values if log.config is not None else {}
+        floor = model_error(arm, v.get('model_position_sigma', -1.0),
+                            v.get('model_rotation_sigma', -1.0), guess=False)
     n, n_pl = len(log.samples), arm.n_plates
     out = {k: np.full(n, np.nan) for k in ('mean', 'tip', 'dm', 'dmeas', 'r2', 'rmse', 'load',
                                            'r2reg')}
@@ -95,6 +104,7 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
     meas = np.full((n, n_pl, 3), np.nan)
     snapped, multiple = np.zeros(n, bool), np.zeros(n, bool)
     sigma, d2 = np.full((n, 3), np.nan), np.full(n, np.nan)
+    tip_cov = np.full((n, 3, 3), np.nan)
     meas_cov = 2.0 * mocap_sigma_m ** 2 * np.eye(3)
     input_ns = np.array([s.sample.stamp_ns for s in log.samples], np.int64)
     t0, failures = time.perf_counter(), 0
@@ -113,8 +123,10 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
             model[i], poses[i] = st.plate_positions, st.plate_poses
             out['mean'][i], out['tip'][i], _d = metrics.distance_errors(model[i], meas[i])
             if st.sensitivities is not None and s.sample.variances is not None:
-                cov = sm.tip_covariance(st, s.sample.variances, check=False).tip
+                pose = tip_pose_covariance(st, s.sample.variances, floor)
+                cov = pose[:3, :3] if pose is not None else np.full((3, 3), np.nan)
                 sigma[i] = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+                tip_cov[i] = cov
                 e = meas[i, -1] - model[i, -1]
                 d2[i] = mahalanobis2(e, cov + meas_cov)
             if not arm.planar:
@@ -133,7 +145,7 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
                         rate < STEADY_RATE_PA_S, wall_s=time.perf_counter() - t0,
                         failures=failures, snapped=snapped, multiple=multiple,
                         input_ns=input_ns, fit_r2_regression=out['r2reg'],
-                        tip_sigma=sigma, mahalanobis2=d2)
+                        tip_sigma=sigma, mahalanobis2=d2, tip_cov=tip_cov)
 
 
 def summarize(r: ReplayResult, log: LogData, min_bend_m: float = 0.0) -> dict:
