@@ -39,6 +39,37 @@ def _pose(row):
                                                       z=float(row[5]), w=float(row[6])))
 
 
+_ZERO = {'string': '', 'bool': False, 'float32': 0.0, 'float64': 0.0}
+
+
+def blank(msgtype: str, **values):
+    """A rosbags message of ``msgtype`` with every field zero (empty strings and
+    sequences, zero arrays), then ``values``: what an rclpy message class gives with no
+    arguments, so that the fillers of :mod:`softarm_ros.conversions` serve both."""
+    import numpy as np
+    from rosbags.interfaces import Nodetype
+
+    def numeric(sub) -> bool:          # numpy arrays in rosbags: numbers, not str / bool
+        return sub[0] == Nodetype.BASE and sub[1][0] not in ('string', 'bool')
+
+    def dtype(sub):
+        return np.uint8 if sub[1][0] in ('byte', 'char') else np.dtype(sub[1][0])
+
+    def zero(node):
+        kind, detail = node
+        if kind == Nodetype.BASE:
+            return _ZERO.get(detail[0], 0)
+        if kind == Nodetype.NAME:
+            return blank(detail)
+        sub, n = detail
+        if kind == Nodetype.ARRAY:
+            return np.zeros(n, dtype(sub)) if numeric(sub) else [zero(sub) for _ in range(n)]
+        return np.zeros(0, dtype(sub)) if numeric(sub) else []      # a sequence
+    fields = {name: zero(node) for name, node in TYPESTORE.fielddefs[msgtype][1]}
+    fields.update(values)
+    return _T[msgtype](**fields)
+
+
 class BagWriter:
     """Write a rosbag2 directory; one connection per topic, created on first use."""
 

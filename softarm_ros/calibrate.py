@@ -131,7 +131,7 @@ def _model_floor(args, raw, res, inputs, topics) -> float:
                floor=ModelError(0.0, 0.0, 'none'))
     e = r.measured[:, -1] - r.model[:, -1]
     meas = 2.0 * (args.mocap_sigma_mm / 1e3) ** 2 * np.eye(3)      # tip and base plate
-    return fit_position_floor(e[held], r.tip_cov[held], meas)
+    return fit_position_floor(e[held], r.tip_cov[held, :3, :3], meas)
 
 
 def _calibrate(args, inputs, out: Path) -> int:

@@ -92,7 +92,7 @@ def fill_pose_covariance(msg, state: sm.ArmState, covariance, frame_id: str, sta
     cov = np.asarray(covariance, float)
     if cov.shape != (6, 6) or not np.all(np.isfinite(cov)):
         raise ValueError(f'a pose covariance must be a finite 6 x 6 matrix, got {cov.shape}')
-    msg.pose.covariance = [float(v) for v in cov.ravel()]
+    msg.pose.covariance[:] = cov.ravel()            # a 36-float array in rclpy and rosbags
     return msg
 
 

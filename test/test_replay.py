@@ -253,10 +253,56 @@ def test_cli_writes_every_report(tmp_path):
                                                   'replay': meta['replay']}
     assert meta['replay']['arm'] == 'planar_30mm' and 'Cable' in meta['replay']['scene_loads']
     _check_tf(out / 'replay_mcap', ARM.n_plates)
+    _check_foxglove(out / 'replay_mcap', summary['samples'])
     bad = subprocess.run([sys.executable, '-m', 'softarm_ros.replay.cli', str(tmp_path /
                           'nope'), '--arm', 'planar_30mm', '--quiet'], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and 'no such log' in bad.stderr
+
+
+def _check_foxglove(path, n_samples):
+    """The replay MCAP read back as Foxglove reads it: every topic the shipped layout
+    (config/foxglove/softarm_replay.json) shows is there with its type; the markers' frame
+    joins the layout's fixed frame through /tf and /tf_static; tip_pose carries a finite,
+    positive definite covariance; /diagnostics has one status per sample."""
+    from rosbags.highlevel import AnyReader
+    layout = json.loads((ROOT / 'config' / 'foxglove' / 'softarm_replay.json').read_text())
+    cfg = layout['configById']
+    scene = cfg['3D!softarm']
+    shown = set(scene['topics']) | {p['value'].split('.')[0] for p in
+                                    cfg['Plot!tip_error']['paths']} | {
+        cfg['DiagnosticSummary!softarm']['topicToRender']}
+    want = {'/softarm/markers': 'visualization_msgs/msg/MarkerArray',
+            '/softarm/plate_poses': 'geometry_msgs/msg/PoseArray',
+            '/softarm/tip_pose': 'geometry_msgs/msg/PoseWithCovarianceStamped',
+            '/softarm/tip_error': 'std_msgs/msg/Float64',
+            '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+            '/tf_static': 'tf2_msgs/msg/TFMessage', '/tf': 'tf2_msgs/msg/TFMessage'}
+    parents, first = {}, {}
+    with AnyReader([path], default_typestore=bagio.TYPESTORE) as rd:
+        types = {c.topic: c.msgtype for c in rd.connections}
+        for conn, _t, raw in rd.messages():
+            if conn.topic in ('/tf', '/tf_static'):
+                for tf in rd.deserialize(raw, conn.msgtype).transforms:
+                    parents[tf.child_frame_id] = tf.header.frame_id
+            elif conn.topic not in first and conn.topic in want:
+                first[conn.topic] = rd.deserialize(raw, conn.msgtype)
+            if conn.topic == '/diagnostics':
+                first['n_diag'] = first.get('n_diag', 0) + 1
+    for topic, kind in want.items():
+        assert types.get(topic) == kind, (topic, types.get(topic))
+    mocap = {t for t in shown if t.startswith('/mocap/')}
+    assert shown - mocap <= set(types), shown - set(types)
+    assert len(mocap & set(types)) == ARM.n_plates       # every measured plate is shown
+    frame = first['/softarm/markers'].markers[0].header.frame_id
+    chain = [frame]
+    while chain[-1] in parents and len(chain) < 10:
+        chain.append(parents[chain[-1]])
+    assert chain[-1] == scene['followTf'] == 'mocap', chain
+    assert parents['softarm_plate_0'] == 'softarm_base'           # /tf_static
+    cov = np.asarray(first['/softarm/tip_pose'].pose.covariance).reshape(6, 6)
+    assert np.all(np.isfinite(cov)) and np.linalg.eigvalsh(0.5 * (cov + cov.T)).min() > 0
+    assert first['n_diag'] == n_samples
 
 
 def _check_tf(path, n_plates):

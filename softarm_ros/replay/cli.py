@@ -12,6 +12,7 @@ import softarm_model as sm
 from softarm_model import _cli as cli
 from softarm_model.yamlio import load_scene, load_yaml
 
+from ..covariance import model_error
 from ..inputs import InputConfig, defaults, load_params
 from . import report
 from .logread import LogError, TopicMap, read_log
@@ -151,7 +152,9 @@ def _replay(args, inputs, arm, topics, out: Path) -> dict:
                                     scene=str(args.scene) if args.scene else None,
                                     params=str(args.params) if args.params else None,
                                     scene_loads=repr(scene)),
-                          frames=inputs.frames)
+                          frames=inputs.frames, arm=arm, floor=model_error(
+                              arm, inputs.values['model_position_sigma'],
+                              inputs.values['model_rotation_sigma']))
     return summary
 
 

@@ -170,27 +170,75 @@ def write_plots(folder: Path, r: ReplayResult, spatial: bool, levels_kpa=(0, 40,
     return written
 
 
+def _diagnostic(out, stamp_ns: int, r: ReplayResult, i: int):
+    """/diagnostics for sample ``i``: solved (OK), snapped or on one of several equilibria
+    (WARN), or no equilibrium (ERROR), with its tip error."""
+    g = bagio.TYPESTORE.types
+    if not np.isfinite(r.tip_error[i]):
+        level, msg = 2, 'no equilibrium: nothing estimated'
+    elif r.snapped[i] or r.multiple[i]:
+        level, msg = 1, 'snapped' if r.snapped[i] else 'more than one equilibrium'
+    else:
+        level, msg = 0, 'solved'
+    status = g['diagnostic_msgs/msg/DiagnosticStatus'](
+        level=level, name='softarm-replay: estimate', message=msg, hardware_id='replay',
+        values=[g['diagnostic_msgs/msg/KeyValue'](key='tip_error_m',
+                                                  value=f'{r.tip_error[i]:.6g}')])
+    out.write('/diagnostics', stamp_ns, g['diagnostic_msgs/msg/DiagnosticArray'](
+        header=bagio.blank('std_msgs/msg/Header', stamp=bagio.blank(
+            'builtin_interfaces/msg/Time', sec=int(stamp_ns // 10 ** 9),
+            nanosec=int(stamp_ns % 10 ** 9))), status=[status]))
+
+
 def write_mcap(path: Path, log: LogData, r: ReplayResult, log_samples, meta: dict = None,
-               frames=None):
+               frames=None, arm=None, floor=None):
     """The log's input and measurement topics plus the prediction (mocap frame, to overlay):
     ``/softarm/plate_poses`` (PoseArray), ``/softarm/tip`` (PointStamped) and ``/tf``
     (tf2_msgs/TFMessage): ``mocap -> <prefix>base`` at the measured base plate, and the
     node's frames (:mod:`softarm_ros.frames`, default ``softarm_``) ``<prefix>base ->
     <prefix>plate_<k>``, ``<prefix>tip`` as predicted.  The
     output keeps the log's ``custom_data`` (``synthetic`` and all) and adds ``replay``:
-    ``meta`` (the arm and the scene)."""
+    ``meta`` (the arm and the scene).  As the node publishes them: ``/tf_static``
+    (``<prefix>base -> <prefix>plate_0``), ``/softarm/markers`` (with ``arm``),
+    ``/softarm/tip_pose`` (PoseWithCovarianceStamped, where the covariance is known, with
+    the node's model-error ``floor``, default :func:`~softarm_ros.covariance.model_error`) and
+    ``/diagnostics`` per sample; and ``/softarm/tip_error`` (std_msgs/Float64 [m]).  The
+    Foxglove layout ``config/foxglove/softarm_replay.json`` shows them."""
     import shutil
     from ..frames import arm_frames
     frames = arm_frames() if frames is None else frames
+    if floor is None and arm is not None:
+        from ..covariance import model_error
+        floor = model_error(arm)
     if Path(path).is_dir() and (Path(path) / 'metadata.yaml').is_file():
         shutil.rmtree(path)                  # our own earlier output
     with bagio.BagWriter(Path(path), 'mcap') as out:
         out.metadata({**log.metadata, 'replay': dict(meta or {})})
         for topic, kind, t, raw in log.raw:
             out.write_raw(topic, kind, t, raw)
+        static = False
         for i, s in enumerate(log_samples):
+            _diagnostic(out, s.stamp_ns, r, i)
             if not np.isfinite(r.tip_error[i]):
                 continue
+            if not static:                          # the fixed base plate, once
+                out.tf('/tf_static', s.stamp_ns, [(frames.base, frames.plate(0),
+                                                   (0, 0, 0, 0, 0, 0, 1))])
+                static = True
+            st = r.states[i] if i < len(r.states) else None
+            if st is not None and arm is not None:
+                out.write('/softarm/markers', s.stamp_ns, cv.fill_markers(
+                    bagio.blank('visualization_msgs/msg/MarkerArray'), st, arm, frames.base,
+                    s.stamp_ns, lambda: bagio.blank('visualization_msgs/msg/Marker'),
+                    lambda **k: bagio.blank('geometry_msgs/msg/Point', **k),
+                    lambda **k: bagio.blank('std_msgs/msg/ColorRGBA', **k)))
+            if (st is not None and floor is not None and i < len(r.tip_cov)
+                    and np.all(np.isfinite(r.tip_cov[i]))):
+                out.write('/softarm/tip_pose', s.stamp_ns, cv.fill_pose_covariance(
+                    bagio.blank('geometry_msgs/msg/PoseWithCovarianceStamped'), st,
+                    r.tip_cov[i] + floor.covariance, frames.base, s.stamp_ns))
+            out.write('/softarm/tip_error', s.stamp_ns,
+                      bagio.blank('std_msgs/msg/Float64', data=float(r.tip_error[i])))
             base = s.plates_world[0]
             rot = Rotation.from_quat(base[3:])
             poses = r.model_poses[i].copy()

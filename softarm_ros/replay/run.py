@@ -50,9 +50,14 @@ class ReplayResult:
     fit_r2_regression: np.ndarray = field(default_factory=lambda: np.zeros(0))   # y on x
     tip_sigma: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # model, [m]
     mahalanobis2: np.ndarray = field(default_factory=lambda: np.zeros(0))    # tip error
-    tip_cov: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 3)))  # model [m^2]
+    # The tip pose covariance from the pressure noise alone [m^2, rad^2], and the floor the
+    # ellipsoid test added to it (the node adds its own, with a guess where none is known).
+    tip_cov: np.ndarray = field(default_factory=lambda: np.zeros((0, 6, 6)))
+    floor: Optional[ModelError] = None
+    states: list = field(default_factory=list)   # the ArmState per sample (None: unsolved)
 
 
+NO_FLOOR = ModelError(0.0, 0.0, 'none')
 CHI2_3_95 = 7.814727903251178     # 95 % quantile of chi-square with 3 degrees of freedom
 
 
@@ -104,7 +109,8 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
     meas = np.full((n, n_pl, 3), np.nan)
     snapped, multiple = np.zeros(n, bool), np.zeros(n, bool)
     sigma, d2 = np.full((n, 3), np.nan), np.full(n, np.nan)
-    tip_cov = np.full((n, 3, 3), np.nan)
+    tip_cov = np.full((n, 6, 6), np.nan)
+    states = [None] * n
     meas_cov = 2.0 * mocap_sigma_m ** 2 * np.eye(3)
     input_ns = np.array([s.sample.stamp_ns for s in log.samples], np.int64)
     t0, failures = time.perf_counter(), 0
@@ -119,14 +125,16 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
             failures += 1
         else:
             st = res.state
+            states[i] = st
             snapped[i], multiple[i] = st.snapped, st.branch == 'multiple'
             model[i], poses[i] = st.plate_positions, st.plate_poses
             out['mean'][i], out['tip'][i], _d = metrics.distance_errors(model[i], meas[i])
             if st.sensitivities is not None and s.sample.variances is not None:
-                pose = tip_pose_covariance(st, s.sample.variances, floor)
-                cov = pose[:3, :3] if pose is not None else np.full((3, 3), np.nan)
+                pose = tip_pose_covariance(st, s.sample.variances, NO_FLOOR)
+                if pose is not None:
+                    tip_cov[i] = pose
+                cov = tip_cov[i, :3, :3] + floor.covariance[:3, :3]
                 sigma[i] = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-                tip_cov[i] = cov
                 e = meas[i, -1] - model[i, -1]
                 d2[i] = mahalanobis2(e, cov + meas_cov)
             if not arm.planar:
@@ -145,7 +153,8 @@ def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
                         rate < STEADY_RATE_PA_S, wall_s=time.perf_counter() - t0,
                         failures=failures, snapped=snapped, multiple=multiple,
                         input_ns=input_ns, fit_r2_regression=out['r2reg'],
-                        tip_sigma=sigma, mahalanobis2=d2, tip_cov=tip_cov)
+                        tip_sigma=sigma, mahalanobis2=d2, tip_cov=tip_cov, states=states,
+                        floor=floor)
 
 
 def summarize(r: ReplayResult, log: LogData, min_bend_m: float = 0.0) -> dict:
