@@ -21,6 +21,10 @@ fraction just past the critical one (:data:`SNAP_MARGIN`: past a fold the branch
 no longer exists there).  That is a snap (:class:`SnapEvent`: a fold where the path turns
 back in ``t``, a bifurcation where it goes on); the path then goes on from the new state.
 Without a stable state after the descent the inputs exceed what the arm can carry.
+
+Where the steps shrink below :data:`DS_MIN` while the path still goes forward in ``t``
+(no fold), and no snap follows, the branch ends where the kernel integrates no further
+(a section whose actuators reach the law's strain bounds): :data:`DEAD_END`.
 """
 from __future__ import annotations
 
@@ -465,11 +469,14 @@ def follow(hom: Homotopy, start: Point, *, tol: float, three_d: bool, monitor: b
         if new is None:
             ds *= max(0.25, min(0.5, 0.5 * math.sqrt(THETA_MAX / max(theta, 1e-12))))
             if ds < DS_MIN:
+                forward = tau is not None and tau[-1] > 0.0
                 if not monitor:
-                    return _capacity(cur, reached, snaps, cnt)
+                    return (_dead_end(cur, reached, snaps, cnt) if forward
+                            else _capacity(cur, reached, snaps, cnt))
                 got = _snap_at(path, cur, cur, 'fold', cur.t, stop, descend_three_d)
                 if isinstance(got, str):
-                    return Followed(got, cur, reached, tuple(snaps), cnt.iters, cnt.nfev)
+                    return (_dead_end(cur, reached, snaps, cnt) if forward else
+                            Followed(got, cur, reached, tuple(snaps), cnt.iters, cnt.nfev))
                 event, cur = got
                 snaps.append(event)
                 reached = max(reached, cur.t)
@@ -506,6 +513,19 @@ def follow(hom: Homotopy, start: Point, *, tol: float, three_d: bool, monitor: b
         ds *= min(2.0, max(1.0, math.sqrt(THETA_GOAL / max(theta0, 1e-12))))
     return Followed(f'iteration_limit ({MAX_STEPS} continuation steps)', cur, reached,
                     tuple(snaps), cnt.iters, cnt.nfev)
+
+
+#: The status prefix of a path that ended going forward (no fold) where no step goes on:
+#: the branch it followed ends at the edge of what the kernel integrates.  A path that
+#: started with long steps may have left the branch of its start for a neighbouring one
+#: there (``_strategy`` follows again with short ones).
+DEAD_END = 'dead_end'
+
+
+def _dead_end(cur, reached, snaps, cnt):
+    return Followed(f'{DEAD_END} (the followed branch ends at {100 * reached:.1f} % of the '
+                    'path, going forward, where the kernel integrates no further step)', cur,
+                    reached, tuple(snaps), cnt.iters, cnt.nfev)
 
 
 def _capacity(cur, reached, snaps, cnt):

@@ -48,6 +48,12 @@ from .stability import (UNASSESSED, UNLOADED, Stability, assess, conservative, c
 #: than the predictor itself is on another branch (five of 600 random 3-D scenes,
 #: ``bench/load_path.py``: 0.93 to 1.50, where a 400-step ramp ends elsewhere).
 DIRECT_REACH = 1.0
+#: The first step of a cold load path (fraction of the load) where the direct step is not
+#: taken, and of its second try where the first path ends going forward
+#: (``_follow.DEAD_END``: measured on stress scenes, a first step of half the load landed
+#: on a neighbouring stable branch that ends at 61 %, while 50 fixed steps reach the end).
+COLD_FIRST_STEP = 0.5
+SHORT_FIRST_STEP = 0.02
 #: Newton iterations a warm step may take before its inputs are followed instead.
 WARM_ITER = 8
 #: The first step of that path (fraction of the way): Newton from the start did not reach,
@@ -355,9 +361,21 @@ def _cold(pb: _Problem, p, three_d: bool) -> Solution:
     start = fw.Point(np.zeros(n_u), 0.0, None, UNLOADED, three_d,
                      _unloaded_tip(hom, n_u, three_d))
     res = fw.follow(hom, start, tol=pb.tol, three_d=three_d, monitor=monitor,
-                    descend_three_d=pb.width, first_step=0.5)
+                    descend_three_d=pb.width, first_step=COLD_FIRST_STEP)
+    if isinstance(res.status, str) and res.status.startswith(fw.DEAD_END):
+        # Long first steps may have left the start's branch for a neighbouring one that
+        # ends: follow again in short steps (once); where that fails too, the first
+        # path's end is the report.
+        again = fw.follow(hom, start, tol=pb.tol, three_d=three_d, monitor=monitor,
+                          descend_three_d=pb.width, first_step=SHORT_FIRST_STEP)
+        res = (again if again.status == nw.SH_CONVERGED else res)._replace(
+            iterations=res.iterations + again.iterations,
+            evaluations=res.evaluations + again.evaluations)
     if res.status != nw.SH_CONVERGED:
-        return Solution(res.status, None, None, math.inf, -1, ca, cl, out, plane,
+        status = res.status
+        if isinstance(status, str) and status.startswith(fw.DEAD_END):
+            status = 'load_beyond_capacity' + status[len(fw.DEAD_END):]
+        return Solution(status, None, None, math.inf, -1, ca, cl, out, plane,
                         'shooting+continuation', res.iterations, res.evaluations,
                         UNASSESSED('no equilibrium'), res.snaps, 'cold', None, False)
     return _finish(pb, p, res, 'cold')

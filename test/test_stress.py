@@ -52,3 +52,22 @@ def test_ramps_are_continuous_and_warm_equals_cold():
 def test_far_warm_starts_converge():
     res = stress.far_warm_starts(seed=1, n=30)
     assert res.get('converged', 0) == 30
+
+
+def test_a_cold_path_that_leaves_its_branch_for_one_that_ends_is_followed_again():
+    """Stress seeds 1134 (a 4-segment arm pulled along its axis) and 2996 (a side load):
+    the load path's first step of half the load landed on a neighbouring stable branch
+    that ends, going forward, where the kernel integrates no further (61 % and 90 %), and
+    the solve said load_beyond_capacity.  Followed again in short steps, the answer is
+    stable and is where a 400-step ramp of the load ends (both solved to 1e-8 N: they
+    agree to 0.01 mm, measured 1e-5 mm)."""
+    import numpy as np
+    import softarm_model as sm
+    for seed in (1134, 2996):
+        rng = np.random.default_rng(seed)
+        arm = stress.random_arm(rng)
+        _kind, p, loads = stress.random_scene(rng, arm)
+        st = sm.solve(arm, p, loads)
+        assert st.converged and st.stable, (seed, st.failure)
+        ramp = sm.ramp(arm, p, loads, protocol='load_at_pressure', n=400)
+        assert np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-5, seed
