@@ -85,7 +85,7 @@ class EstimatorNode(LifecycleNode):
                                      self._p('model_rotation_sigma'))
         self.get_logger().info('preparing the solver kernels before subscribing (compiled on '
                                'a first start, then loaded from the disk cache)')
-        self.get_logger().info(f'solver ready in {sm.warm_up(arm):.1f} s')
+        self.get_logger().info(f'solver ready in {self._prepare(arm):.1f} s')
         self._diag_timer = self.create_timer(self._p('diagnostics_period'),
                                              self._publish_diagnostics)
         self.get_logger().info(
@@ -103,6 +103,28 @@ class EstimatorNode(LifecycleNode):
             f'tip_pose covariance floor: {1e3 * f.position_sigma_m:g} mm, '
             f'{f.rotation_sigma_rad:g} rad per axis ({f.source})')
         return TransitionCallbackReturn.SUCCESS
+
+    def _prepare(self, arm) -> float:
+        """sm.warm_up(arm), with /diagnostics saying WARN "preparing solver" meanwhile
+        (every diagnostics_period: a first start after install compiles for minutes, and
+        a silent node reads as a dead one).  Returns the seconds it took."""
+        done = threading.Event()
+        t0 = time.monotonic()
+
+        def say():
+            while True:
+                self.out.diagnostics(1, 'preparing solver: loading or compiling the kernels '
+                                        f'for arm {arm.name!r} ({time.monotonic() - t0:.0f} s)',
+                                     {'arm': arm.name}, self._now())
+                if done.wait(self._p('diagnostics_period')):
+                    return
+        speaker = threading.Thread(target=say, name='softarm_preparing', daemon=True)
+        speaker.start()
+        try:
+            return sm.warm_up(arm)
+        finally:
+            done.set()
+            speaker.join(timeout=2.0)
 
     def on_activate(self, state) -> TransitionCallbackReturn:
         """Subscribe and start the solver thread."""

@@ -88,3 +88,44 @@ def test_without_tf2_ros_the_node_warns(node, monkeypatch):
     out = Outputs(node, sm.load_arm('planar_30mm'),
                   QoSOverridingOptions.with_default_policies(), arm_frames())
     assert out.tf is None and any('tf2_ros not importable' in m for m in said)
+
+
+def test_diagnostics_say_preparing_solver_while_the_kernels_compile(monkeypatch):
+    """configure prepares the kernels (minutes on a first start after install): meanwhile
+    /diagnostics carries WARN "preparing solver" every diagnostics_period, so the node is
+    never silent (a 1.5 s warm_up stands in for the compile)."""
+    import threading
+    import time
+
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from rosgraph import Client
+    from softarm_ros.estimator_node import EstimatorNode
+    for k, v in ros_env(81).items():
+        if k.startswith('ROS_'):
+            monkeypatch.setenv(k, v)
+    real = sm.warm_up
+
+    def slow(arm=None):
+        time.sleep(1.5)
+        return real(arm)
+    monkeypatch.setattr(sm, 'warm_up', slow)
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=81, args=['--ros-args', '-p', 'autostart:=false',
+                                               '-p', 'diagnostics_period:=0.2'])
+    node = EstimatorNode(context=ctx)
+    client = Client(81)
+    try:
+        client.listen(DiagnosticArray, '/diagnostics')
+        worker = threading.Thread(target=node.trigger_configure)
+        worker.start()
+        client.spin(2.5)
+        worker.join(10)
+    finally:
+        client.close()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    said = [m.status[0] for m in client.got['/diagnostics']]
+    preparing = [s for s in said if s.message.startswith('preparing solver')]
+    assert len(preparing) >= 3 and all(s.level == b'\x01' for s in preparing), [
+        s.message for s in said]
