@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>softarm_ros</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>
     Quasi-static Euler-Bernoulli shape estimation for fluid-driven soft robot arms
     (McKibben actuators between rigid plates): the pure model package softarm_model,

@@ -7,7 +7,7 @@ PACKAGE = 'softarm_ros'
 
 setup(
     name=PACKAGE,
-    version='0.1.0',
+    version='0.2.0',
     packages=find_packages(include=['softarm_model', 'softarm_model.*',
                                     'softarm_ros', 'softarm_ros.*']),
     data_files=[

@@ -39,4 +39,4 @@ __all__ = [
     'analysis', 'calibration', 'kinematics', 'special_cases', 'Sensitivities', 'TipCovariance',
     'tip_covariance', 'InverseResult', 'inverse', 'Stability', 'SnapEvent',
 ]
-__version__ = '0.1.0'
+__version__ = '0.2.0'

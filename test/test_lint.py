@@ -50,3 +50,17 @@ def test_every_ros_package_imported_is_an_exec_depend():
             seen.update(n.split('.')[0] for n in names if ros.match(n.split('.')[0]))
     assert {'rclpy', 'tf2_ros', 'std_srvs', 'sensor_msgs'} <= seen     # the scan sees them
     assert seen <= deps, f'imported but not in package.xml: {sorted(seen - deps)}'
+
+
+def test_the_version_is_one_and_the_changelogs_last_release():
+    """setup.py, package.xml and softarm_model.__version__ name one version, the newest
+    released heading of CHANGELOG.rst (above it only 'Forthcoming')."""
+    import re
+    import xml.etree.ElementTree as ET
+    import softarm_model
+    setup = re.search(r"version='([^']+)'", (ROOT / 'setup.py').read_text()).group(1)
+    xml = ET.parse(ROOT / 'package.xml').getroot().findtext('version')
+    released = re.findall(r'^(\d+\.\d+\.\d+) \(\d{4}-\d\d-\d\d\)$',
+                          (ROOT / 'CHANGELOG.rst').read_text(), re.M)
+    assert setup == xml == softarm_model.__version__ == released[0], (
+        setup, xml, softarm_model.__version__, released[:1])
