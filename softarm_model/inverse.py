@@ -183,26 +183,27 @@ def _levenberg_marquardt(model, target, idx, base, x0, lo, hi, tol, max_iter=40)
     with a trust radius on the step (a full Gauss-Newton step of a strongly nonlinear arm
     jumps to a corner of the bounds, and into the law's dead zone where a channel has no
     effect).  Variables at a bound whose gradient points outward are held; steps are
-    clipped to the bounds.  Returns (best error [m], pressures, iterations, message)."""
+    clipped to the bounds.  Returns (best error [m], pressures, iterations, message,
+    snapshot, tip [m], d tip / d p there)."""
     p = base.copy()
     p[idx] = x = np.clip(x0, lo, hi)
     ok, tip, jac = model(p)
     if not ok:
-        return np.inf, p, 0, 'no equilibrium at the start', None
+        return np.inf, p, 0, 'no equilibrium at the start', None, None, None
     snap = model.snapshot()
     r = tip - target
     cost = float(r @ r)
     mu, radius, scale = 1e-6, 0.25, hi - lo
     for it in range(max_iter):
         if np.sqrt(cost) <= 0.1 * tol:
-            return np.sqrt(cost), p, it, 'converged', snap
+            return np.sqrt(cost), p, it, 'converged', snap, r + target, jac
         j = jac[:, idx] * scale                      # in scaled variables
         g = j.T @ r
         xs = (x - lo) / scale
         free = ~(((xs <= 0.0) & (g > 0)) | ((xs >= 1.0) & (g < 0)))
         free &= np.abs(j).sum(axis=0) > 0.0          # a channel in the dead zone is held
         if not free.any():
-            return np.sqrt(cost), p, it, 'stopped at the pressure bounds', snap
+            return np.sqrt(cost), p, it, 'stopped at the pressure bounds', snap, r + target, jac
         jf = j[:, free]
         a = jf.T @ jf
         improved = False
@@ -241,8 +242,84 @@ def _levenberg_marquardt(model, target, idx, base, x0, lo, hi, tol, max_iter=40)
                 break
         if not improved:
             return (np.sqrt(cost), p, it,
-                    'no further descent (closest point or a local minimum)', snap)
-    return np.sqrt(cost), p, max_iter, 'iteration limit', snap
+                    'no further descent (closest point or a local minimum)', snap, r + target,
+                    jac)
+    return np.sqrt(cost), p, max_iter, 'iteration limit', snap, r + target, jac
+
+
+#: Steps of :func:`_least_pressure`, and the Gauss-Newton steps that bring each back onto
+#: the target (each one evaluation).
+LEAST_ITER = 40
+PROJECT_ITER = 4
+#: The projected step (scaled to the bounds) below which the point is the nearest: 1e-3
+#: of the pressure range (100 Pa for 100 kPa bounds), within the sensors' 275 Pa.
+LEAST_STATIONARY = 1e-3
+
+
+def _least_pressure(model, target, idx, base, p, tip, jac, lo, hi, tol, ref, snap):
+    """Among the pressures that reach the target, the one nearest ``ref`` (the lower
+    bounds: the least pressure; tracking: the previous answer), in variables scaled to the
+    bounds: steps along the distance's gradient projected on the null space of the tip
+    Jacobian (a full step lands on the nearest point of the linearized target set), each
+    brought back onto the target by Gauss-Newton (:data:`PROJECT_ITER`), kept where the
+    tip is within ``tol`` and the distance fell (the step halves otherwise).  ``tip``,
+    ``jac``: at ``p``.  Returns (error [m], pressures, snapshot)."""
+    scale = hi - lo
+
+    def dist(x):
+        return float(np.sum(((x - ref) / scale) ** 2))
+
+    def at(x):
+        q = base.copy()
+        q[idx] = x
+        return q
+    model.restore(snap)
+    x = p[idx].copy()
+    err = float(np.linalg.norm(tip - target))
+    alpha = 1.0
+    held = np.zeros(len(x), bool)                    # channels held at a bound
+    for _ in range(LEAST_ITER):
+        xs = (x - ref) / scale
+        # The active set: a channel at a bound that the descent pushes outward is held.
+        for _k in range(len(x)):
+            free = ~held
+            j = jac[:, idx][:, free] * scale[free]
+            jp = np.linalg.pinv(j, rcond=1e-9)
+            step = np.zeros(len(x))
+            step[free] = -(xs[free] - jp @ (j @ xs[free]))   # distance descent, tip fixed
+            out = ~held & (((x <= lo) & (step < 0)) | ((x >= hi) & (step > 0)))
+            if not out.any():
+                break
+            held |= out
+        if float(np.linalg.norm(step)) < LEAST_STATIONARY:
+            break                                     # stationary: the nearest point
+        moved = False
+        while alpha >= 1e-3 and not moved:
+            x_try = np.clip(x + alpha * step * scale, lo, hi)
+            ok_t, tip_t, jac_t = model(at(x_try))
+            for _k in range(PROJECT_ITER):
+                if not ok_t or float(np.linalg.norm(tip_t - target)) <= tol:
+                    break
+                jt = jac_t[:, idx][:, free] * scale[free]
+                x_try[free] = np.clip(x_try[free] - (np.linalg.pinv(jt, rcond=1e-9)
+                                                     @ (tip_t - target)) * scale[free],
+                                      lo[free], hi[free])
+                ok_t, tip_t, jac_t = model(at(x_try))
+            # Armijo on the distance: at least a quarter of the decrease the step's
+            # first-order model predicts (a full step on a curved target set overshoots,
+            # and the projections then zig-zag across the nearest point).
+            want = 0.25 * alpha * 2.0 * float(-(xs @ step))
+            if (ok_t and float(np.linalg.norm(tip_t - target)) <= tol
+                    and dist(x) - dist(x_try) >= want):
+                x, tip, jac = x_try, tip_t, jac_t
+                err, snap, moved = float(np.linalg.norm(tip - target)), model.snapshot(), True
+                alpha = min(1.0, 2.0 * alpha)
+            else:
+                model.restore(snap)
+                alpha *= 0.5
+        if not moved:
+            break
+    return err, at(x), snap
 
 
 def _bounds(arm: Arm, p_bounds, idx) -> tuple[np.ndarray, np.ndarray]:
@@ -369,11 +446,11 @@ def inverse(arm: Arm, target_tip, loads: Optional[Loads] = None, *,
                 model.restore(snap0)
         else:
             x0 = rng.uniform(lo, hi)
-        err, p, _it, msg, snap = _levenberg_marquardt(model, target, idx, base, x0, lo, hi,
-                                                      tol)
+        err, p, _it, msg, snap, tip, jac = _levenberg_marquardt(model, target, idx, base, x0,
+                                                                lo, hi, tol)
         tries += 1
         if best is None or err < best[0]:
-            best, message = (err, p, snap), msg
+            best, message = (err, p, snap, tip, jac), msg
         if best[0] <= tol:
             break
     def at_zero(p):
@@ -387,7 +464,14 @@ def inverse(arm: Arm, target_tip, loads: Optional[Loads] = None, *,
                              evaluations=model.evaluations - ev0,
                              time_s=time.perf_counter() - t0,
                              message='no equilibrium at any start')
-    err, p, snap = best
+    err, p, snap, tip, jac = best
+    if err <= tol and np.linalg.matrix_rank(jac[:, idx], tol=1e-9 * np.abs(
+            jac[:, idx]).max(initial=1.0)) < len(idx):
+        # Redundant channels: of the pressures that reach the target, the least (cold) or
+        # the nearest the start's (tracking).
+        ref = base[idx] if start is not None else lo
+        err, p, snap = _least_pressure(model, target, idx, base, p, tip, jac, lo, hi,
+                                       0.1 * tol, ref, snap)
     p = at_zero(p)                         # tip moves ~1 um
     return InverseResult(pressures=p, tip_error=float(err), converged=message == 'converged',
                          reachable=bool(err <= tol), starts=tries,

@@ -205,3 +205,47 @@ def test_the_targets_csv_takes_excels_utf8_byte_order_mark(tmp_path):
     np.testing.assert_array_equal(_targets(path), [[0.1, 0, 0.2], [-0.05, 0.01, 0.15]])
     path.write_bytes('\ufeffx_m,y_m,z_m\n0.1,0,0.2\n'.encode())
     np.testing.assert_array_equal(_targets(path), [[0.1, 0, 0.2]])
+
+
+def test_redundant_channels_give_the_least_pressure_that_reaches_the_target():
+    """planar_two_segment has four channels for a 2-D target: a 2-D set of pressures puts
+    the tip there.  The inverse returns the least (|p| smallest).  Brute force, sharing no
+    inverse code: a 21 x 21 grid of the two left channels (0-40 kPa), the two right ones
+    solved for the target by Newton on forward solves with forward differences; the
+    grid's best is within its spacing (2 kPa) of the continuous optimum, so the inverse's
+    |p| must be no larger than the grid's and its pressures within 2.5 kPa of them."""
+    arm = sm.load_arm('planar_two_segment')
+    target = sm.solve(arm, [20e3, 60e3, 10e3, 30e3]).tip_position
+
+    def complete(bl, tl, y):
+        prev = None
+        for _ in range(30):
+            st = sm.solve(arm, [bl, y[0], tl, y[1]], start=prev, tol=1e-12)
+            if not st.converged:
+                return None
+            prev = st
+            r = (st.tip_position - target)[[0, 2]]
+            if np.linalg.norm(r) < 1e-7:
+                return np.array([bl, y[0], tl, y[1]])
+            jac = np.zeros((2, 2))
+            for k in range(2):
+                d = np.eye(2)[k] * 50.0
+                a = sm.solve(arm, [bl, y[0] + d[0], tl, y[1] + d[1]], start=st, tol=1e-12)
+                jac[:, k] = (a.tip_position - st.tip_position)[[0, 2]] / 50.0
+            step = np.linalg.solve(jac, -r)
+            y = np.clip(y + step * min(1.0, 20e3 / np.abs(step).max()), 0.0, 99e3)
+        return None
+    brute = None
+    for bl in np.linspace(0, 40e3, 21):
+        for tl in np.linspace(0, 40e3, 21):
+            p = complete(bl, tl, np.array([60e3, 30e3]))
+            if p is not None and (brute is None or p @ p < brute @ brute):
+                brute = p
+    r = sm.inverse(arm, target)
+    assert r.reachable and np.linalg.norm(r.state.tip_position - target) <= 1e-5
+    assert np.linalg.norm(r.pressures) <= np.linalg.norm(brute) + 1.0      # Pa
+    assert np.abs(r.pressures - brute).max() <= 2.5e3, (r.pressures, brute)
+    # Tracking: the nearest the start's pressures, not the least.
+    start = sm.inverse(arm, target, start=[30e3, 50e3, 20e3, 40e3])
+    assert start.reachable and np.linalg.norm(start.pressures - [30e3, 50e3, 20e3, 40e3]) \
+        < np.linalg.norm(r.pressures - [30e3, 50e3, 20e3, 40e3])
