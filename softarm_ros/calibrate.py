@@ -122,6 +122,9 @@ def _model_floor(args, raw, res, inputs, topics) -> float:
     from .covariance import ModelError, fit_position_floor
     from .replay.run import replay
     arm = dataclasses.replace(raw, calibration=res.calibration)
+    if res.force_scale is not None:                 # --fit law: the fitted law too
+        arm = dataclasses.replace(arm, law=dataclasses.replace(
+            arm.law, force_scale=float(res.force_scale)))
     log = read_log(args.bag, arm, topics, inputs=inputs, tolerance_s=args.tolerance)
     held = np.asarray(res.held_out, bool)
     if len(held) != len(log.samples):

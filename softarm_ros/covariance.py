@@ -73,7 +73,10 @@ def tip_pose_covariance(state: sm.ArmState, pressure_variance, floor: ModelError
     or None where it is not finite."""
     load_cov = (force_sigma_n ** 2 * np.eye(3)
                 if force_sigma_n > 0 and state.sensitivities.forces else None)
-    cov = sm.tip_covariance(state, pressure_variance, load_cov, check=False).tip_pose
+    try:
+        cov = sm.tip_covariance(state, pressure_variance, load_cov, check=False).tip_pose
+    except sm.InputError:           # e.g. tip-force columns the fixed bend plane lacks
+        return None
     cov = cov + floor.covariance
     return cov if np.all(np.isfinite(cov)) else None
 
@@ -98,9 +101,15 @@ def fit_position_floor(errors, covariances, measurement_cov, coverage: float = 0
         return 0.0
 
     def covered(s: float) -> float:
+        # e^T m^+ e over the support of m; an error with a part outside it is outside
+        # every ellipsoid (a planar arm without motion-capture noise: nothing off-plane).
         m = c + s * s * np.eye(3)
-        d2 = np.einsum('ni,ni->n', e, np.linalg.solve(m, e[:, :, None])[:, :, 0])
-        return float(np.mean(d2 <= chi2))
+        mp = np.linalg.pinv(m, rcond=1e-12, hermitian=True)
+        w = np.einsum('nij,nj->ni', mp, e)
+        d2 = np.einsum('ni,ni->n', e, w)
+        off = np.linalg.norm(e - np.einsum('nij,nj->ni', m, w), axis=1) > 1e-9 * (
+            np.linalg.norm(e, axis=1) + 1e-300)
+        return float(np.mean((d2 <= chi2) & ~off))
     if covered(0.0) >= coverage:
         return 0.0
     lo, hi = 0.0, 1.0

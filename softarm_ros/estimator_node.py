@@ -60,23 +60,30 @@ class EstimatorNode(LifecycleNode):
         self.add_on_set_parameters_callback(self._on_parameters)
         self.create_service(Trigger, '~/reset', self._on_reset)
         if self._p('autostart'):
-            self.trigger_configure()
-            if self._failed is not None:
-                raise self._failed              # one line and exit 2, as before
-            self.trigger_activate()
+            for step in (self.trigger_configure, self.trigger_activate):
+                if step() != TransitionCallbackReturn.SUCCESS:
+                    # one line and exit 2 (run_node), as a plain node's start-up errors
+                    raise (self._failed if isinstance(self._failed, sm.SoftarmError) else
+                           sm.ConfigError(f'{step.__name__[8:]} failed: {self._failed!r}',
+                                          source='softarm_estimator'))
 
     # ----------------------------------------------------------------- life cycle
 
     def on_configure(self, state) -> TransitionCallbackReturn:
-        """Load the arm and the parameters, create the publishers, prepare the kernels."""
+        """Load the arm and the parameters, create the publishers, prepare the kernels;
+        any error is logged, undone and a FAILURE (rclpy would swallow it)."""
         self._failed = None
         try:
-            arm = sm.load_arm(self._p('arm_config'))
-            config = InputConfig.from_values(self._values(), namespace=self.get_namespace())
-        except sm.SoftarmError as err:
+            return self._configure()
+        except Exception as err:  # noqa: B902 - reported, undone, and the transition fails
             self._failed = err
             self.get_logger().error(f'configure failed: {" ".join(str(err).split())}')
+            self._release()
             return TransitionCallbackReturn.FAILURE
+
+    def _configure(self) -> TransitionCallbackReturn:
+        arm = sm.load_arm(self._p('arm_config'))
+        config = InputConfig.from_values(self._values(), namespace=self.get_namespace())
         self.arm = arm
         self.core = EstimatorCore(arm, config.scene, config.settings)
         self.stage = InputStage(self.core, config)     # the replay's input path too
@@ -127,10 +134,19 @@ class EstimatorNode(LifecycleNode):
             speaker.join(timeout=2.0)
 
     def on_activate(self, state) -> TransitionCallbackReturn:
-        """Subscribe and start the solver thread."""
-        self._subscribe(self._over)
-        self._stop.clear()
-        self._worker = threading.Thread(target=self._work, name='softarm_solver', daemon=True)
+        """Subscribe and start the solver thread (its own stop event: a thread still
+        finishing a solve after a deactivate never runs beside the next one)."""
+        self._failed = None
+        try:
+            self._subscribe(self._over)
+        except Exception as err:  # noqa: B902 - e.g. a bad QoS override: reported, undone
+            self._failed = err
+            self.get_logger().error(f'activate failed: {" ".join(str(err).split())}')
+            self._halt()
+            return TransitionCallbackReturn.FAILURE
+        self._stop = threading.Event()
+        self._worker = threading.Thread(target=self._work, args=(self._stop,),
+                                        name='softarm_solver', daemon=True)
         self._worker.start()
         self._active = True
         self.get_logger().info('active: estimating')
@@ -160,7 +176,9 @@ class EstimatorNode(LifecycleNode):
         self._stop.set()
         self._wake.set()
         if self._worker is not None:
-            self._worker.join(timeout=2.0)
+            # A cold solve takes milliseconds, a slow snapping one seconds: the thread has
+            # its own stop event, so one that outlives this join ends on its own.
+            self._worker.join(timeout=10.0)
             self._worker = None
 
     def _release(self):
@@ -235,7 +253,8 @@ class EstimatorNode(LifecycleNode):
         changes = {p.name: coerce(p.name, p.value) for p in params}
         for name, value in changes.items():
             why = check(name, value)
-            if why is None and name in ('arm_config', 'input_mode', 'array_type'):
+            if why is None and name in ('arm_config', 'input_mode', 'array_type',
+                                        'base_frame', 'tip_frame'):
                 why = f'{name} is read-only at runtime (restart the node)'
             if why:
                 return SetParametersResult(successful=False, reason=why)
@@ -261,16 +280,17 @@ class EstimatorNode(LifecycleNode):
 
     # ----------------------------------------------------------------- the solver thread
 
-    def _work(self):
+    def _work(self, stop: threading.Event):
         last = 0.0
-        while not self._stop.is_set():
+        while not stop.is_set():
             if not self._wake.wait(0.1):
                 continue
             self._wake.clear()
             wait = 1.0 / self._p('max_rate_hz') - (time.monotonic() - last)
-            if wait > 0 and self._stop.wait(wait):
+            if wait > 0 and stop.wait(wait):
                 break
-            while self.core.has_pending() and not self._stop.is_set():
+            core = self.core
+            while core is not None and core.has_pending() and not stop.is_set():
                 last = time.monotonic()
                 try:
                     self._solve_and_publish()

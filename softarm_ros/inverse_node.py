@@ -15,9 +15,9 @@ command puts the model pressures there), a ``DiagnosticStatus`` on ``~/status`` 
 * Unreachable (the closest tip farther than ``target_tolerance``): ``unreachable: hold``
   (default) commands nothing and reports ERROR; ``closest`` commands the closest tip's
   pressures with a WARN.
-* ``max_step_pa`` > 0 limits each channel's change from the previous command (the
-  command moves towards the answer, WARN "rate-limited", and the next target continues
-  from where it got).
+* ``max_step_pa`` > 0 limits each channel's change from the previous command: each target
+  moves the command at most that far towards its answer (WARN "rate-limited"), so a
+  target must be published until the command arrives (a streamed path does so).
 * A target in another frame, non-finite, or with no equilibrium: nothing commanded, ERROR.
 
 Each target warm-starts from the previous answer (:func:`softarm_model.inverse`); the
@@ -88,7 +88,7 @@ class InverseNode(Node):
         if bad:
             raise sm.ConfigError('; '.join(bad), source='parameters')
         self.arm = sm.load_arm(values['arm_config'])
-        self.values = values
+        self.values, self.sent = values, None
         self._apply(values)
         self.frame = self.config.base_frame
         self.commands = {ch: self.create_publisher(FluidPressure, f'pressure_command/{ch}',
@@ -135,7 +135,7 @@ class InverseNode(Node):
                         steps=self.config.settings.steps, tol=self.config.settings.tolerance)
         if zero.converged:
             self._inverse(zero.tip_position, None)
-        self.last = self.sent = None
+        self.last = None             # (the last command stays: max_step_pa holds across)
 
     def _on_parameters(self, params) -> SetParametersResult:
         changes = {p.name: self._coerce(p.name, p.value) for p in params}

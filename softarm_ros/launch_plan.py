@@ -23,9 +23,8 @@ from pathlib import Path
 from typing import Mapping, Optional
 
 import softarm_model as sm
-from softarm_model.yamlio import load_yaml
-
 from .frames import arm_frames
+from .inputs import load_params
 
 __all__ = ['ARGUMENTS', 'LOG_LEVELS', 'LaunchPlan', 'plan']
 
@@ -85,20 +84,6 @@ def _number(args: Mapping, name: str) -> float:
     return v
 
 
-def _file_parameters(path: str) -> dict:
-    """The ``ros__parameters`` of the estimator in a parameter file (``/**`` or by name)."""
-    doc = load_yaml(path)
-    if not isinstance(doc, dict):
-        raise sm.ConfigError('a parameter file must map node names to ros__parameters',
-                             source=path)
-    for key in ('/**', 'softarm_estimator', '/softarm_estimator', '**'):
-        block = doc.get(key)
-        if isinstance(block, dict) and isinstance(block.get('ros__parameters'), dict):
-            return block['ros__parameters']
-    raise sm.ConfigError("no '/**' or 'softarm_estimator' entry with ros__parameters",
-                         source=path)
-
-
 def plan(args: Mapping[str, str], default_params: str = '') -> LaunchPlan:
     """The launch from its argument values (strings, as launch gives them); raises
     :class:`~softarm_model.ConfigError` naming the argument and its allowed values."""
@@ -110,7 +95,7 @@ def plan(args: Mapping[str, str], default_params: str = '') -> LaunchPlan:
     if not params or not Path(params).is_file():
         raise sm.ConfigError(f'params_file:={params!r}: no such file', source='launch '
                              'arguments')
-    values = _file_parameters(params)
+    values = load_params(params)          # the blocks the node applies, validated as it does
     level = str(args.get('log_level', 'info')).strip().lower()
     if level not in LOG_LEVELS:
         raise sm.ConfigError(f'log_level:={level!r}; allowed: {list(LOG_LEVELS)}',

@@ -4,7 +4,8 @@
 
 A small stand-in for ``ros2 bag play`` (not on PyPI): reads with rosbags, publishes with
 rclpy on the recorded topic names, keeps the recorded header stamps (``--restamp``: stamps
-of now, for nodes on the wall clock), and exits when the log ends.  ``--clock`` also
+of now: the wall clock, or with ``--clock`` the log time it publishes), and exits when the
+log ends.  ``--clock`` also
 publishes ``/clock`` (rosgraph_msgs/Clock) with the log time, before every message and
 every :data:`CLOCK_PERIOD_S` while waiting, for nodes with ``use_sim_time``.  Only the
 topics named on the command line (default: pressures and the tip wrench).
@@ -108,8 +109,8 @@ def play(path: Path, topics, rate: float = 1.0, start_delay: float = 1.0, log=pr
                 time.sleep(wait)
             tick(t)
             msg = _convert(reader.deserialize(raw, conn.msgtype), classes[conn.topic])
-            if restamp:
-                _stamp(msg, time.time_ns())
+            if restamp:                 # now: the log time on /clock, else the wall clock
+                _stamp(msg, t if clock_pub is not None else time.time_ns())
             pubs[conn.topic].publish(msg)
             sent += 1
         log(f'softarm-play: sent {sent} messages in {time.monotonic() - t_wall0:.1f} s')

@@ -101,3 +101,24 @@ def test_the_floor_fit_recovers_a_known_model_error():
                                                    e[:, :, None])[:, :, 0])
     assert np.mean(d2 <= 7.814727903251178) < 0.95
     assert fit_position_floor(np.full((2, 3), np.nan), c[:2], m) == 0.0     # nothing usable
+
+
+def test_the_floor_fit_takes_a_planar_arm_without_measurement_noise():
+    """A planar arm's covariance is singular (nothing out of its plane) and with
+    --mocap-sigma-mm 0 so is C + M: e^T (C + M)^+ e over the support, and an error with a
+    part outside it is outside every ellipsoid (no LinAlgError)."""
+    from softarm_ros.covariance import fit_position_floor
+    c = np.zeros((4, 3, 3))
+    c[:, 0, 0] = c[:, 2, 2] = 1e-6
+    e = np.array([[1e-4, 0, 0], [0, 0, 1e-4], [1e-4, 0, 1e-4], [0, 1e-4, 0]])
+    assert fit_position_floor(e, c, np.zeros((3, 3)), coverage=0.75) == 0.0
+    s = fit_position_floor(e, c, np.zeros((3, 3)), coverage=1.0)   # needs the y error in
+    assert 1e-5 < s < 1e-3
+
+
+def test_a_covariance_the_sensitivities_cannot_give_is_none():
+    """The fixed bend plane has no tip-force columns: with wrench_force_sigma the node's
+    covariance is None (the estimate is still published, without tip_pose)."""
+    arm = sm.load_arm('spatial_40mm')
+    st = sm.solve(arm, [40e3, 0, 0, 0, 0, 0], bend_plane='fixed', sensitivities=True)
+    assert tip_pose_covariance(st, 300.0 ** 2, model_error(arm), force_sigma_n=0.05) is None

@@ -75,7 +75,7 @@ def test_bad_arguments_are_named_with_what_is_allowed(args, words):
 def test_a_parameter_file_without_the_estimator_is_refused(tmp_path):
     bad = tmp_path / 'other.yaml'
     bad.write_text('other_node:\n  ros__parameters:\n    x: 1\n')
-    with pytest.raises(sm.ConfigError, match='ros__parameters') as err:
+    with pytest.raises(sm.ConfigError, match='no block for node') as err:
         plan({'params_file': str(bad)})
     assert str(bad) in str(err.value)
 

@@ -527,8 +527,9 @@ def test_a_managed_node_waits_for_its_transitions_and_resets_on_request():
             send(40e3)
         assert not client.got['tip'] and not client.got['/diagnostics']
         assert change(Transition.TRANSITION_CONFIGURE) and state() == 'inactive'
-        assert client.wait_for(lambda: client.got['/diagnostics'], 10)
-        assert _diag(client)['_level'] == b'\x01' and 'inactive' in _diag(client)['_message']
+        # configure said 'preparing solver' while the kernels loaded, then 'inactive'
+        assert client.wait_for(lambda: 'inactive' in _diag(client).get('_message', ''), 10)
+        assert _diag(client)['_level'] == b'\x01'
         for _ in range(5):
             send(40e3)
         assert not client.got['tip'], 'an inactive node published an estimate'

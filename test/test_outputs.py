@@ -129,3 +129,34 @@ def test_diagnostics_say_preparing_solver_while_the_kernels_compile(monkeypatch)
     preparing = [s for s in said if s.message.startswith('preparing solver')]
     assert len(preparing) >= 3 and all(s.level == b'\x01' for s in preparing), [
         s.message for s in said]
+
+
+def test_a_configure_that_fails_unexpectedly_is_reported_and_undone(monkeypatch):
+    """An error other than a configuration error in configure (rclpy would swallow it)
+    is logged, undone (no publishers, no timer), and the transition fails; the next
+    configure succeeds."""
+    from softarm_ros import estimator_node
+    for k, v in ros_env(82).items():
+        if k.startswith('ROS_'):
+            monkeypatch.setenv(k, v)
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=82, args=['--ros-args', '-p', 'autostart:=false'])
+    node = estimator_node.EstimatorNode(context=ctx)
+    try:
+        real = estimator_node.Outputs
+
+        def broken(*a, **k):
+            raise RuntimeError('a broken output stage')
+        monkeypatch.setattr(estimator_node, 'Outputs', broken)
+        said = []
+        monkeypatch.setattr(node.get_logger(), 'error', lambda m, **k: said.append(m))
+        from rclpy.lifecycle import TransitionCallbackReturn
+        assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+        assert node.core is None and node._diag_timer is None
+        assert any('broken output stage' in m for m in said)
+        monkeypatch.setattr(estimator_node, 'Outputs', real)
+        assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        assert node.core is not None
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)

@@ -323,7 +323,7 @@ def _check_tf(path, n_plates):
                 p = rd.deserialize(raw, conn.msgtype).pose.position
                 base_meas[t] = np.array([p.x, p.y, p.z])
     assert len(tfs) == len(tips) > 50
-    names = [f'softarm_plate_{k}' for k in range(n_plates)] + ['softarm_tip']
+    names = [f'softarm_plate_{k}' for k in range(1, n_plates)] + ['softarm_tip']  # 0: static
     for t, frames in tfs.items():
         assert [(f.header.frame_id, f.child_frame_id) for f in frames] == [
             ('mocap', 'softarm_base')] + [('softarm_base', c) for c in names]
@@ -402,7 +402,8 @@ def test_replay_counts_multiple_equilibria_and_reports_them_apart(tmp_path):
 
 def test_player_clock_and_restamp_on_a_real_graph(tmp_path):
     """softarm-play --clock publishes /clock with the log time (each message's log time
-    before it, non-decreasing, within the log); --restamp stamps with the wall clock."""
+    before it, non-decreasing, within the log) and --restamp then stamps with that time;
+    --restamp alone stamps with the wall clock."""
     import time
 
     from rosbags.highlevel import AnyReader
@@ -418,31 +419,33 @@ def test_player_clock_and_restamp_on_a_real_graph(tmp_path):
         recorded = [rd.deserialize(raw, c.msgtype).header.stamp
                     for c, _t, raw in rd.messages(connections=conns)]
     recorded = {s.sec * 10 ** 9 + s.nanosec for s in recorded}
-    domain = 80
-    client = Client(domain)
-    try:
-        client.listen(Clock, '/clock', qos=10000)
-        client.listen(FluidPressure, '/pressure/right', qos=10000)     # --reliable
-        wall0 = time.time_ns()
-        player = subprocess.Popen([sys.executable, '-m', 'softarm_ros.player', str(path),
-                                   '--clock', '--restamp', '--rate', '4', '--reliable'],
-                                  cwd=ROOT,
-                                  env=ros_env(domain), text=True, stdout=subprocess.PIPE,
-                                  stderr=subprocess.STDOUT)
-        end = time.monotonic() + 60
-        while player.poll() is None and time.monotonic() < end:
-            client.spin(0.05)
-        client.spin(0.3)
-        wall1 = time.time_ns()
-        assert player.wait(5) == 0, player.communicate()[0]
-    finally:
-        client.close()
-    clocks = [c.clock.sec * 10 ** 9 + c.clock.nanosec for c in client.got['/clock']]
+
+    def play(*flags):
+        client = Client(80)
+        try:
+            client.listen(Clock, '/clock', qos=10000)
+            client.listen(FluidPressure, '/pressure/right', qos=10000)     # --reliable
+            wall0 = time.time_ns()
+            player = subprocess.Popen([sys.executable, '-m', 'softarm_ros.player', str(path),
+                                       *flags, '--rate', '4', '--reliable'], cwd=ROOT,
+                                      env=ros_env(80), text=True, stdout=subprocess.PIPE,
+                                      stderr=subprocess.STDOUT)
+            end = time.monotonic() + 60
+            while player.poll() is None and time.monotonic() < end:
+                client.spin(0.05)
+            client.spin(0.3)
+            wall1 = time.time_ns()
+            assert player.wait(5) == 0, player.communicate()[0]
+        finally:
+            client.close()
+        return ([c.clock.sec * 10 ** 9 + c.clock.nanosec for c in client.got['/clock']],
+                [m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec
+                 for m in client.got['/pressure/right']], wall0, wall1)
+    clocks, stamps, _w0, _w1 = play('--clock', '--restamp')
     assert len(clocks) > len(times) and clocks == sorted(clocks)
     assert span[0] <= clocks[0] and clocks[-1] == span[-1]   # within the log, to its end
     assert set(times) <= set(clocks)                # each message's log time went out
-    stamps = [m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec
-              for m in client.got['/pressure/right']]
-    assert len(stamps) == len(times)
+    assert stamps == times                          # now, on that clock: the log time
+    clocks, stamps, wall0, wall1 = play('--restamp')
+    assert not clocks and len(stamps) == len(times)
     assert all(wall0 <= s <= wall1 for s in stamps) and not set(stamps) & recorded
-

@@ -248,4 +248,4 @@ def write_mcap(path: Path, log: LogData, r: ReplayResult, log_samples, meta: dic
             out.point('/softarm/tip', s.stamp_ns, 'mocap', poses[-1, :3])
             out.tf('/tf', s.stamp_ns, [('mocap', frames.base, base)] + [
                 (frames.base, child, row) for child, row in cv.plate_frames(r.model_poses[i],
-                                                                            frames)])
+                                                                            frames, 1)])
