@@ -263,3 +263,43 @@ def test_output_folders_are_written_whole_and_never_replace_what_they_must_not(
     os.umask(umask)
     assert (tmp_path / 'fresh').stat().st_mode & 0o777 == 0o777 & ~umask
     assert not [p for p in os.listdir(tmp_path) if p.startswith('.')]
+
+
+@pytest.mark.parametrize('make, message', [
+    (lambda: sm.Cable(-1, (0, 0, 1)), 'Cable.tension must be finite and in [0, inf] [N], got -1'),
+    (lambda: sm.Cable(float('nan'), (0, 0, 1)),
+     'Cable.tension must be finite and in [0, inf] [N], got nan'),
+    (lambda: sm.Cable(True, (0, 0, 1)), 'Cable.tension must be a number [N], got True'),
+    (lambda: sm.Cable(1, (0, 0)), 'Cable.anchor must be 3 numbers, got (0, 0)'),
+    (lambda: sm.PointForce(1.5, (0, 0, 1)),
+     'PointForce.plate must be an integer in [-1000000, 1000000], got 1.5'),
+    (lambda: sm.PointForce(10 ** 7, (0, 0, 1)),
+     'PointForce.plate must be an integer in [-1000000, 1000000], got 10000000'),
+    (lambda: sm.PointForce(0, (0, 1)), 'PointForce.force must be 3 numbers, got (0, 1)'),
+    (lambda: sm.Friction(-0.1, (1, 0, 0)), 'Friction.mu must be finite and in [0, inf], got -0.1'),
+    (lambda: sm.Friction(0.1, (0, 0, 0)), 'Friction.direction must be a non-zero vector'),
+    (lambda: sm.Friction(0.1, (1, 0, 0), g=-1),
+     'Friction.g must be finite and in [0, inf] [m/s^2], got -1'),
+])
+def test_load_items_name_the_field_its_range_and_unit(make, message):
+    """Each load item's check names the field, the allowed range and the unit, verbatim
+    (mutation testing: a message changed or a bound moved went unnoticed)."""
+    with pytest.raises(sm.InputError) as err:
+        make()
+    assert str(err.value) == message
+
+
+def test_load_items_at_their_bounds_are_kept_and_normalized():
+    """The bounds themselves are allowed (tension 0 N, plate +-1e6, mu 0, g 0), values are
+    stored as floats / ints, and the friction direction is normalized (Eq. 30's tip load
+    mu m g / 2 along it: 0.2 x 2 kg x 9.81 / 2 = 1.962 N)."""
+    c = sm.Cable(0, [1, 2, 3])
+    assert c == sm.Cable(0.0, (1.0, 2.0, 3.0)) and type(c.tension) is float
+    assert type(c.anchor) is tuple and all(type(v) is float for v in c.anchor)
+    assert sm.PointForce(-10 ** 6, (0, 0, 1)).plate == -10 ** 6
+    assert sm.PointForce(10 ** 6, (0, 0, 1)).plate == 10 ** 6
+    f = sm.Friction(0.2, (3, 4, 0))
+    assert f.direction == (0.6, 0.8, 0.0) and f.g == 9.81
+    np.testing.assert_allclose(f.tip_force(2.0), [1.1772, 1.5696, 0.0], rtol=1e-15)
+    assert np.linalg.norm(f.tip_force(2.0)) == pytest.approx(1.962, rel=1e-12)
+    assert sm.Friction(0.0, (1, 0, 0), g=0.0).tip_force(1.0).tolist() == [0.0, 0.0, 0.0]

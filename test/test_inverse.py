@@ -249,3 +249,56 @@ def test_redundant_channels_give_the_least_pressure_that_reaches_the_target():
     start = sm.inverse(arm, target, start=[30e3, 50e3, 20e3, 40e3])
     assert start.reachable and np.linalg.norm(start.pressures - [30e3, 50e3, 20e3, 40e3]) \
         < np.linalg.norm(r.pressures - [30e3, 50e3, 20e3, 40e3])
+
+
+_ARM = sm.load_arm('planar_30mm')
+_T = [0.0, 0.0, 0.2]
+
+
+@pytest.mark.parametrize('call, message', [
+    (lambda: sm.inverse('x', _T), 'arm must be an Arm, got str'),
+    (lambda: sm.inverse(_ARM, [0, 0.2]),
+     'target_tip must be 3 finite coordinates [m], got [0, 0.2]'),
+    (lambda: sm.inverse(_ARM, [0, 0, float('nan')]),
+     'target_tip must be 3 finite coordinates [m], got [0, 0, nan]'),
+    (lambda: sm.inverse(_ARM, [0, 0, 1e6]), 'target_tip [0.0, 0.0, 1000000.0] m lies more than '
+     '235 m from the base (1000 arm lengths; the arm is 0.235 m long)'),
+    (lambda: sm.inverse(_ARM, _T, tol=0), 'tol must be a number in [1e-12, 1], got 0'),
+    (lambda: sm.inverse(_ARM, _T, tol=2.0), 'tol must be a number in [1e-12, 1], got 2.0'),
+    (lambda: sm.inverse(_ARM, _T, max_starts=0),
+     'max_starts must be an integer in [1, 100], got 0'),
+    (lambda: sm.inverse(_ARM, _T, max_starts=2.0),
+     'max_starts must be an integer in [1, 100], got 2.0'),
+    (lambda: sm.inverse(_ARM, _T, seed=-1), 'seed must be an integer in [0, 9.22337e+18], got -1'),
+    (lambda: sm.inverse(_ARM, _T, steps=0), 'steps must be an integer in [1, 2000], got 0'),
+    (lambda: sm.inverse(_ARM, _T, solve_tol=1.0),
+     'solve_tol must be a number in [1e-14, 0.0001], got 1.0'),
+    (lambda: sm.inverse(_ARM, _T, loads=3), 'loads must be a softarm_model.Loads, got int'),
+    (lambda: sm.inverse(_ARM, _T, channels='left'),
+     "channels must be a list of names of ['left', 'right']; got 'left'"),
+    (lambda: sm.inverse(_ARM, _T, channels=['up']),
+     "channels must be distinct names of ['left', 'right']; got ['up']"),
+    (lambda: sm.inverse(_ARM, _T, channels=['left', 'left']),
+     "channels must be distinct names of ['left', 'right']; got ['left', 'left']"),
+    (lambda: sm.inverse(_ARM, _T, channels=[]),
+     "channels must be distinct names of ['left', 'right']; got []"),
+    (lambda: sm.inverse(_ARM, _T, start=[1e6, 0]),
+     'start pressures must be 2 values in [0, p_max = 100000] Pa, got [1000000.0, 0.0]'),
+    (lambda: sm.inverse(_ARM, _T, p_bounds=(10, 5)),
+     'p_bounds must satisfy 0 <= low < high (finite, Pa); got (10, 5)'),
+    (lambda: sm.inverse(_ARM, _T, p_bounds=(-1, 5)),
+     'p_bounds must satisfy 0 <= low < high (finite, Pa); got (-1, 5)'),
+    (lambda: sm.inverse(_ARM, _T, p_bounds=([0, 0, 0], 5)),
+     "p_bounds must be (low, high) in Pa, each one number or one per channel ['left', "
+     "'right']; got ([0, 0, 0], 5)"),
+    (lambda: sm.inverse(_ARM, _T, p_bounds=(0, 1e9)),
+     "p_bounds high [1000000000.0, 1000000000.0] Pa exceeds the law's p_max = 100000 Pa "
+     "(its characterized range)"),
+])
+def test_bad_arguments_are_named_with_their_allowed_range(call, message):
+    """Every argument check of sm.inverse says which argument, its allowed range or
+    values and the unit, verbatim (mutation testing: moved bounds and changed messages
+    went unnoticed)."""
+    with pytest.raises(sm.InputError) as err:
+        call()
+    assert str(err.value) == message
