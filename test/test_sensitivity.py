@@ -417,3 +417,38 @@ def test_near_a_fold_first_order_is_declared_invalid():
         assert near.converged
     cov = sm.tip_covariance(near, 600.0 ** 2)
     assert not cov.first_order and 'near a fold' in cov.note
+
+
+def test_tip_covariance_arguments_are_named_verbatim():
+    """Every argument check of sm.tip_covariance names the argument, what it must be and
+    the unit (mutation testing: changed messages and moved checks went unnoticed)."""
+    arm = sm.load_arm('planar_30mm')
+    st = sm.solve(arm, [0, 50e3], sensitivities=True)
+    pressures_only = sm.solve(arm, [0, 50e3], sensitivities='pressures')
+    var = 'pressure_variance must be one finite number >= 0 or 2 of them [Pa^2], got '
+    lc = ('load_covariance must be a symmetric positive semi-definite finite 3 x 3 matrix '
+          '[N^2], got ')
+    for call, message in (
+            (lambda: sm.tip_covariance(st, True), var + 'True'),
+            (lambda: sm.tip_covariance(st, -1.0), var + '-1.0'),
+            (lambda: sm.tip_covariance(st, [1.0, 2.0, 3.0]), var + '[1.0, 2.0, 3.0]'),
+            (lambda: sm.tip_covariance(st, [1.0, float('nan')]), var + '[1.0, nan]'),
+            (lambda: sm.tip_covariance(st, 'x'), var + "'x'"),
+            (lambda: sm.tip_covariance(st, 1.0, [[1, 2, 0], [0, 1, 0], [0, 0, 1]], check=False),
+             lc + '[[1, 2, 0], [0, 1, 0], [0, 0, 1]]'),
+            (lambda: sm.tip_covariance(st, 1.0, [[-1, 0, 0], [0, 1, 0], [0, 0, 1]],
+                                       check=False), lc + '[[-1, 0, 0], [0, 1, 0], [0, 0, 1]]'),
+            (lambda: sm.tip_covariance(st, 1.0, [[1, 0], [0, 1]], check=False),
+             lc + '[[1, 0], [0, 1]]'),
+            (lambda: sm.tip_covariance(pressures_only, 1.0, np.eye(3), check=False),
+             "no tip-force sensitivity (tip_force[0], tip_force[1], tip_force[2]): solve "
+             "with sensitivities=True (these are 'pressures' only)"),
+            (lambda: sm.tip_covariance(sm.solve(arm, [0, 50e3]), 1.0),
+             'tip_covariance needs solve(..., sensitivities=True)'),
+            (lambda: sm.tip_covariance(st, 1.0, check=1), 'check must be True or False, got 1')):
+        with pytest.raises(sm.InputError) as err:
+            call()
+        assert str(err.value) == message
+    # A PSD load covariance at the rounding floor is accepted (eigenvalue -1e-13 N^2).
+    near = np.diag([1.0, 1.0, -1e-13])
+    sm.tip_covariance(st, 1.0, near, check=False)
