@@ -24,6 +24,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from . import bagio
 
 CLOCK_PERIOD_S = 0.01     # /clock while waiting between messages (ros2 bag play: 40 Hz)
+ACK_TIMEOUT_S = 2.0       # at the end, the longest wait for reliable readers' acknowledgements
 
 _TYPES = {
     'sensor_msgs/msg/FluidPressure': ('sensor_msgs.msg', 'FluidPressure'),
@@ -113,6 +114,12 @@ def play(path: Path, topics, rate: float = 1.0, start_delay: float = 1.0, log=pr
                 _stamp(msg, t if clock_pub is not None else time.time_ns())
             pubs[conn.topic].publish(msg)
             sent += 1
+        # Reliable readers acknowledge what they got: wait (bounded) before the node goes,
+        # or the last messages in flight are lost with it (the log's last /clock tick was).
+        from rclpy.duration import Duration
+        for pub in list(pubs.values()) + ([clock_pub] if clock_pub is not None else []):
+            if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
+                pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         log(f'softarm-play: sent {sent} messages in {time.monotonic() - t_wall0:.1f} s')
     finally:
         reader.close()
