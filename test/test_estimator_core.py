@@ -262,15 +262,21 @@ def test_reset_drops_the_followed_branch_and_the_reused_result():
     assert core.summary()[2]['resets'] == 1
 
 
-def test_the_applied_conversion_and_calibration_are_named(tmp_path):
-    """InputStage.describe: what the node logs at configure and reports in /diagnostics."""
-    from softarm_ros.inputs import InputConfig, InputStage
+def _calibrated_arm(tmp_path):
+    """(file, arm): planar_30mm with a calibration of its right channel (gain, offset and
+    lags), written as softarm-calibrate writes one."""
     data = yaml.safe_load(open(sm.bundled_arm_path('planar_30mm')))
     data['calibration'] = {'channels': {'right': {'offset_pa': -800.0, 'gain': 1.04,
                                                   'lag_rise_s': 0.2, 'lag_fall_s': 0.5}}}
     path = tmp_path / 'calibrated.yaml'
     path.write_text(yaml.safe_dump(data))
-    arm = sm.load_arm(path)
+    return path, sm.load_arm(path)
+
+
+def test_the_applied_conversion_and_calibration_are_named(tmp_path):
+    """InputStage.describe: what the node logs at configure and reports in /diagnostics."""
+    from softarm_ros.inputs import InputConfig, InputStage
+    path, arm = _calibrated_arm(tmp_path)
     config = InputConfig.from_values({'pressure_scale': 1000.0, 'pressure_offset': 250.0})
     d = InputStage(EstimatorCore(arm, sm.Loads()), config).describe(str(path))
     assert d['pressure_conversion'] == 'gauge [Pa] = 1000 x reading - 250 Pa (gauge input)'
@@ -290,12 +296,7 @@ def test_inverse_commands_read_back_as_the_model_pressures(tmp_path):
 
     from softarm_ros.inputs import InputConfig, InputStage
     from softarm_ros.inverse_node import command_readings
-    data = yaml.safe_load(open(sm.bundled_arm_path('planar_30mm')))
-    data['calibration'] = {'channels': {'right': {'offset_pa': -800.0, 'gain': 1.04,
-                                                  'lag_rise_s': 0.2, 'lag_fall_s': 0.5}}}
-    path = tmp_path / 'calibrated.yaml'
-    path.write_text(yaml.safe_dump(data))
-    arm = sm.load_arm(path)
+    path, arm = _calibrated_arm(tmp_path)
     config = InputConfig.from_values({'pressure_scale': 1000.0,
                                       'pressure_reference': 'absolute'})
     want = np.array([12e3, 61e3])
