@@ -40,9 +40,10 @@ def defaults() -> dict:
     return {s.name: s.default for s in SPECS}
 
 
-def coerce(name: str, value):
-    """An int given for a float parameter is that float (``-p max_rate_hz:=100``)."""
-    spec = BY_NAME.get(name)
+def coerce(name: str, value, spec=None):
+    """An int given for a float parameter is that float (``-p max_rate_hz:=100``); by
+    ``spec`` (default: the estimator's parameter of that name)."""
+    spec = spec if spec is not None else BY_NAME.get(name)
     if (spec is not None and isinstance(spec.default, float) and isinstance(value, int)
             and not isinstance(value, bool)):
         return float(value)

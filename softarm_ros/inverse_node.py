@@ -106,22 +106,10 @@ class InverseNode(Node):
     # ----------------------------------------------------------------- parameters
 
     def _coerce(self, name, value):
-        spec = self.specs.get(name)
-        if (spec is not None and isinstance(spec.default, float) and isinstance(value, int)
-                and not isinstance(value, bool)):
-            return float(value)                 # -p max_step_pa:=5000
-        return coerce(name, value)
+        return coerce(name, value, self.specs.get(name))    # -p max_step_pa:=5000
 
     def _check(self, name, value):
-        why = check(name, value)
-        if why is None and name in self.specs and self.specs[name] in OWN:
-            spec = self.specs[name]
-            if spec.choices and value not in spec.choices:
-                why = f'{name}={value!r}; allowed: {list(spec.choices)}'
-            elif spec.low is not None and not (isinstance(value, float) and math.isfinite(
-                    value) and spec.low <= value <= spec.high):
-                why = f'{name}={value!r} outside [{spec.low:g}, {spec.high:g}]'
-        return why
+        return check(name, value, self.specs.get(name))
 
     def _apply(self, values):
         self.config = InputConfig.from_values({k: v for k, v in values.items()

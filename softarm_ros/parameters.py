@@ -112,13 +112,14 @@ def _number(v) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
 
 
-def check(name: str, value) -> Optional[str]:
-    """Return why ``value`` is not allowed for parameter ``name`` (None if it is).
+def check(name: str, value, spec: Optional[ParamSpec] = None) -> Optional[str]:
+    """Return why ``value`` is not allowed for parameter ``name`` (None if it is), by
+    ``spec`` (default: the estimator's, :data:`SPECS`; another node passes its own).
 
     Types are strict, as in the model: a number is an int or a float (not a bool, not a
     string), a vector is a list of 3 finite numbers (rclpy gives an ``array('d')``), a
     flag is a bool."""
-    spec = BY_NAME.get(name)
+    spec = spec if spec is not None else BY_NAME.get(name)
     if spec is None:
         return None
     d = spec.default
