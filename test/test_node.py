@@ -369,10 +369,17 @@ def test_a_best_effort_wrench_publisher_connects_and_is_applied():
         assert client.wait_matched(wpub, 30) and client.wait_matched(pub, 30), node.stop()[2]
         _wrench_out(client, wpub, 'softarm_base', (-0.5, 0.0, 0.0))
         msg = Float64MultiArray(data=[0.0, 60e3])
-        assert client.wait_for(lambda: client.got['tip'], 10, poke=lambda: pub.publish(msg))
-        tip = client.got['tip'][-1].point
         ref = sm.solve(ARM, [0.0, 60e3], sm.Loads(tip_force=(-0.5, 0, 0))).tip_position
-        assert np.linalg.norm([tip.x - ref[0], tip.y - ref[1], tip.z - ref[2]]) < EXACT
+
+        def applied():
+            # DDS orders messages per topic only: on a busy machine a pressure cycle may be
+            # solved before the wrench callback ran (that tip is right, without the load);
+            # the wrench must reach a later one.
+            if not client.got['tip']:
+                return False
+            tip = client.got['tip'][-1].point
+            return np.linalg.norm([tip.x - ref[0], tip.y - ref[1], tip.z - ref[2]]) < EXACT
+        assert client.wait_for(applied, 10, poke=lambda: pub.publish(msg))
 
 
 def test_tip_pose_carries_the_first_order_covariance_of_the_reported_variances():
