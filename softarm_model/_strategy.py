@@ -74,7 +74,7 @@ def _slope_rows(g, n_u: int, n_p: int):
     if type(g) is not np.ndarray or g.shape != (n_u, n_p):
         return None
     rows = g.tolist()
-    return rows if math.isfinite(math.fsum(map(math.fsum, rows))) else None
+    return rows if math.isfinite(sum(map(sum, rows))) else None
 
 
 def predictor(start, p, u, same_loads: bool, p_max: float):
@@ -91,7 +91,7 @@ def predictor(start, p, u, same_loads: bool, p_max: float):
     lim = PREDICTOR_STEP * p_max
     if not all(-lim <= x <= lim for x in dp):          # (NaN fails too)
         return None
-    return np.array([ui + math.fsum([a * b for a, b in zip(row, dp)])
+    return np.array([ui + sum([a * b for a, b in zip(row, dp)])
                      for ui, row in zip(u.tolist(), rows)])
 
 
@@ -102,13 +102,15 @@ def secant(start, p, u):
     n_u, n_p = len(u), len(p)
     rows = _slope_rows(start.unknowns_slope, n_u, n_p) or [[0.0] * n_p for _ in range(n_u)]
     dp = (p - start.pressures).tolist()
-    dd = math.fsum([x * x for x in dp])
+    dd = sum([x * x for x in dp])
     if dd == 0.0 or not math.isfinite(dd):
         return np.array(rows).reshape(n_u, n_p)
-    du = (u - start.shooting_unknowns).tolist()
     scaled = [x / dd for x in dp]
-    return np.array([[gij + (d - math.fsum([a * b for a, b in zip(row, dp)])) * sj
-                      for gij, sj in zip(row, scaled)] for d, row in zip(du, rows)])
+    new = []
+    for d, row in zip((u - start.shooting_unknowns).tolist(), rows):
+        r = d - sum([a * b for a, b in zip(row, dp)])
+        new.append([gij + r * sj for gij, sj in zip(row, scaled)])
+    return np.array(new)
 
 
 class Solution(NamedTuple):
@@ -411,14 +413,16 @@ def _direct(pb, ca, cl, p, out, n_m, n_u, three_d, monitor) -> Optional[Solution
     guess = _cold_guess(ca, cl, p, n_m, n_u)
     if guess is None:
         return None
-    u, jac = np.zeros(n_u), np.zeros((n_u, n_u))
+    u, jac = guess.copy(), np.zeros((n_u, n_u))
     # An arm solved in its plane alone runs exact Newton to the end: every evaluation, the
     # converged one included, may carry the stability tangent (one column more), and the
     # index comes without an integration of its own.
     dirs = (directions(ca, n_m, cl.n_f)
             if n_m == 1 and ca.arm.planar_only and pb.assessable(three_d) else None)
+    # From the guess itself (not the kernel's cold start, which would integrate the
+    # unloaded shape a second time).
     status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m, pb.tol,
-                                        min(pb.max_iter, fw.CORRECTOR_ITER), cold=True,
+                                        min(pb.max_iter, fw.CORRECTOR_ITER),
                                         contract=True, finish_plain=n_m >= 2,
                                         tgn=None if dirs is None else dirs.tangent)
     if status != nw.SH_CONVERGED:
