@@ -23,6 +23,8 @@ from .sensitivity import Sensitivities
 from .stability import Stability
 from ._follow import SnapEvent
 from .uncertainty import TipCovariance, tip_covariance
+from .measurements import PlateGravity, PlatePose, PlatePosition, TipPosition
+from .estimation import Estimate, LoadFilter, Observability, Prior, estimate
 from .statics import (DEFAULT_STEPS, DEFAULT_TOL, METHODS, TOL_RANGE, branch_distance,
                       pressure_vector, ramp, solve, solve_sequence)
 from .warmup import warm_up
@@ -38,5 +40,7 @@ __all__ = [
     'pressure_vector', 'ramp', 'solve', 'solve_sequence', 'BatchResult', 'batch_solve',
     'analysis', 'calibration', 'kinematics', 'special_cases', 'Sensitivities', 'TipCovariance',
     'tip_covariance', 'InverseResult', 'inverse', 'Stability', 'SnapEvent',
+    'TipPosition', 'PlatePosition', 'PlatePose', 'PlateGravity', 'Estimate', 'LoadFilter',
+    'Observability', 'Prior', 'estimate',
 ]
 __version__ = '0.2.0'

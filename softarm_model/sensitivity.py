@@ -48,7 +48,9 @@ class Sensitivities:
     (n_plates, 3, 3) [m/N] with respect to the fixed-direction tip force
     (``Loads.tip_force``).  ``tip_rotation`` (3, n_channels) [rad/Pa] and
     ``tip_rotation_force`` (3, 3) [rad/N]: the tip plate's small rotation (a rotation
-    vector in the base frame).  ``condition``: condition number of the scaled shooting
+    vector in the base frame); ``plate_rotation`` (n_plates, 3, n_channels) [rad/Pa] and
+    ``plate_rotation_force`` (n_plates, 3, 3) [rad/N]: every plate's (None where not
+    computed).  ``condition``: condition number of the scaled shooting
     Jacobian (it grows without bound at a fold, where the first-order answer fails);
     ``method``: ``'variational'`` or ``'finite_difference'``; ``tip_offset`` [m]: distance
     between the linearization point and the state's tip (the two kernels' discretizations
@@ -88,6 +90,8 @@ class Sensitivities:
     loads: object = field(default=None, repr=False)
     steps: int = 0
     tol: float = 0.0
+    plate_rotation: Optional[np.ndarray] = None
+    plate_rotation_force: Optional[np.ndarray] = None
 
 
 def _tangent_for(ca, n_m: int, n_f: int, n_ch: int, force_dirs: tuple):
@@ -230,8 +234,10 @@ def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
     missing = ()
     if fixed:
         nodes, missing = _twist_columns(arm, cl, out, ca, nodes, tol, n_ch, forces)
-    rot = _view(ca, out, 'rotations')[-1]
-    omega = _rotation_vector_tangent(rot, nodes[-1, 3:12])
+    rots = _view(ca, out, 'rotations')
+    omega = _rotation_vector_tangent(rots[-1], nodes[-1, 3:12])
+    plate_omega = np.stack([_rotation_vector_tangent(rots[i], nodes[i, 3:12])
+                            for i in ca.plate_index])           # (n_pl, 3, n_ch + 3)
     tip_off = float(np.linalg.norm(_view(ca, out, 'backbone')[-1] - state.tip_position))
     tip, plates = nodes[-1, 0:3], nodes[ca.plate_index, 0:3]
     return Sensitivities(tip=tip[:, :n_ch], plates=plates[:, :, :n_ch],
@@ -240,7 +246,9 @@ def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
                          condition=cond, method='variational', tip_offset=tip_off,
                          one_sided=_at_kink(state),
                          unavailable=missing + (() if forces else _FORCE_NAMES), arm=arm,
-                         loads=loads, steps=steps, tol=tol, forces=forces)
+                         loads=loads, steps=steps, tol=tol, forces=forces,
+                         plate_rotation=plate_omega[:, :, :n_ch],
+                         plate_rotation_force=plate_omega[:, :, n_ch:])
 
 
 _FORCE_NAMES = ('tip_force[0]', 'tip_force[1]', 'tip_force[2]')
@@ -325,7 +333,7 @@ def _finite_difference(arm, state, loads, *, steps, tol, forces=True) -> Sensiti
         if k >= n_ch and not forces:
             missing.append(f'tip_force[{k - n_ch}]')
             cols.append(np.full((arm.n_plates, 3), np.nan))
-            rots.append(np.full(3, np.nan))
+            rots.append(np.full((arm.n_plates, 3), np.nan))
             continue
         try:
             if k < n_ch:               # one-sided where p - h would leave [0, p_max]
@@ -347,19 +355,24 @@ def _finite_difference(arm, state, loads, *, steps, tol, forces=True) -> Sensiti
             # fold: that column is unavailable, not invented.
             missing.append(arm.channels[k] if k < n_ch else f'tip_force[{k - n_ch}]')
             cols.append(np.full((arm.n_plates, 3), np.nan))
-            rots.append(np.full(3, np.nan))
+            rots.append(np.full((arm.n_plates, 3), np.nan))
             continue
         cols.append((a.plate_positions - b.plate_positions) / span)
-        d_frame = (a.rotations[-1] - b.rotations[-1]).T.reshape(9, 1) / span
-        rots.append(_rotation_vector_tangent(state.rotations[-1], d_frame)[:, 0])
+        rots.append(np.stack([
+            _rotation_vector_tangent(r0, ((ra - rb).T.reshape(9, 1) / span))[:, 0]
+            for r0, ra, rb in zip(state.rotations[state.plate_index],
+                                  a.rotations[a.plate_index], b.rotations[b.plate_index])]))
     if len(missing) == n_ch + 3:
         raise InputError(f'finite-difference sensitivities: no equilibrium at any probe '
                          f'({missing}); the state is at or near a fold')
     plates = np.stack(cols, axis=-1)                                # (n_pl, 3, n_ch + 3)
-    omega = np.stack(rots, axis=-1)
+    plate_omega = np.stack(rots, axis=-1)                           # (n_pl, 3, n_ch + 3)
+    omega = plate_omega[-1]
     return Sensitivities(tip=plates[-1, :, :n_ch], plates=plates[:, :, :n_ch],
                          tip_force=plates[-1, :, n_ch:], plates_force=plates[:, :, n_ch:],
                          tip_rotation=omega[:, :n_ch], tip_rotation_force=omega[:, n_ch:],
+                         plate_rotation=plate_omega[:, :, :n_ch],
+                         plate_rotation_force=plate_omega[:, :, n_ch:],
                          condition=float('nan'), method='finite_difference',
                          one_sided=_at_kink(state), unavailable=tuple(missing), arm=arm,
                          loads=loads, steps=int(steps), tol=float(tol_in), forces=forces)

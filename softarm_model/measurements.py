@@ -1,0 +1,260 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""What a lab measures on the arm, with its uncertainty: typed measurements for
+:func:`~softarm_model.estimation.estimate`.
+
+Every measurement holds a value in the base frame (or the plate's, for the gravity
+direction), SI units, and its covariance.  Each predicts itself from a solved state and
+linearizes that prediction from the state's plate sensitivities:
+
+* :class:`TipPosition` and :class:`PlatePosition` (m, m^2): a marker or tracker on the tip
+  or a plate's centre;
+* :class:`PlatePose` (m and a unit quaternion; 6 x 6 covariance over position [m] and a
+  small rotation vector [rad] in the base frame): a 6-DoF tracker;
+* :class:`PlateGravity` (a unit vector in the plate's own axes; 3 x 3 covariance): the
+  direction of gravity an IMU's accelerometer gives at rest.
+
+The residual of a rotation is the rotation vector of ``R_measured R_model^T`` (base
+frame); to first order it moves by minus the model's small rotation, which the
+sensitivities give (``Sensitivities.plate_rotation``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ._check import integer
+from .errors import InputError
+
+__all__ = ['Measurement', 'TipPosition', 'PlatePosition', 'PlatePose', 'PlateGravity']
+
+
+def _vector(value, n: int, what: str, unit: str) -> np.ndarray:
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f'{what} must be {n} numbers [{unit}], got {value!r}') from None
+    if a.shape != (n,) or not np.isfinite(a).all():
+        raise InputError(f'{what} must be {n} finite numbers [{unit}], got {value!r}')
+    a.setflags(write=False)
+    return a
+
+
+def _covariance(value, n: int, what: str, unit: str) -> np.ndarray:
+    """A symmetric positive-definite (n, n) covariance (a scalar or n variances are taken
+    as a diagonal)."""
+    try:
+        c = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f'{what} must be an ({n}, {n}) covariance [{unit}], got '
+                         f'{value!r}') from None
+    if c.ndim == 0 or c.shape == (n,):
+        c = np.diag(np.broadcast_to(c, (n,)).astype(float))
+    if c.shape != (n, n) or not np.isfinite(c).all():
+        raise InputError(f'{what} must be a finite ({n}, {n}) covariance [{unit}] (or {n} '
+                         f'variances), got shape {c.shape}')
+    if not np.allclose(c, c.T, rtol=1e-9, atol=0.0):
+        raise InputError(f'{what} must be symmetric')
+    try:
+        np.linalg.cholesky(c)
+    except np.linalg.LinAlgError:
+        raise InputError(f'{what} must be positive definite (every variance > 0 [{unit}]); '
+                         f'eigenvalues {np.linalg.eigvalsh(0.5 * (c + c.T))}') from None
+    c.setflags(write=False)
+    return c
+
+
+def _plate(value, what: str) -> int:
+    return integer(value, what, lo=-10 ** 6, hi=10 ** 6)
+
+
+def _skew(v) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+class Measurement:
+    """Base of the measurement types: ``size`` components, ``covariance`` (size, size).
+
+    ``residual(state, gravity)`` is measured minus predicted (rotations: the rotation vector
+    of R_measured R_model^T); ``jacobian(state, dpos, drot, gravity, dgravity)`` is the
+    prediction's derivative in the unknowns (``dpos``, ``drot``: the plates' position [m]
+    and small-rotation [rad] derivatives, (n_plates, 3, n); ``gravity``: the unit gravity
+    direction in the base frame, ``dgravity`` its derivative (3, n))."""
+
+    size = 0
+    covariance: np.ndarray
+    plate: int
+
+    @property
+    def kind(self) -> str:
+        return type(self).__name__
+
+    def check(self, n_plates: int) -> int:
+        """The plate index in [0, n_plates) (negative ones count from the tip)."""
+        if not -n_plates <= self.plate < n_plates:
+            raise InputError(f'{self.kind}.plate={self.plate} out of range for an arm of '
+                             f'{n_plates} plates (0 = base ... {n_plates - 1} = tip, or '
+                             'negative from the tip)')
+        return self.plate % n_plates
+
+    def needs_gravity(self) -> bool:
+        return False
+
+
+@dataclass(frozen=True, eq=False)
+class PlatePosition(Measurement):
+    """Plate ``plate``'s centre measured at ``position`` [m] (base frame), covariance
+    [m^2] (3 x 3, 3 variances or one)."""
+
+    plate: int
+    position: np.ndarray
+    covariance: np.ndarray
+    size = 3
+
+    def __post_init__(self):
+        object.__setattr__(self, 'plate', _plate(self.plate, f'{self.kind}.plate'))
+        object.__setattr__(self, 'position', _vector(self.position, 3,
+                                                     f'{self.kind}.position', 'm'))
+        object.__setattr__(self, 'covariance', _covariance(self.covariance, 3,
+                                                           f'{self.kind}.covariance', 'm^2'))
+
+    def residual(self, state, gravity=None) -> np.ndarray:
+        return self.position - state.plate_positions[self.plate]
+
+    def jacobian(self, state, dpos, drot, gravity=None, dgravity=None) -> np.ndarray:
+        return dpos[self.plate]
+
+
+@dataclass(frozen=True, eq=False)
+class TipPosition(PlatePosition):
+    """The tip (the last plate's centre) measured at ``position`` [m], covariance [m^2]."""
+
+    plate: int = -1
+    position: np.ndarray = None
+    covariance: np.ndarray = None
+
+    def __init__(self, position, covariance):
+        object.__setattr__(self, 'plate', -1)
+        object.__setattr__(self, 'position', position)
+        object.__setattr__(self, 'covariance', covariance)
+        self.__post_init__()
+
+
+@dataclass(frozen=True, eq=False)
+class PlatePose(Measurement):
+    """Plate ``plate``'s pose: ``pose`` = x, y, z [m], qx, qy, qz, qw (a unit quaternion,
+    base frame; a 4 x 4 homogeneous transform is taken too); ``covariance`` (6 x 6) over
+    position [m^2] then the small rotation vector in the base frame [rad^2]."""
+
+    plate: int
+    pose: np.ndarray
+    covariance: np.ndarray
+    size = 6
+
+    def __post_init__(self):
+        object.__setattr__(self, 'plate', _plate(self.plate, 'PlatePose.plate'))
+        try:
+            p = np.array(self.pose, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f'PlatePose.pose must be 7 numbers (x y z [m], qx qy qz qw) or '
+                             f'a 4 x 4 transform, got {self.pose!r}') from None
+        if p.shape == (4, 4) and np.isfinite(p).all():
+            rot = p[:3, :3]
+            if (not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6)
+                    or np.linalg.det(rot) < 0 or not np.allclose(p[3], (0, 0, 0, 1))):
+                raise InputError('PlatePose.pose: the 4 x 4 transform must hold a rotation '
+                                 'and a last row (0, 0, 0, 1)')
+            q = Rotation.from_matrix(rot).as_quat()
+            p = np.concatenate([p[:3, 3], q])
+        if p.shape != (7,) or not np.isfinite(p).all():
+            raise InputError(f'PlatePose.pose must be 7 finite numbers (x y z [m], qx qy qz '
+                             f'qw) or a 4 x 4 transform, got {self.pose!r}')
+        n = float(np.linalg.norm(p[3:]))
+        if not abs(n - 1.0) <= 1e-6:
+            raise InputError(f'PlatePose.pose: the quaternion must have unit norm, got {n:.9g}')
+        p[3:] /= n
+        p.setflags(write=False)
+        object.__setattr__(self, 'pose', p)
+        object.__setattr__(self, 'covariance', _covariance(
+            self.covariance, 6, 'PlatePose.covariance', 'm^2 and rad^2'))
+
+    def residual(self, state, gravity=None) -> np.ndarray:
+        k = self.plate
+        rot_model = state.rotations[state.plate_index[k]]
+        rot_meas = Rotation.from_quat(self.pose[3:]).as_matrix()
+        dr = Rotation.from_matrix(rot_meas @ rot_model.T).as_rotvec()
+        return np.concatenate([self.pose[:3] - state.plate_positions[k], dr])
+
+    def jacobian(self, state, dpos, drot, gravity=None, dgravity=None) -> np.ndarray:
+        return np.vstack([dpos[self.plate], drot[self.plate]])
+
+
+@dataclass(frozen=True, eq=False)
+class PlateGravity(Measurement):
+    """The direction of gravity in plate ``plate``'s own axes (``direction``, normalized
+    here; what an IMU's accelerometer gives at rest, sign flipped: it reads the support
+    force, opposite to gravity), covariance (3 x 3, dimensionless: about rad^2 across the
+    direction)."""
+
+    plate: int
+    direction: np.ndarray
+    covariance: np.ndarray
+    size = 3
+
+    def __post_init__(self):
+        object.__setattr__(self, 'plate', _plate(self.plate, 'PlateGravity.plate'))
+        d = np.array(_vector(self.direction, 3, 'PlateGravity.direction', 'unit vector'))
+        n = float(np.linalg.norm(d))
+        if not n > 0.0 or not math.isfinite(n):
+            raise InputError('PlateGravity.direction must be a non-zero vector')
+        d /= n
+        d.setflags(write=False)
+        object.__setattr__(self, 'direction', d)
+        object.__setattr__(self, 'covariance', _covariance(
+            self.covariance, 3, 'PlateGravity.covariance', '1 (rad^2 across the direction)'))
+
+    def needs_gravity(self) -> bool:
+        return True
+
+    def residual(self, state, gravity=None) -> np.ndarray:
+        rot = state.rotations[state.plate_index[self.plate]]
+        return self.direction - rot.T @ gravity
+
+    def jacobian(self, state, dpos, drot, gravity=None, dgravity=None) -> np.ndarray:
+        # R' = (I + [w]x) R  =>  R'^T g = R^T g + R^T [g]x w  (and R^T dg from the mounting)
+        rot = state.rotations[state.plate_index[self.plate]]
+        h = rot.T @ _skew(gravity) @ drot[self.plate]
+        return h if dgravity is None else h + rot.T @ dgravity
+
+
+def whitener(cov: np.ndarray) -> np.ndarray:
+    """L^-1 with cov = L L^T: whitened residuals ``L^-1 r`` have unit covariance."""
+    return np.linalg.inv(np.linalg.cholesky(cov))
+
+
+def check_all(measurements, n_plates: int, gravity: Optional[np.ndarray]) -> tuple:
+    """The measurements as a tuple, each typed and its plate in range (InputError)."""
+    if isinstance(measurements, Measurement):
+        measurements = (measurements,)
+    try:
+        ms = tuple(measurements)
+    except TypeError:
+        raise InputError(f'measurements must be a sequence of TipPosition, PlatePosition, '
+                         f'PlatePose or PlateGravity, got {measurements!r}') from None
+    if not ms:
+        raise InputError('measurements: at least one is needed')
+    fixed = []
+    for i, m in enumerate(ms):
+        if not isinstance(m, Measurement):
+            raise InputError(f'measurements[{i}] must be a TipPosition, PlatePosition, '
+                             f'PlatePose or PlateGravity, got {type(m).__name__}')
+        m.check(n_plates)
+        if m.needs_gravity() and gravity is None:
+            raise InputError(f'measurements[{i}]: a PlateGravity needs loads with gravity '
+                             '(the base mounting it is measured against)')
+        fixed.append(m)
+    return tuple(fixed)
