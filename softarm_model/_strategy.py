@@ -56,6 +56,15 @@ COLD_FIRST_STEP = 0.5
 SHORT_FIRST_STEP = 0.02
 #: Newton iterations a warm step may take before its inputs are followed instead.
 WARM_ITER = 8
+#: A warm step's first evaluation carries the stability tangent, at the start of its
+#: Newton run.  Its count is the answer's where that run converged in this many steps
+#: (the answer is one Newton step from it, a step that met the tolerance at once: sensor-
+#: rate steps); after more, the start was far enough from the answer for a critical point
+#: to lie between them, and the answer is counted at itself (one integration more).
+#: Measured: planar_30mm at (20, 60) kPa, a warm step of 0.008 N in the tip force in 3
+#: iterations from a stable state crossed the sideways bifurcation; its first-evaluation
+#: count said 0 where the answer's own count (and a cold solve's) says 1.
+WARM_COUNT_ITER = 1
 #: The first step of that path (fraction of the way): Newton from the start did not reach,
 #: so a critical point may lie close to the start; a long first step once extrapolated a
 #: branch shrinking towards a fold onto the branch beyond it (tip 17 mm away, both stable).
@@ -250,6 +259,7 @@ def _warm(pb: _Problem, p, start, three_d) -> Optional[Solution]:
                                              and start_loads == pb.loads)
     u_pred = predictor(start, p, u, same_loads, pb.arm.law.p_max) if same else None
     it = nfev = 0
+    it_ok = 0                   # iterations of the run that converged (from its tangent)
     status = None
     # A warm step is a continuation step: Newton from the start (or its prediction) must
     # reach with full steps, in a few of them; else the inputs are followed along a path.
@@ -265,7 +275,7 @@ def _warm(pb: _Problem, p, start, three_d) -> Optional[Solution]:
                                               contract=pb.continuation, full_steps=True,
                                               tgn=tgn)
         if status == nw.SH_CONVERGED:
-            u, jac = u_pred, j_pred
+            u, jac, it_ok = u_pred, j_pred, it
     if status != nw.SH_CONVERGED:
         u1, j1 = u.copy(), jac.copy()
         status, it2, nfev2, norm, node = _shoot(ca, cl, p, out, u1, j1, have_j, 1.0, n_m,
@@ -275,11 +285,11 @@ def _warm(pb: _Problem, p, start, three_d) -> Optional[Solution]:
                                                 tgn=tgn)
         it, nfev = it + it2, nfev + nfev2
         if status == nw.SH_CONVERGED:
-            u, jac = u1, j1
+            u, jac, it_ok = u1, j1, it2
     plane = _plane(pb, three_d)
     start_index = start.stability_index
     if status == nw.SH_CONVERGED:
-        if dirs is not None:
+        if dirs is not None and it_ok <= WARM_COUNT_ITER:
             stab = count(ca, cl, pb.loads, p, u, out, n_m, pb.tol, 1.0, dirs)
         else:
             stab = pb.stability(ca, cl, p, u, out, n_m, three_d)

@@ -250,3 +250,24 @@ def test_follower_loads_are_not_assessed():
     st = sm.solve(arm, {'a1': 60e3}, sm.Loads(tip_force_local=(0.1, 0.0, 0.0)))
     assert st.converged and st.stable is None and st.stability_index is None
     assert 'conservative' in st.stability.detail
+
+
+def test_a_warm_step_across_the_sideways_bifurcation_is_counted_at_its_answer():
+    # planar_30mm at (20, 60) kPa, no gravity: the in-plane branch loses its sideways
+    # stability between these two tip loads (0.008 N apart).  The warm step takes 3 Newton
+    # iterations; its first evaluation's tangent (at the start's unknowns) counted 0, the
+    # answer's own count and the energy model say 1: the default answer must not be that
+    # state, and whatever it returns is stable by the energy model.
+    arm = sm.load_arm('planar_30mm')
+    p = {'left': 20e3, 'right': 60e3}
+    before = sm.Loads(tip_force=(-0.29200182, 0.0, -0.03009778))
+    after = sm.Loads(tip_force=(-0.28808021, 0.0, -0.03744736))
+    start = sm.solve(arm, p, before)
+    assert start.converged and start.stability_index == 0 and start.bend_plane == 'planar'
+    assert _check_index(arm, start, before) == 0
+    unstable = sm.solve(arm, p, after, start=start, allow_unstable=True)
+    assert unstable.stability_index == 1 and _check_index(arm, unstable, after) == 1
+    state = sm.solve(arm, p, after, start=start)
+    assert state.converged and state.stable
+    assert _check_index(arm, state, after) == 0
+    assert state.snapped and state.bend_plane == 'free'
