@@ -147,8 +147,11 @@ class Estimate:
     [m^2] and small rotation [rad^2] covariance from the unknowns' (``tip_covariance``: the
     last plate's 3 x 3 position block); ``residuals``: per measurement; ``observability``;
     ``converged``, ``status`` ('converged', 'iteration_limit', 'no_equilibrium',
-    'damping_limit'), ``iterations``, ``evaluations`` (solves), ``cost`` (half the squared
-    whitened residual, prior included), ``jacobian`` (n_meas, n): d(predicted)/d(unknowns).
+    'damping_limit', 'prediction_only'), ``iterations``, ``evaluations`` (solves),
+    ``cost`` (half the squared whitened residual, prior included), ``jacobian`` (n_meas,
+    n): d(predicted)/d(unknowns) of the fused measurements; ``innovations``: with a gate,
+    each given measurement's squared Mahalanobis distance under the prior, and
+    ``rejected``: the indices of those not fused.
     """
 
     values: Mapping[str, np.ndarray]
@@ -166,6 +169,8 @@ class Estimate:
     jacobian: np.ndarray
     unknown: tuple
     vector: np.ndarray = dataclasses.field(repr=False, default=None)
+    innovations: tuple = ()
+    rejected: tuple = ()
 
     @property
     def tip_covariance(self) -> np.ndarray:
@@ -376,7 +381,7 @@ class _Model:
         return [m.residual(state, g) for m in self.meas]
 
     def whitened(self, res) -> np.ndarray:
-        return np.concatenate([w @ r for w, r in zip(self.whiten, res)])
+        return np.concatenate([w @ r for w, r in zip(self.whiten, res)] + [np.zeros(0)])
 
     def plate_derivatives(self, theta, state):
         """d(plate positions), d(plate rotations) / d(theta): (n_pl, 3, n) each."""
@@ -436,16 +441,26 @@ class _Model:
 
     def jacobian(self, theta, state):
         """(d(predicted measurements)/d(theta) stacked (n_meas, n), d(plate positions),
-        d(plate rotations)); the last one is kept (the result reuses it)."""
-        key = (theta.tobytes(), id(state))
-        if self._last is not None and self._last[0] == key:
-            return self._last[1]
-        dpos, drot = self.plate_derivatives(theta, state)
+        d(plate rotations)); the plate derivatives of the last point are kept (the
+        result and the gate reuse them)."""
+        key = theta.tobytes()
+        last = self._last                  # (theta, the state itself: no id reuse, ...)
+        if last is not None and last[0] == key and last[1] is state:
+            dpos, drot = last[2]
+        else:
+            dpos, drot = self.plate_derivatives(theta, state)
+            self._last = (key, state, (dpos, drot))
         g, dg = self.unk.gravity(theta), self.unk.dgravity(theta)
-        got = (np.vstack([m.jacobian(state, dpos, drot, g, dg) for m in self.meas]), dpos,
-               drot)
-        self._last = (key, got)
-        return got
+        rows = [m.jacobian(state, dpos, drot, g, dg) for m in self.meas]
+        jac = np.vstack(rows) if rows else np.zeros((0, self.unk.n))
+        return jac, dpos, drot
+
+    def keep(self, kept) -> '_Model':
+        """This model with only the measurements ``kept`` (indices); caches carried."""
+        other = _Model(self.unk, self.p, tuple(self.meas[i] for i in kept), self.steps,
+                       self.tol, self.allow_unstable)
+        other.solves, other._last = self.solves, self._last
+        return other
 
 
 class _NoColumn(Exception):
@@ -457,7 +472,8 @@ class _NoColumn(Exception):
 def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None,
              unknown=('tip_force',), prior=None, start=None, initial=None,
              steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL, max_iter: int = MAX_ITER,
-             allow_unstable: bool = False) -> Estimate:
+             allow_unstable: bool = False, gate: Optional[float] = None,
+             cost_tol: float = COST_TOL, _allow_empty: bool = False) -> Estimate:
     """The MAP estimate of the ``unknown`` quantities from ``measurements`` (module
     docstring).
 
@@ -468,7 +484,13 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None
     :class:`Prior` over the stacked unknowns, or a mapping name -> sigma or (mean,
     covariance); ``start``: an :class:`~.result.ArmState` to warm-start the first solve
     from (the branch to follow); ``initial``: the unknowns to start from (default: the
-    prior mean); ``max_iter``: Levenberg-Marquardt iterations at most.
+    prior mean); ``max_iter``: Levenberg-Marquardt iterations at most; ``gate``: a
+    probability (e.g. 0.999): a measurement whose innovation at the start (its residual
+    against the covariance H P H^T + R it should have under the prior) lies beyond that
+    quantile of chi^2 is not fused (an outlier: ``Estimate.rejected``; its squared
+    Mahalanobis distance is in ``Estimate.innovations``).  Where none is fused the result
+    is the prior's prediction (``status`` 'prediction_only').  ``cost_tol``: the stop
+    (:data:`COST_TOL`; smaller needs a ``tol`` whose cost rounding is below it).
     """
     from .statics import pressure_vector
     if not isinstance(arm, Arm):
@@ -479,7 +501,7 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None
     p = np.asarray(pressure_vector(arm, pressures), float)
     unk = _Unknowns(arm, loads, unknown)
     gravity0 = unk.gravity(np.zeros(unk.n)) if loads.gravity is not None else None
-    meas = ms.check_all(measurements, arm.n_plates, gravity0)
+    meas = ms.check_all(measurements, arm.n_plates, gravity0, allow_empty=_allow_empty)
     pr = _prior(prior, unk)
     max_iter = int(real(max_iter, 'max_iter', lo=1, hi=1000))
     lo, hi = unk.bounds(p)
@@ -490,10 +512,26 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None
     sd = np.sqrt(np.diag(pr.covariance))
     model = _Model(unk, p, meas, int(steps), float(tol), allow_unstable)
 
+    gate = None if gate is None else real(gate, 'gate', lo=0.0, hi=1.0, lo_open=True)
+    cost_tol = real(cost_tol, 'cost_tol', lo=0.0, lo_open=True)
     state = model.solve(theta, start)
     if state is None:
         raise InputError('estimate: no equilibrium at the initial unknowns '
                          f'{dict(zip(unk.labels, theta.tolist()))}')
+    innovations, rejected = (), ()
+    if gate is not None and meas:
+        innovations = _innovations(model, theta, state, pr)
+        kept = tuple(i for i, (m, d2) in enumerate(zip(meas, innovations))
+                     if not d2 > _chi2(gate, m.size))
+        rejected = tuple(i for i in range(len(meas)) if i not in kept)
+        if rejected:
+            model = model.keep(kept)
+    if not model.meas:
+        got = _result(unk, model, pr, lp, theta, state, model.jacobian(theta, state),
+                      'prediction_only', 0, 0.5 * float(
+                          (lp @ (theta - pr.mean)) @ (lp @ (theta - pr.mean))))
+        return dataclasses.replace(got, converged=True, innovations=innovations,
+                                   rejected=rejected)
 
     def cost_of(th, st):
         e = np.concatenate([model.whitened(model.residual(th, st)), lp @ (th - pr.mean)])
@@ -511,7 +549,7 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None
         g = a.T @ e                                           # descent: a^T a d = a^T e
         hess = a.T @ a
         free = _free(theta, g, lo, hi)
-        if _predicted(g, hess, _step(hess, g, 0.0, free)) < COST_TOL:
+        if _predicted(g, hess, _step(hess, g, 0.0, free)) < cost_tol:
             status = 'converged'                  # Gauss-Newton has nothing left to gain
             break
         accepted = False
@@ -543,12 +581,33 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None
     except _NoColumn as err:
         raise InputError(f'estimate: the state reached ({status}) has no equilibrium next '
                          f'to it along {err}: at or near a fold, nothing to linearize') from None
-    return _result(unk, model, pr, lp, theta, state, lin, status, it, cost)
+    got = _result(unk, model, pr, lp, theta, state, lin, status, it, cost)
+    return dataclasses.replace(got, innovations=innovations, rejected=rejected) if (
+        gate is not None) else got
+
+
+def _chi2(prob: float, dof: int) -> float:
+    from scipy.stats import chi2
+    return float(chi2.ppf(prob, dof))
+
+
+def _innovations(model, theta, state, pr: Prior) -> tuple:
+    """Each measurement's squared Mahalanobis distance r^T (H P H^T + R)^-1 r at the
+    start (the prior's prediction)."""
+    jac = model.jacobian(theta, state)[0]
+    res = model.residual(theta, state)
+    out, o = [], 0
+    for m, r in zip(model.meas, res):
+        h = jac[o:o + m.size]
+        o += m.size
+        cov = h @ pr.covariance @ h.T + m.covariance
+        out.append(float(r @ np.linalg.solve(cov, r)))
+    return tuple(out)
 
 
 def _whitened_jacobian(model, jac) -> np.ndarray:
     """The whitened measurement rows of d(predicted)/d(theta)."""
-    rows, o = [], 0
+    rows, o = [np.zeros((0, jac.shape[1]))], 0
     for m, w in zip(model.meas, model.whiten):
         rows.append(w @ jac[o:o + m.size])
         o += m.size
@@ -631,9 +690,18 @@ class LoadFilter:
     """:func:`estimate` over time (module docstring).
 
     ``process_noise``: mapping name -> sigma per sqrt(second) of the random walk of that
-    unknown (SI units / sqrt(s); default: 1 % of its prior sigma); the other arguments are
-    :func:`estimate`'s.  :meth:`update` takes the stamp ``t`` [s] (non-decreasing), the
-    measured pressures [Pa] and the measurements of that instant.
+    unknown (SI units / sqrt(s); default: 1 % of its prior sigma per sqrt(s));
+    ``time_constants``: mapping name -> tau [s] for unknowns that relax back to the
+    prior instead (first-order Gauss-Markov: mean and covariance return to the prior's
+    with time constant tau); ``gate``: the outlier gate of :func:`estimate` (0.999 by
+    default: a measurement beyond chi^2's 99.9 % quantile under the prediction is not
+    fused; None fuses everything); the other arguments are :func:`estimate`'s.
+
+    :meth:`update` takes the stamp ``t`` [s] of the pressures and measurements
+    (non-decreasing), the measured pressures [Pa] and the measurements of that instant
+    (none: the prediction alone).  Measurements arriving at their own rates are fused at
+    their own stamps: call :meth:`update` with each as it comes, with the pressures
+    latest at its stamp.
 
     It is an iterated extended Kalman filter: each instant is relinearized until its MAP,
     past ones are not.  Where the compliance changes much across the estimates' spread
@@ -643,20 +711,31 @@ class LoadFilter:
 
     def __init__(self, arm: Arm, *, unknown=('tip_force',), loads: Optional[Loads] = None,
                  prior=None, process_noise: Optional[Mapping[str, float]] = None,
-                 steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
-                 max_iter: int = MAX_ITER):
+                 time_constants: Optional[Mapping[str, float]] = None,
+                 gate: Optional[float] = 0.999, steps: int = DEFAULT_STEPS,
+                 tol: float = DEFAULT_TOL, max_iter: int = MAX_ITER):
         self.arm, self.loads = arm, Loads() if loads is None else loads
         self._unk = _Unknowns(arm, self.loads, unknown)
         self.unknown = self._unk.names
         self._prior0 = _prior(prior, self._unk)
+        n = self._unk.n
         q = np.diag(self._prior0.covariance) * 1e-4
-        for name, s in (process_noise or {}).items():
-            sl = self._unk.slices.get(name)
-            if sl is None:
-                raise InputError(f'process_noise names {name!r}, which is not among the '
-                                 f'unknowns {self.unknown!r}')
-            q[sl] = real(s, f'process_noise[{name!r}]', lo=0.0) ** 2
-        self._q = np.diag(q)
+        self._tau = np.full(n, np.inf)
+        for what, mapping in (('process_noise', process_noise),
+                              ('time_constants', time_constants)):
+            for name, value in (mapping or {}).items():
+                sl = self._unk.slices.get(name)
+                if sl is None:
+                    raise InputError(f'{what} names {name!r}, which is not among the '
+                                     f'unknowns {self.unknown!r}')
+                if what == 'process_noise':
+                    q[sl] = real(value, f'process_noise[{name!r}]', lo=0.0) ** 2
+                else:
+                    self._tau[sl] = real(value, f'time_constants[{name!r}]', lo=0.0,
+                                         lo_open=True, unit='s')
+        self._q = q
+        self.gate = None if gate is None else real(gate, 'gate', lo=0.0, hi=1.0,
+                                                   lo_open=True)
         self._opts = dict(steps=steps, tol=tol, max_iter=max_iter)
         self.reset()
 
@@ -666,19 +745,31 @@ class LoadFilter:
         self.last: Optional[Estimate] = None
         self._belief = self._prior0
 
-    def update(self, t: float, pressures, measurements) -> Estimate:
+    def predict(self, t: float) -> Prior:
+        """The belief over the unknowns at ``t`` [s] before its measurements."""
+        pr = self._belief
+        if self.t is None or t == self.t:
+            return pr
+        dt = t - self.t
+        p0 = self._prior0
+        a = np.exp(-dt / self._tau)                       # 1 for random walks
+        walk = np.isinf(self._tau)
+        mean = p0.mean + a * (pr.mean - p0.mean)
+        cov = a[:, None] * pr.covariance * a[None, :]
+        cov += p0.covariance - a[:, None] * p0.covariance * a[None, :]   # back to the prior
+        cov += np.diag(np.where(walk, self._q * dt, 0.0))
+        return Prior(mean, 0.5 * (cov + cov.T))
+
+    def update(self, t: float, pressures, measurements=()) -> Estimate:
         t = real(t, 't', unit='s')
         if self.t is not None and t < self.t:
             raise InputError(f't={t} s is before the last update ({self.t} s): stamps must '
                              'not go backwards')
-        pr = self._belief
-        if self.t is not None:
-            pr = Prior(pr.mean, pr.covariance + self._q * (t - self.t))
+        pr = self.predict(t)
         start = None if self.last is None else self.last.state
-        initial = None if self.last is None else self.last.vector
         got = estimate(self.arm, pressures, measurements, loads=self.loads,
-                       unknown=self.unknown, prior=pr, start=start, initial=initial,
-                       **self._opts)
+                       unknown=self.unknown, prior=pr, start=start, initial=pr.mean,
+                       gate=self.gate, _allow_empty=True, **self._opts)
         self.t, self.last = t, got
         self._belief = Prior(got.vector.copy(), got.covariance.copy())
         return got

@@ -236,7 +236,8 @@ def whitener(cov: np.ndarray) -> np.ndarray:
     return np.linalg.inv(np.linalg.cholesky(cov))
 
 
-def check_all(measurements, n_plates: int, gravity: Optional[np.ndarray]) -> tuple:
+def check_all(measurements, n_plates: int, gravity: Optional[np.ndarray],
+              allow_empty: bool = False) -> tuple:
     """The measurements as a tuple, each typed and its plate in range (InputError)."""
     if isinstance(measurements, Measurement):
         measurements = (measurements,)
@@ -245,7 +246,7 @@ def check_all(measurements, n_plates: int, gravity: Optional[np.ndarray]) -> tup
     except TypeError:
         raise InputError(f'measurements must be a sequence of TipPosition, PlatePosition, '
                          f'PlatePose or PlateGravity, got {measurements!r}') from None
-    if not ms:
+    if not ms and not allow_empty:
         raise InputError('measurements: at least one is needed')
     fixed = []
     for i, m in enumerate(ms):

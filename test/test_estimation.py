@@ -288,3 +288,97 @@ def test_bad_estimation_inputs_are_typed_errors(call, match):
     arm = sm.load_arm('spatial_40mm')
     with pytest.raises(sm.InputError, match=match):
         call(arm)
+
+
+def _whitened_fit(arm, p, loads, ms_fn, prior_sd, case_rng):
+    """This file's own MAP fit: scipy's least_squares over cold solves, differences."""
+    from scipy.optimize import least_squares
+
+    def residual(theta):
+        st = sm.solve(arm, p, dataclasses.replace(loads, tip_force=tuple(theta)), tol=1e-12)
+        assert st.converged
+        return np.concatenate([ms_fn(st), theta / prior_sd])
+    return least_squares(residual, np.zeros(3), method='trf', x_scale=prior_sd,
+                         diff_step=1e-6, jac='3-point', ftol=1e-14, xtol=1e-14,
+                         gtol=1e-14).x
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_a_brute_force_fit_reaches_the_same_estimate(seed):
+    """scipy.optimize.least_squares over solve with finite differences (no sensitivities,
+    no warm starts, no trust region of ours) on random static cases."""
+    rng = np.random.default_rng(100 + seed)
+    name = ('spatial_40mm', 'table:planar_30mm')[seed % 2]
+    arm = _arm(name)
+    loads = sm.Loads(gravity=G) if arm.planar is False else sm.Loads()
+    p = rng.uniform(10e3, 70e3, len(arm.channels))
+    f = rng.normal(0.0, 0.08, 3)
+    if arm.planar_only:
+        f[1] = 0.0
+    truth = sm.solve(arm, p, dataclasses.replace(loads, tip_force=tuple(f)), tol=1e-12)
+    assert truth.converged and truth.stable and not truth.snapped
+    sd_m = 5e-4
+    z = truth.tip_position + rng.normal(0.0, sd_m, 3)
+    pose = truth.plate_poses[3].copy()
+    pose[:3] += rng.normal(0.0, sd_m, 3)
+    pose_cov = np.diag([sd_m ** 2] * 3 + [1e-4] * 3)
+    meas = [sm.TipPosition(z, sd_m ** 2), sm.PlatePose(3, pose, pose_cov)]
+    prior_sd = np.full(3, 0.2)
+    got = sm.estimate(arm, p, meas, loads=loads, prior={'tip_force': 0.2}, tol=1e-11,
+                      cost_tol=1e-10)
+    assert got.converged, (got.status, got.iterations)
+
+    def ms_fn(st):
+        return np.concatenate([m.residual(st) / np.sqrt(np.diag(m.covariance))
+                               for m in meas])     # diagonal covariances: whitened
+    want = _whitened_fit(arm, p, loads, ms_fn, prior_sd, rng)
+    # Both stop near the same minimum: ours where Gauss-Newton gains < cost_tol (1e-10:
+    # 1.4e-5 posterior sigmas, sigma <= 0.2 N: <= 3e-6 N), scipy's at 1e-14.  Measured:
+    # 4e-5 relative at most over these 20 (the issue's bar: 1e-4).
+    np.testing.assert_allclose(got.values['tip_force'], want, rtol=0,
+                               atol=1e-4 * np.abs(want).max())
+
+
+
+def test_the_filter_gates_an_outlier_predicts_without_measurements_and_relaxes():
+    name, p = SPATIAL
+    arm = _arm(name)
+    known = sm.Loads(gravity=G)
+    f = np.array([0.04, -0.03, -0.1])
+    truth = _truth(arm, p, dataclasses.replace(known, tip_force=tuple(f)))
+    sd = 5e-4
+    flt = sm.LoadFilter(arm, unknown=('tip_force',), loads=known, prior={'tip_force': 0.1},
+                        process_noise={'tip_force': 0.01})
+    rng = np.random.default_rng(5)
+    for k in range(10):
+        got = flt.update(0.1 * k, p, [sm.TipPosition(truth.tip_position
+                                                     + rng.normal(0, sd, 3), sd ** 2)])
+    assert got.rejected == ()
+    before = got
+    # A marker 20 mm off: its squared Mahalanobis distance under the prediction is
+    # r^T (H P H^T + R)^-1 r, here with this file's H and the filter's own belief plus
+    # the walk over 0.1 s; far beyond chi^2(3)'s 99.9 % (16.3): not fused.
+    z = truth.tip_position + np.array([0.02, 0.0, 0.0])
+    out = flt.update(1.0, p, [sm.TipPosition(z, sd ** 2)])
+    assert out.rejected == (0,) and out.status == 'prediction_only'
+    h = _fd_tip(arm, p, known, before.values['tip_force'])
+    cov = before.covariance + np.eye(3) * 0.01 ** 2 * 0.1
+    r = z - before.state.tip_position
+    d2 = float(r @ np.linalg.solve(h @ cov @ h.T + np.eye(3) * sd ** 2, r))
+    assert out.innovations[0] == pytest.approx(d2, rel=1e-3) and d2 > 16.3
+    np.testing.assert_array_equal(out.values['tip_force'], before.values['tip_force'])
+    np.testing.assert_allclose(out.covariance, cov, rtol=1e-12)
+    # No measurement: the prediction alone (mean kept, the walk's variance added).
+    idle = flt.update(3.0, p, [])
+    assert idle.status == 'prediction_only' and idle.observability.rank == 0
+    np.testing.assert_allclose(idle.covariance, cov + np.eye(3) * 0.01 ** 2 * 2.0,
+                               rtol=1e-12)
+    # Time constants: first-order Gauss-Markov back to the prior (mean 0, 0.1 N).
+    gm = sm.LoadFilter(arm, unknown=('tip_force',), loads=known, prior={'tip_force': 0.1},
+                       time_constants={'tip_force': 2.0})
+    one = gm.update(0.0, p, [sm.TipPosition(truth.tip_position, sd ** 2)])
+    pred = gm.predict(2.0)                                  # one time constant later
+    a = np.exp(-1.0)
+    np.testing.assert_allclose(pred.mean, a * one.vector, rtol=1e-12)
+    np.testing.assert_allclose(pred.covariance, a * a * one.covariance
+                               + (1 - a * a) * np.eye(3) * 0.01, rtol=1e-12)
