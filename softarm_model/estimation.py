@@ -70,14 +70,12 @@ FD_STEPS = {'tip_moment': 1e-5, 'point_force': 1e-4, 'force_scale': 1e-5,
 _FD_TOL = 1e-11
 #: Levenberg-Marquardt: iterations at most and the first damping (Marquardt's scaling of
 #: the Gauss-Newton matrix), inside a trust region on the largest step in prior sigmas:
-#: RADIUS0 at first (a start at the prior mean is one of many loads that can put markers
-#: in place; steps of a fraction of the prior's width keep the search near it: from the
-#: prior mean, a planar arm's unrestricted first step once went on to another load that
-#: puts the tip in the same place, at 14x the cost of the truth), RADIUS_MAX at most, and
-#: no trial below RADIUS_MIN.
+#: RADIUS0 at first (from the prior, a step of about its width; a start at a weak prior's
+#: mean is one of many loads that can put markers in place, and steps no wider than the
+#: prior keep the search near it), RADIUS_MAX at most, and no trial below RADIUS_MIN.
 MAX_ITER = 50
 LAMBDA0 = 1e-3
-RADIUS0 = 0.25
+RADIUS0 = 1.0
 RADIUS_MAX = 10.0
 RADIUS_MIN = 1e-9
 #: Converged where a Gauss-Newton step would lower the cost (half the whitened chi^2)
@@ -85,6 +83,10 @@ RADIUS_MIN = 1e-9
 #: rounding of a cost the solver's tolerance makes noisy (measured ~1e-9 on 1 mm
 #: markers).
 COST_TOL = 1e-6
+#: The filter's stop: each instant is one of many, and a Gauss-Newton gain below this
+#: moves chi^2 by 2e-3 (about 0.03 posterior sigma): one step after the start's
+#: linearization is then usually enough (the spatial arm's updates: 3 solves -> 2).
+FILTER_COST_TOL = 1e-3
 #: A singular value of the whitened, prior-scaled measurement Jacobian below this
 #: fraction of the largest is an unobservable direction (numerical rank); below 1 the
 #: measurements say less about that direction than the prior does.
@@ -695,7 +697,11 @@ class LoadFilter:
     prior instead (first-order Gauss-Markov: mean and covariance return to the prior's
     with time constant tau); ``gate``: the outlier gate of :func:`estimate` (0.999 by
     default: a measurement beyond chi^2's 99.9 % quantile under the prediction is not
-    fused; None fuses everything); the other arguments are :func:`estimate`'s.
+    fused; None fuses everything); ``restart_after``: that many consecutive instants
+    whose every measurement the gate refused mean the unknowns changed beyond what the
+    belief allows (a load put on or taken off, not an outlier): the belief restarts from
+    the prior there (``Estimate.status`` then says so; None: never); the other arguments
+    are :func:`estimate`'s.
 
     :meth:`update` takes the stamp ``t`` [s] of the pressures and measurements
     (non-decreasing), the measured pressures [Pa] and the measurements of that instant
@@ -712,8 +718,9 @@ class LoadFilter:
     def __init__(self, arm: Arm, *, unknown=('tip_force',), loads: Optional[Loads] = None,
                  prior=None, process_noise: Optional[Mapping[str, float]] = None,
                  time_constants: Optional[Mapping[str, float]] = None,
-                 gate: Optional[float] = 0.999, steps: int = DEFAULT_STEPS,
-                 tol: float = DEFAULT_TOL, max_iter: int = MAX_ITER):
+                 gate: Optional[float] = 0.999, restart_after: Optional[int] = 3,
+                 steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
+                 max_iter: int = MAX_ITER, cost_tol: float = FILTER_COST_TOL):
         self.arm, self.loads = arm, Loads() if loads is None else loads
         self._unk = _Unknowns(arm, self.loads, unknown)
         self.unknown = self._unk.names
@@ -736,7 +743,9 @@ class LoadFilter:
         self._q = q
         self.gate = None if gate is None else real(gate, 'gate', lo=0.0, hi=1.0,
                                                    lo_open=True)
-        self._opts = dict(steps=steps, tol=tol, max_iter=max_iter)
+        self.restart_after = None if restart_after is None else int(real(
+            restart_after, 'restart_after', lo=1, hi=10 ** 6))
+        self._opts = dict(steps=steps, tol=tol, max_iter=max_iter, cost_tol=cost_tol)
         self.reset()
 
     def reset(self) -> None:
@@ -744,6 +753,8 @@ class LoadFilter:
         self.t: Optional[float] = None
         self.last: Optional[Estimate] = None
         self._belief = self._prior0
+        self._refused = 0           # consecutive instants the gate refused entirely
+        self.restarts = 0
 
     def predict(self, t: float) -> Prior:
         """The belief over the unknowns at ``t`` [s] before its measurements."""
@@ -770,6 +781,15 @@ class LoadFilter:
         got = estimate(self.arm, pressures, measurements, loads=self.loads,
                        unknown=self.unknown, prior=pr, start=start, initial=pr.mean,
                        gate=self.gate, _allow_empty=True, **self._opts)
+        refused = bool(got.rejected) and len(got.rejected) == len(got.innovations)
+        self._refused = self._refused + 1 if refused else 0
+        if self.restart_after is not None and self._refused >= self.restart_after:
+            self._refused, self.restarts = 0, self.restarts + 1
+            got = estimate(self.arm, pressures, measurements, loads=self.loads,
+                           unknown=self.unknown, prior=self._prior0, start=start,
+                           gate=None, **self._opts)
+            got = dataclasses.replace(got, status=got.status + ' (restarted from the prior: '
+                                      f'{self.restart_after} instants refused by the gate)')
         self.t, self.last = t, got
         self._belief = Prior(got.vector.copy(), got.covariance.copy())
         return got

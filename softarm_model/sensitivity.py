@@ -136,6 +136,20 @@ def _rotation_vector_tangent(rot: np.ndarray, d_frame: np.ndarray) -> np.ndarray
                            e[:, 0] @ d[:, 1] - e[:, 1] @ d[:, 0]])
 
 
+def _rotation_vector_tangents(rot: np.ndarray, d_frame: np.ndarray) -> np.ndarray:
+    """:func:`_rotation_vector_tangent` of many frames at once: ``rot`` (n, 3, 3),
+    ``d_frame`` (n, 9, k) -> (n, 3, k)."""
+    e = np.swapaxes(rot, 1, 2)                     # (n, i, component): the columns
+    d = d_frame.reshape(d_frame.shape[0], 3, 3, -1)   # (n, i, component, k)
+
+    def dot(a, b):                                 # sum over the frame's vectors i
+        return np.einsum('ni,nik->nk', a, b)
+    return 0.5 * np.stack([dot(e[:, :, 1], d[:, :, 2]) - dot(e[:, :, 2], d[:, :, 1]),
+                           dot(e[:, :, 2], d[:, :, 0]) - dot(e[:, :, 0], d[:, :, 2]),
+                           dot(e[:, :, 0], d[:, :, 1]) - dot(e[:, :, 1], d[:, :, 0])],
+                          axis=1)
+
+
 def sensitivities(arm, state, loads, *, steps: int, tol: float,
                   forces: bool = True) -> Sensitivities:
     """Sensitivities of a converged ``state`` of ``arm`` under ``loads`` (module docstring).
@@ -236,8 +250,8 @@ def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
         nodes, missing = _twist_columns(arm, cl, out, ca, nodes, tol, n_ch, forces)
     rots = _view(ca, out, 'rotations')
     omega = _rotation_vector_tangent(rots[-1], nodes[-1, 3:12])
-    plate_omega = np.stack([_rotation_vector_tangent(rots[i], nodes[i, 3:12])
-                            for i in ca.plate_index])           # (n_pl, 3, n_ch + 3)
+    plate_omega = _rotation_vector_tangents(rots[ca.plate_index],
+                                            nodes[ca.plate_index, 3:12])  # (n_pl, 3, k)
     tip_off = float(np.linalg.norm(_view(ca, out, 'backbone')[-1] - state.tip_position))
     tip, plates = nodes[-1, 0:3], nodes[ca.plate_index, 0:3]
     return Sensitivities(tip=tip[:, :n_ch], plates=plates[:, :, :n_ch],

@@ -382,3 +382,29 @@ def test_the_filter_gates_an_outlier_predicts_without_measurements_and_relaxes()
     np.testing.assert_allclose(pred.mean, a * one.vector, rtol=1e-12)
     np.testing.assert_allclose(pred.covariance, a * a * one.covariance
                                + (1 - a * a) * np.eye(3) * 0.01, rtol=1e-12)
+
+
+def test_the_filter_restarts_from_the_prior_when_the_gate_refuses_a_load_change():
+    name, p = SPATIAL
+    arm = _arm(name)
+    known = sm.Loads(gravity=G)
+    f1, f2 = np.array([0.0, 0.0, -0.05]), np.array([0.15, 0.1, -0.1])
+    t1 = _truth(arm, p, dataclasses.replace(known, tip_force=tuple(f1)))
+    t2 = _truth(arm, p, dataclasses.replace(known, tip_force=tuple(f2)))
+    sd = 3e-4
+    flt = sm.LoadFilter(arm, unknown=('tip_force',), loads=known, prior={'tip_force': 0.3},
+                        process_noise={'tip_force': 0.01})
+    rng = np.random.default_rng(9)
+    for k in range(20):
+        got = flt.update(0.1 * k, p, [sm.TipPosition(t1.tip_position
+                                                     + rng.normal(0, sd, 3), sd ** 2)])
+    assert flt.restarts == 0 and got.rejected == ()
+    # The load changes by 0.2 N, ~30 posterior sigmas: the gate refuses the new tips, and
+    # on the third refused instant the belief restarts from the prior and fuses it.
+    outs = [flt.update(2.0 + 0.1 * k, p, [sm.TipPosition(t2.tip_position
+                                                         + rng.normal(0, sd, 3), sd ** 2)])
+            for k in range(3)]
+    assert [o.rejected for o in outs[:2]] == [(0,), (0,)]
+    assert flt.restarts == 1 and 'restarted from the prior' in outs[2].status
+    d = outs[2].values['tip_force'] - f2
+    assert float(d @ np.linalg.solve(outs[2].covariance, d)) < 16.3  # chi2(3), 99.9 %
