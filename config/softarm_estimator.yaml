@@ -44,3 +44,9 @@
     wrench_force_sigma: 0.0
     check_branch: false
     autostart: true
+    estimation: 'off'
+    imu_plates: ''
+    measured_tip_sigma: 0.001
+    imu_sigma: 0.02
+    measurement_timeout: 1.0
+    estimation_process_noise: 0.01

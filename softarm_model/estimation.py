@@ -771,8 +771,15 @@ class LoadFilter:
         cov += np.diag(np.where(walk, self._q * dt, 0.0))
         return Prior(mean, 0.5 * (cov + cov.T))
 
-    def update(self, t: float, pressures, measurements=()) -> Estimate:
+    def update(self, t: float, pressures, measurements=(),
+               loads: Optional[Loads] = None) -> Estimate:
+        """One instant (class docstring); ``loads``: the known loads at ``t`` where they
+        changed (default: the filter's)."""
         t = real(t, 't', unit='s')
+        if loads is not None:
+            if not isinstance(loads, Loads):
+                raise InputError(f'loads must be a Loads, got {type(loads).__name__}')
+            self.loads = loads
         if self.t is not None and t < self.t:
             raise InputError(f't={t} s is before the last update ({self.t} s): stamps must '
                              'not go backwards')

@@ -13,7 +13,7 @@ import numpy as np
 import softarm_model as sm
 
 __all__ = ['stamp_to_ns', 'fill_stamp', 'pressure_of', 'pressures_of_array', 'wrench_of',
-           'fill_pose_array', 'fill_pose_covariance', 'fill_point', 'fill_path',
+           'fill_pose_array', 'fill_pose_covariance', 'fill_point', 'fill_wrench', 'fill_path',
            'fill_markers', 'REGION_COLORS']
 
 #: RGBA per force region (Appendix A): compression blue, tension red, passive grey.
@@ -93,6 +93,15 @@ def fill_pose_covariance(msg, state: sm.ArmState, covariance, frame_id: str, sta
     if cov.shape != (6, 6) or not np.all(np.isfinite(cov)):
         raise ValueError(f'a pose covariance must be a finite 6 x 6 matrix, got {cov.shape}')
     msg.pose.covariance[:] = cov.ravel()            # a 36-float array in rclpy and rosbags
+    return msg
+
+
+def fill_wrench(msg, force, torque, frame_id: str, stamp_ns: int):
+    """geometry_msgs/WrenchStamped of a force [N] and torque [N m]."""
+    msg.header.frame_id = frame_id
+    fill_stamp(msg.header.stamp, stamp_ns)
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = (float(v) for v in force)
+    msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = (float(v) for v in torque)
     return msg
 
 

@@ -8,7 +8,10 @@ replay), which queues them (newest wins); a worker thread solves, and
 Subscribes ``pressure/<channel>`` (sensor_msgs/FluidPressure) or ``pressures``
 (Float64/Float32MultiArray) and ``tip_wrench`` (geometry_msgs/WrenchStamped); publishes
 ``plate_poses``, ``tip``, ``backbone`` and ``markers`` (only while subscribed) and
-``/diagnostics``.  All names are relative, so namespaces and remapping apply.
+``/diagnostics``.  With ``estimation`` on, also ``measured_tip`` (geometry_msgs/
+PointStamped, base frame) and ``imu/plate_<k>`` (sensor_msgs/Imu) in, and
+``estimated_wrench`` (geometry_msgs/WrenchStamped) out, the shape outputs fused
+(:mod:`softarm_ros.fusion`).  All names are relative, so namespaces and remapping apply.
 """
 from __future__ import annotations
 
@@ -16,19 +19,21 @@ import sys
 import threading
 import time
 
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PointStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from sensor_msgs.msg import FluidPressure
+from sensor_msgs.msg import FluidPressure, Imu
 from std_msgs.msg import Float32MultiArray, Float64MultiArray
 from std_srvs.srv import Trigger
 
 import softarm_model as sm
 
+from . import conversions as cv
 from .covariance import model_error
 from .estimator_core import EstimatorCore
+from .fusion import Fusion, FusionConfig
 from .inputs import InputConfig, InputStage, coerce
 from .noderun import run_node
 from .outputs import Outputs
@@ -52,6 +57,7 @@ class EstimatorNode(LifecycleNode):
         if bad:
             raise sm.ConfigError('; '.join(bad), source='parameters')
         self.arm = self.core = self.stage = self.out = None
+        self.fusion = self._wrench_pub = None
         self._over = QoSOverridingOptions.with_default_policies()
         self._subs, self._worker, self._diag_timer, self._failed = [], None, None, None
         self._active = False
@@ -90,6 +96,13 @@ class EstimatorNode(LifecycleNode):
         self.out = Outputs(self, arm, self._over, config.frames)
         self.out.floor = model_error(arm, self._p('model_position_sigma'),
                                      self._p('model_rotation_sigma'))
+        fusion = FusionConfig.from_values(self._values(), arm.n_plates)
+        if fusion is not None:
+            self.fusion = Fusion(arm, fusion, config.scene)
+            self._wrench_pub = self.create_publisher(WrenchStamped, 'estimated_wrench', 10)
+            self.get_logger().info(
+                f'estimation: {list(fusion.unknown)} from measured_tip'
+                + ''.join(f', imu/plate_{k}' for k in fusion.imu_plates))
         self.get_logger().info('preparing the solver kernels before subscribing (compiled on '
                                'a first start, then loaded from the disk cache)')
         self.get_logger().info(f'solver ready in {self._prepare(arm):.1f} s')
@@ -187,7 +200,10 @@ class EstimatorNode(LifecycleNode):
             self._diag_timer = None
         if self.out is not None:
             self.out.destroy()
+        if self._wrench_pub is not None:
+            self.destroy_publisher(self._wrench_pub)
         self.arm = self.core = self.stage = self.out = None
+        self.fusion = self._wrench_pub = None
 
     def _on_reset(self, request, response):
         """~/reset: forget the followed branch; the next cycle solves cold."""
@@ -225,6 +241,14 @@ class EstimatorNode(LifecycleNode):
         # Sensor-data QoS (best effort): F/T publishers of either reliability connect.
         self._subs.append(self.create_subscription(
             WrenchStamped, 'tip_wrench', self._on_wrench, sensor, qos_overriding_options=over))
+        if self.fusion is not None:
+            self._subs.append(self.create_subscription(
+                PointStamped, 'measured_tip', self._on_measured_tip, sensor,
+                qos_overriding_options=over))
+            for k in self.fusion.config.imu_plates:
+                self._subs.append(self.create_subscription(
+                    Imu, f'imu/plate_{k}', lambda m, k=k: self._on_imu(k, m), sensor,
+                    qos_overriding_options=over))
 
     # ----------------------------------------------------------------- callbacks: convert, queue
 
@@ -248,6 +272,30 @@ class EstimatorNode(LifecycleNode):
         why = self.stage.wrench(msg, self._now())
         if why:
             self.get_logger().warn(why, throttle_duration_sec=2.0)
+
+    def _on_measured_tip(self, msg):
+        frames = self.out.frames
+        if msg.header.frame_id not in ('', frames.base, frames.plate(0)):
+            why = (f'measured_tip in frame {msg.header.frame_id!r}: expected the base frame '
+                   f'{frames.base!r}')
+            self.fusion.stats['faults'] += 1
+        else:
+            p = msg.point
+            why = self.fusion.submit_tip((p.x, p.y, p.z), None,
+                                         cv.input_stamp(msg.header.stamp, self._now()),
+                                         self._now())
+        if why:
+            self.get_logger().warn(f'measurement skipped: {why}', throttle_duration_sec=2.0)
+
+    def _on_imu(self, plate, msg):
+        a = msg.linear_acceleration
+        c = list(msg.linear_acceleration_covariance)
+        cov = None if (c[0] <= 0.0 or not any(c)) else [c[0:3], c[3:6], c[6:9]]
+        why = self.fusion.submit_imu(plate, (a.x, a.y, a.z), cov,
+                                     cv.input_stamp(msg.header.stamp, self._now()),
+                                     self._now())
+        if why:
+            self.get_logger().warn(f'measurement skipped: {why}', throttle_duration_sec=2.0)
 
     def _on_parameters(self, params) -> SetParametersResult:
         changes = {p.name: coerce(p.name, p.value) for p in params}
@@ -313,14 +361,31 @@ class EstimatorNode(LifecycleNode):
             self.out.status(2, f'no pose published: {out.problem}', out.sample)
             return
         st = out.state
-        self.out.status(0 if st.validity.in_domain else 1,
+        fused, open_loop = None, ''
+        if self.fusion is not None:
+            got = self.fusion.fuse(out.sample.pressures, out.sample.loads,
+                                   out.sample.stamp_ns, self._now(), st)
+            if got.fallback:
+                open_loop = f'; open loop: {got.fallback}'
+                self.get_logger().warn(f'open-loop estimate: {got.fallback}',
+                                       throttle_duration_sec=2.0)
+            st, fused = got.state, got.estimate
+        self.out.status(0 if st.validity.in_domain and not open_loop else 1,
                         f'solved ({st.method}, residual {st.residual:.2g} N'
-                        + (', reused' if out.reused else '') + ')', out.sample)
+                        + (', reused' if out.reused else '') + ')'
+                        + (', fused' if fused is not None else '') + open_loop, out.sample)
         if st.snapped and not out.reused:
             self.get_logger().warn('snap: the followed branch ended at a fold; re-solved '
                                    f'(method {st.method})', throttle_duration_sec=1.0)
         drawn = self.out.estimate(st, out.sample.stamp_ns, self._p('publish_backbone'),
-                                  out.sample.variances, force_sigma)
+                                  out.sample.variances, force_sigma,
+                                  None if fused is None else fused.plate_covariance[-1])
+        if fused is not None:
+            zero = (0.0, 0.0, 0.0)
+            self._wrench_pub.publish(cv.fill_wrench(
+                WrenchStamped(), fused.values.get('tip_force', zero),
+                fused.values.get('tip_moment', zero), self.out.frames.base,
+                out.sample.stamp_ns))
         self.core.stats.backbones += 'backbone' in drawn
         self.core.stats.markers += 'markers' in drawn
 
@@ -329,6 +394,11 @@ class EstimatorNode(LifecycleNode):
             return
         level, message, values = self.core.summary(self._now())
         values.update(self._described)
+        if self.fusion is not None:
+            values.update(self.fusion.summary())
+            if level == 0 and self.fusion.last is None:
+                level, message = 1, 'estimation on: no measurement fused yet (open loop)'
+
         if not self._active:
             level, message = 1, 'inactive (lifecycle): no estimates until activated'
         self.out.diagnostics(level, message, values, self._now())

@@ -76,17 +76,24 @@ class Outputs:
         return self.tip_pose.get_subscription_count() > 0
 
     def estimate(self, st: sm.ArmState, stamp_ns: int, backbone: bool,
-                 variances=None, force_sigma_n: float = 0.0) -> set:
+                 variances=None, force_sigma_n: float = 0.0, tip_covariance=None) -> set:
         """Publish one estimate; returns which optional outputs were computed.
 
         ``variances`` [Pa^2] per channel give ``tip_pose``'s covariance
         (:func:`softarm_ros.covariance.tip_pose_covariance`: first order without the
-        +-2 sigma check, the tip-force noise ``force_sigma_n`` [N], the model floor)."""
+        +-2 sigma check, the tip-force noise ``force_sigma_n`` [N], the model floor);
+        ``tip_covariance`` (6 x 6) is used instead where given (a fused estimate's)."""
         frame = self.frames.base
         self.poses.publish(cv.fill_pose_array(PoseArray(), st, frame, stamp_ns, Pose))
         self.tip.publish(cv.fill_point(PointStamped(), st.tip_position, frame, stamp_ns))
         drawn = set()
-        if st.sensitivities is not None and variances is not None and self.wants_covariance():
+        if tip_covariance is not None:
+            if self.wants_covariance():
+                drawn.add('covariance')
+                self.tip_pose.publish(cv.fill_pose_covariance(
+                    PoseWithCovarianceStamped(), st, tip_covariance, frame, stamp_ns))
+        elif (st.sensitivities is not None and variances is not None
+              and self.wants_covariance()):
             cov = tip_pose_covariance(st, variances, self.floor, force_sigma_n)
             if cov is not None:
                 drawn.add('covariance')

@@ -104,6 +104,21 @@ SPECS = (
     ParamSpec('autostart', True, 'configure and activate the lifecycle node at start-up '
               '(false: wait for lifecycle transitions, e.g. from a lifecycle manager)',
               read_only=True),
+    ParamSpec('estimation', 'off', "'off', or the unknowns to estimate from measured_tip "
+              "and imu/plate_<k>, comma-separated (sm.estimate's names: tip_force, "
+              'tip_moment, point_force:<k>, pressure_offset, force_scale, '
+              'gravity_direction); publishes estimated_wrench and the fused shape',
+              read_only=True),
+    ParamSpec('imu_plates', '', 'plates with an IMU (sensor_msgs/Imu on imu/plate_<k>), '
+              "comma-separated indices; '': none", read_only=True),
+    ParamSpec('measured_tip_sigma', 1e-3, 'm per axis of a measured_tip (PointStamped '
+              'carries no covariance)', 1e-9, 1.0),
+    ParamSpec('imu_sigma', 0.02, 'per axis of an IMU\'s gravity direction (about rad) '
+              'where its linear_acceleration_covariance is zero', 1e-6, 1.0),
+    ParamSpec('measurement_timeout', 1.0, 's after which silent measurements mean the '
+              'open-loop estimate is published (WARN)', 0.01, 3600.0),
+    ParamSpec('estimation_process_noise', 0.01, 'random walk of each unknown component per '
+              'sqrt(s), in its SI unit (N, N m, Pa, 1, rad)', 0.0, 1e6),
 )
 BY_NAME = {s.name: s for s in SPECS}
 

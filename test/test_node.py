@@ -564,3 +564,49 @@ def test_a_managed_node_waits_for_its_transitions_and_resets_on_request():
         assert len(client.got['tip']) == n1, 'a deactivated node went on publishing'
         assert change(Transition.TRANSITION_CLEANUP) and state() == 'unconfigured'
         assert node.alive()
+
+
+def test_estimation_fuses_a_tip_marker_into_an_estimated_wrench_on_a_real_graph():
+    """estimation: tip_force on the spatial arm: measured_tip (PointStamped, base frame)
+    from a solve with a tip force the node is not told; estimated_wrench converges to it,
+    /diagnostics report the estimate, and silent markers mean open loop with a WARN."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    domain = 83
+    arm = sm.load_arm('spatial_40mm')
+    p = [50e3, 0.0, 20e3, 0.0, 0.0, 0.0]
+    force = np.array([0.05, -0.03, -0.1])
+    truth = sm.solve(arm, p, sm.Loads(gravity=(0.0, 0.0, -9.81), tip_force=tuple(force)))
+    params = {'arm_config': 'spatial_40mm', 'input_mode': 'array', 'gravity': '[0.0,0.0,-9.81]',
+              'estimation': 'tip_force', 'measured_tip_sigma': 3e-4,
+              'measurement_timeout': 0.5, 'diagnostics_period': 0.2}
+    with graph(domain, params) as (node, client):
+        client.listen(WrenchStamped, 'estimated_wrench')
+        client.listen(DiagnosticArray, '/diagnostics')
+        client.listen(DiagnosticStatus, '/softarm_estimator/status')
+        pub = client.publisher(Float64MultiArray, 'pressures')
+        tip = client.publisher(PointStamped, 'measured_tip')
+        assert client.wait_matched(pub, 60) and client.wait_matched(tip, 10), node.stop()[2]
+        marker = PointStamped()
+        marker.point.x, marker.point.y, marker.point.z = (float(v) for v in truth.tip_position)
+
+        def cycle():
+            tip.publish(marker)
+            pub.publish(Float64MultiArray(data=p))
+            client.spin(0.05)
+        assert client.wait_for(lambda: len(client.got['estimated_wrench']) >= 40, 60,
+                               poke=cycle), node.stop()[2]
+        w = client.got['estimated_wrench'][-1].wrench.force
+        got = np.array([w.x, w.y, w.z])
+        # Noise-free markers (sigma 0.3 mm), 40 and more fused: the posterior sigma is
+        # ~0.015 N per axis and the prior's pull on noise-free data ~(0.015 / 1)^2 of the
+        # load; the rest is the random walk's lag.  Measured: 2.5e-4 N.
+        np.testing.assert_allclose(got, force, atol=5e-3)
+        assert client.wait_for(lambda: 'estimate_tip_force' in _diag(client), 5)
+        d = _diag(client)
+        assert int(d['estimation_fused']) >= 20 and d['estimation_observability_rank'] == '3 of 3'
+        # Markers stop: after measurement_timeout the open-loop shape, WARN with the reason.
+        for _ in range(30):
+            pub.publish(Float64MultiArray(data=[v + 300.0 for v in p]))
+            client.spin(0.05)
+        last = client.got['/softarm_estimator/status'][-1]
+        assert last.level == b'\x01' and 'open loop: measurements silent' in last.message

@@ -1,0 +1,203 @@
+# Copyright 2026 softarm developers
+# SPDX-License-Identifier: Apache-2.0
+"""Measurements fused into the node's estimate (``sm.LoadFilter``), without ROS.
+
+The node converts ``measured_tip`` (geometry_msgs/PointStamped, base frame) and
+``imu/plate_<k>`` (sensor_msgs/Imu: its linear acceleration at rest is the support force,
+opposite to gravity, in the plate's axes) and hands them here; after each open-loop solve
+:meth:`Fusion.fuse` runs the filter on the newest measurements not yet fused (none: its
+prediction) and returns the fused state and the estimated unknowns.  A measurement silent
+for ``timeout_s`` (after one arrived), or none yet, means the open-loop state is
+published instead, with the reason (the node WARNs).  Non-finite measurements are faults,
+counted and not used; outliers are the filter's gate's (counted).
+"""
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+from typing import Mapping, Optional
+
+import numpy as np
+
+import softarm_model as sm
+
+__all__ = ['FusionConfig', 'Fused', 'Fusion']
+
+
+@dataclass(frozen=True)
+class FusionConfig:
+    """``unknown``: the filter's unknowns; ``tip_sigma_m``: per axis where a measured tip
+    carries no covariance; ``imu_plates``: plates with an IMU; ``imu_sigma``: of the
+    gravity direction per axis (about rad); ``timeout_s``: a measurement older than this
+    is silent; ``process_noise``: per unknown component, SI units per sqrt(s)."""
+
+    unknown: tuple
+    tip_sigma_m: float = 1e-3
+    imu_plates: tuple = ()
+    imu_sigma: float = 0.02
+    timeout_s: float = 1.0
+    process_noise: float = 0.01
+
+    @classmethod
+    def from_values(cls, values: Mapping, n_plates: int) -> Optional['FusionConfig']:
+        """From the node's parameter values; None where ``estimation`` is 'off'."""
+        text = str(values.get('estimation', 'off')).strip()
+        if text in ('', 'off'):
+            return None
+        names = tuple(x.strip() for x in text.split(',') if x.strip())
+        plates = []
+        for x in str(values.get('imu_plates', '')).split(','):
+            if x.strip():
+                try:
+                    k = int(x)
+                except ValueError:
+                    raise sm.ConfigError(f'imu_plates must be plate indices separated by '
+                                         f'commas, got {x!r}', source='parameters',
+                                         key='imu_plates') from None
+                if not 0 <= k < n_plates:
+                    raise sm.ConfigError(f'imu_plates: plate {k} out of range [0, '
+                                         f'{n_plates - 1}]', source='parameters',
+                                         key='imu_plates')
+                plates.append(k)
+        return cls(names, float(values.get('measured_tip_sigma', 1e-3)), tuple(plates),
+                   float(values.get('imu_sigma', 0.02)),
+                   float(values.get('measurement_timeout', 1.0)),
+                   float(values.get('estimation_process_noise', 0.01)))
+
+
+@dataclass(frozen=True)
+class Fused:
+    """One fusion step: ``state`` to publish (fused, or the open-loop one where
+    ``estimate`` is None), ``fallback``: why it is open loop (None: fused)."""
+
+    state: sm.ArmState
+    estimate: Optional[sm.Estimate] = None
+    fallback: Optional[str] = None
+
+
+class Fusion:
+    """The filter and the newest measurements; thread-safe submissions."""
+
+    def __init__(self, arm: sm.Arm, config: FusionConfig, loads: sm.Loads):
+        self.arm, self.config = arm, config
+        try:
+            self.filter = sm.LoadFilter(
+                arm, unknown=config.unknown, loads=loads,
+                process_noise={n: config.process_noise for n in config.unknown})
+        except sm.InputError as err:
+            raise sm.ConfigError(str(err), source='parameters', key='estimation') from None
+        self._lock = threading.Lock()
+        self._tip = None                   # (position, covariance, stamp_ns, fused)
+        self._imu = {}                     # plate -> (direction, covariance, stamp_ns, fused)
+        self._last_seen: Optional[int] = None
+        self.stats = {'fused': 0, 'predictions': 0, 'rejected': 0, 'faults': 0,
+                      'fallbacks': 0, 'restarts': 0}
+        self.last: Optional[sm.Estimate] = None
+        self.last_fused: Optional[sm.Estimate] = None     # the last with measurements
+        self._nis = []
+
+    def submit_tip(self, position, covariance, stamp_ns: int, now_ns: int) -> Optional[str]:
+        """A measured tip [m] in the base frame (covariance [m^2] or None: the
+        configured sigma); returns why it was not taken."""
+        p = np.asarray(position, float)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            self.stats['faults'] += 1
+            return f'measured_tip not finite: {p.tolist()}'
+        cov = (np.eye(3) * self.config.tip_sigma_m ** 2 if covariance is None
+               else np.asarray(covariance, float))
+        try:
+            m = sm.TipPosition(p, cov)
+        except sm.InputError as err:
+            self.stats['faults'] += 1
+            return f'measured_tip: {err}'
+        with self._lock:
+            self._tip = (m, int(stamp_ns), False)
+            self._last_seen = int(now_ns)
+        return None
+
+    def submit_imu(self, plate: int, accel, covariance, stamp_ns: int,
+                   now_ns: int) -> Optional[str]:
+        """An IMU's linear acceleration [m/s^2] at rest in plate ``plate``'s axes (the
+        support force: gravity is its opposite)."""
+        a = np.asarray(accel, float)
+        n = float(np.linalg.norm(a)) if a.shape == (3,) else math.nan
+        if not (np.isfinite(a).all() and n > 0.0):
+            self.stats['faults'] += 1
+            return f'imu/plate_{plate}: acceleration {a.tolist()} has no direction'
+        cov = (np.eye(3) * self.config.imu_sigma ** 2 if covariance is None
+               else np.asarray(covariance, float) / (n * n))
+        try:
+            m = sm.PlateGravity(plate, -a / n, cov)
+        except sm.InputError as err:
+            self.stats['faults'] += 1
+            return f'imu/plate_{plate}: {err}'
+        with self._lock:
+            self._imu[plate] = (m, int(stamp_ns), False)
+            self._last_seen = int(now_ns)
+        return None
+
+    def fuse(self, pressures, loads: sm.Loads, stamp_ns: int, now_ns: int,
+             open_loop: sm.ArmState) -> Fused:
+        """The filter at ``stamp_ns`` with the measurements not yet fused (module
+        docstring); ``open_loop``: the state solved without them (the fallback)."""
+        with self._lock:
+            seen = self._last_seen
+            fresh = []
+            if self._tip is not None and not self._tip[2]:
+                fresh.append(self._tip[0])
+                self._tip = self._tip[:2] + (True,)
+            for k, item in list(self._imu.items()):
+                if not item[2]:
+                    fresh.append(item[0])
+                    self._imu[k] = item[:2] + (True,)
+        if seen is None:
+            return self._fallback(open_loop, 'no measurement yet')
+        silent = (now_ns - seen) / 1e9
+        if silent > self.config.timeout_s:
+            return self._fallback(open_loop, f'measurements silent for {silent:.1f} s '
+                                  f'(measurement_timeout {self.config.timeout_s:g} s)')
+        t = stamp_ns / 1e9
+        if self.filter.t is not None and t < self.filter.t:
+            return self._fallback(open_loop, 'input stamp before the last fused one')
+        restarts = self.filter.restarts
+        try:
+            got = self.filter.update(t, pressures, fresh, loads=loads)
+        except sm.InputError as err:
+            self.filter.reset()
+            return self._fallback(open_loop, f'estimation failed: {err}')
+        if not (got.state.converged and np.isfinite(got.state.backbone).all()):
+            return self._fallback(open_loop, f'estimation: {got.status}')
+        self.stats['fused' if fresh else 'predictions'] += 1
+        self.stats['rejected'] += len(got.rejected)
+        self.stats['restarts'] += self.filter.restarts - restarts
+        if got.innovations:
+            self._nis = (self._nis + list(got.innovations))[-100:]
+        self.last = got
+        if fresh:
+            self.last_fused = got
+        return Fused(got.state, got)
+
+    def _fallback(self, open_loop, why: str) -> Fused:
+        self.stats['fallbacks'] += 1
+        return Fused(open_loop, None, why)
+
+    def summary(self) -> dict:
+        """Key-values for /diagnostics: counts, the innovations' mean squared
+        Mahalanobis distance (about the measurement size where the filter is consistent)
+        over the last 100, the observability rank of the last fused instant and the
+        estimate."""
+        out = {f'estimation_{k}': v for k, v in self.stats.items()}
+        out['estimation_unknown'] = ','.join(self.config.unknown)
+        out['estimation_innovation_nis_mean'] = (f'{np.mean(self._nis):.3g}' if self._nis
+                                                 else 'n/a')
+        if self.last_fused is not None:
+            obs = self.last_fused.observability
+            out['estimation_observability_rank'] = f'{obs.rank} of {obs.n_unknowns}'
+        last = self.last
+        if last is not None:
+            for name, v in last.values.items():
+                sd = last.sigma[name]
+                out[f'estimate_{name}'] = ' '.join(f'{x:.4g}' for x in v)
+                out[f'estimate_{name}_sigma'] = ' '.join(f'{x:.3g}' for x in sd)
+        return out
