@@ -261,14 +261,17 @@ def _newton(resid, y, jac_of, tol, cnt):
 
 
 def _dr_dt(hom, t, three_d, x, uscale, r0, cnt):
-    """d(scaled residual)/dt by a forward difference (one plain integration)."""
-    sc = hom.scene(min(t + _DT, 1.0 + _DT), three_d)
+    """d(scaled residual)/dt by a one-sided difference (one plain integration): forward,
+    backward within a step of the path's end (past t = 1 an input path's loads would
+    extrapolate, and a cable's tension there is negative: no load at all)."""
+    h = _DT if t + _DT <= 1.0 else -_DT
+    sc = hom.scene(t + h, three_d)
     out = _buffers(sc.ca)
     got = _eval(sc, out, x, uscale, jacobian=False)
     cnt.nfev += 1
     if got is None:
         return None
-    return (got[0] - r0) / _DT
+    return (got[0] - r0) / h
 
 
 def _tangent(jac, gt, prev=None):

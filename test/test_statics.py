@@ -778,3 +778,24 @@ def test_branch_distance_is_the_tolerance_bound_of_the_tip():
     want = statics.BRANCH_MARGIN * 2 * math.sqrt(3) * 1e-6 * (
         np.linalg.norm(c, 2) + arm.length * np.linalg.norm(c_rf))
     assert d == pytest.approx(want, rel=1e-4)
+
+
+def test_a_warm_step_with_a_cable_follows_its_inputs_to_the_end():
+    """A warm step whose inputs are followed along a path (a sideways tip force changes
+    under a cable): the path's slope in t at its end was a forward difference past t = 1,
+    where the cable's tension extrapolates below zero, and the solve raised InputError
+    ("Cable.tension ... got -6.7e-07").  Now it converges where a cold solve does (two
+    paths to one equilibrium; measured 7.5e-11 m apart)."""
+    arm = sm.load_arm('planar_30mm')
+    cab = (sm.Cable(0.67, (-0.3, 0.0, 0.235)),)
+    p = [0.0, 38e3]
+    a = sm.Loads(tip_force=(-0.134029764753536, 0.00040315643058304535, 0.01877804958383363),
+                 cables=cab)
+    b = sm.Loads(tip_force=(-0.13634616823955706, 0.002298874512618708, 0.026609014682594214),
+                 cables=cab)
+    start = sm.solve(arm, p, a)
+    assert start.converged and start.bend_plane == 'free'
+    warm = sm.solve(arm, p, b, start=start)
+    cold = sm.solve(arm, p, b)
+    assert warm.converged and cold.converged
+    np.testing.assert_allclose(warm.tip_position, cold.tip_position, atol=1e-8)
