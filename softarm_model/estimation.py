@@ -724,6 +724,7 @@ class LoadFilter:
         self.arm, self.loads = arm, Loads() if loads is None else loads
         self._unk = _Unknowns(arm, self.loads, unknown)
         self.unknown = self._unk.names
+        self.labels = self._unk.labels              # one per component, as Estimate's
         self._prior0 = _prior(prior, self._unk)
         n = self._unk.n
         q = np.diag(self._prior0.covariance) * 1e-4

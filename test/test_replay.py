@@ -449,3 +449,51 @@ def test_player_clock_and_restamp_on_a_real_graph(tmp_path):
     clocks, stamps, wall0, wall1 = play('--restamp')
     assert not clocks and len(stamps) == len(times)
     assert all(wall0 <= s <= wall1 for s in stamps) and not set(stamps) & recorded
+
+
+def test_fusing_the_tip_finds_a_hidden_load_and_scores_the_held_out_plates(tmp_path):
+    """A log generated with a tip force the replay's scene does not have (a hidden load):
+    ``--fuse tip`` estimates it from the measured tip, and the held-out plates' errors
+    fall from the open-loop model's to the motion capture's noise."""
+    from softarm_ros.replay import fuse as fz
+    hidden = (-0.15, 0.0, 0.05)
+    out = tmp_path / 'hidden'
+    proto = Protocol(('right',), (60e3,), trials=1, ramp_s=1.5, hold_s=0.5, rest_s=0.2,
+                     mocap_rate_hz=20.0)
+    noise = Perturbations(0, 0, 2e-4, 0, 0, 0, 0, seed=4)
+    generate(ARM, sm.Loads(tip_force=hidden, cables=SCENE.cables), proto, out,
+             perturbations=noise)
+    log = read_log(out, ARM, inputs=InputConfig(scene=SCENE))
+    res = replay(log, ARM)
+    f = fz.fuse(log, ARM, res, fz.parse_plates('tip', ARM.n_plates), ('tip_force',),
+                mocap_sigma_m=2e-4)
+    s = fz.summarize_fused(f, ARM)
+    assert s['held_out_plates'] == [1, 2, 3, 4, 5] and s['samples_fused'] == len(log.samples)
+    # Open loop misses the hidden 0.16 N: plates mm off (measured 8.6 mm).  Fused, the
+    # held-out error is the markers' own (0.2 mm per axis, twice the variance against the
+    # base plate: mean distance ~0.5 mm) and the shape's from the estimate's spread
+    # (measured 0.43 mm); the estimate within 4 sigma (measured (-0.155, 0.055) N, sigma
+    # 0.01 N).
+    assert s['held_out_error_open_loop_mm'] > 3.0
+    assert s['held_out_error_fused_mm'] < 0.25 * s['held_out_error_open_loop_mm']
+    end = s['estimate_at_end']
+    for c, want in zip('xz', (hidden[0], hidden[2])):
+        v = end[f'tip_force.{c}']
+        assert abs(v['value'] - want) < 4 * v['sigma'] + 1e-3, (c, v, want)
+    # The command line writes the estimates beside the report.
+    from softarm_ros.replay import cli as replay_cli
+    scene = tmp_path / 'scene.yaml'
+    scene.write_text('cables: [{tension: 0.67, anchor: [-0.3, 0.0, 0.235]}]\n')
+    rep = tmp_path / 'report'
+    assert replay_cli.main([str(out), '--arm', 'planar_30mm', '--scene', str(scene),
+                            '--out', str(rep), '--fuse', 'tip', '--no-mcap', '--quiet',
+                            '--no-branch-check', '--mocap-sigma-mm', '0.2']) == 0
+    summary = json.loads((rep / 'summary.json').read_text())
+    assert summary['fusion']['held_out_error_fused_mm'] == pytest.approx(
+        s['held_out_error_fused_mm'], rel=0.2)
+    assert (rep / 'estimates.csv').read_text().startswith('t_s,tip_force.x')
+    assert (rep / 'fusion.png').stat().st_size > 1000
+    with pytest.raises(sm.ConfigError, match="takes 'tip' and 'plate_<k>'"):
+        fz.parse_plates('tip,elbow', ARM.n_plates)
+    with pytest.raises(sm.ConfigError, match='plate 0 out of range'):
+        fz.parse_plates('plate_0', ARM.n_plates)

@@ -14,6 +14,7 @@ from softarm_model.yamlio import load_scene, load_yaml
 
 from ..covariance import model_error
 from ..inputs import InputConfig, defaults, load_params
+from . import fuse as fz
 from . import report
 from .logread import LogError, TopicMap, read_log
 from .run import replay, summarize
@@ -76,6 +77,15 @@ def main(argv=None) -> int:
     ap.add_argument('--no-branch-check', action='store_true',
                     help='skip the cold solve per sample that finds multiple equilibria '
                          '(about 4x faster; snaps are still counted)')
+    ap.add_argument('--fuse', metavar='PLATES',
+                    help="run the load filter on the named measured plates ('tip', "
+                         "'plate_<k>', comma-separated) and score the others, held out, "
+                         'against motion capture: estimates.csv, fusion.png, the summary')
+    ap.add_argument('--fuse-unknown', default='tip_force',
+                    help="the filter's unknowns, comma-separated (sm.estimate's names; "
+                         'default tip_force)')
+    ap.add_argument('--fuse-process-noise', type=cli.nonnegative, default=0.01,
+                    help='random walk of each unknown per sqrt(s), SI units (default 0.01)')
     cli.add_force(ap)
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     return cli.run('softarm-replay', _run, ap.parse_args(argv))
@@ -136,6 +146,13 @@ def _replay(args, inputs, arm, topics, out: Path) -> dict:
     if bar is not None:
         bar.close()
     summary = summarize(res, log, min_bend_m=args.min_bend_mm / 1e3)
+    fused = None
+    if args.fuse:
+        plates = fz.parse_plates(args.fuse, arm.n_plates)
+        unknown = tuple(x.strip() for x in args.fuse_unknown.split(',') if x.strip())
+        fused = fz.fuse(log, arm, res, plates, unknown, args.mocap_sigma_mm / 1e3,
+                        args.fuse_process_noise)
+        summary['fusion'] = fz.summarize_fused(fused, arm)
     summary['paper_table'] = paper_table(res, log, arm, levels_kpa=args.levels_kpa,
                                          steps=inputs.settings.steps,
                                          tol=inputs.settings.tolerance)
@@ -144,8 +161,12 @@ def _replay(args, inputs, arm, topics, out: Path) -> dict:
     print(report.table(summary))
     report.write_json(out / 'summary.json', summary)
     report.write_csv(out / 'samples.csv', res, arm.channels)
+    if fused is not None:
+        fz.write_csv(out / 'estimates.csv', fused, res.t_s)
     if not args.no_plots:
         report.write_plots(out, res, spatial=not arm.planar)
+        if fused is not None:
+            fz.write_plot(out, fused, res.t_s)
     if not args.no_mcap:
         report.write_mcap(out / 'replay_mcap', log, res, log.samples,
                           meta=dict(arm=arm.name, arm_file=str(args.arm),

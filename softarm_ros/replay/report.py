@@ -73,6 +73,15 @@ def table(summary: dict) -> str:
                      f"{summary['tip_sigma_mm_median']:.2f} mm; measured tip inside the 95 % "
                      f"ellipsoid in {100 * summary['inside_95_fraction']:.1f} % of samples "
                      "(95 % if noise explained the error)")
+    fu = summary.get('fusion')
+    if fu:
+        lines.append(f"fused {', '.join(f'plate {k}' for k in fu['fused_plates'])} "
+                     f"({fu['samples_fused']} samples): held-out plates "
+                     f"{fu['held_out_plates']} average {fu['held_out_error_fused_mm']:.2f} mm "
+                     f"fused, {fu['held_out_error_open_loop_mm']:.2f} mm open loop; "
+                     f"{fu['gate_refused']} refused by the gate, {fu['restarts']} restarts")
+        for lab, v in fu['estimate_at_end'].items():
+            lines.append(f"  {lab} at the end: {v['value']:.4g} +- {v['sigma']:.2g}")
     lines.append(f"throughput {summary['samples_per_s']:.0f} samples/s, "
                  f"{summary['realtime_factor']:.1f}x real time")
     for key in ('truncated',):
