@@ -127,6 +127,20 @@ class BagWriter:
                                                           y=float(torque[1]),
                                                           z=float(torque[2])))))
 
+    def imu(self, topic, stamp_ns, frame, accel, accel_variance):
+        """sensor_msgs/Imu with its linear acceleration [m/s^2] alone (orientation and
+        angular velocity marked unknown: covariance[0] = -1, the message's convention)."""
+        import numpy as np
+        g = _T
+        v = g['geometry_msgs/msg/Vector3']
+        unknown = np.zeros(9)
+        unknown[0] = -1.0
+        self.write(topic, stamp_ns, blank(
+            'sensor_msgs/msg/Imu', header=_header(stamp_ns, frame),
+            orientation_covariance=unknown.copy(), angular_velocity_covariance=unknown.copy(),
+            linear_acceleration=v(x=float(accel[0]), y=float(accel[1]), z=float(accel[2])),
+            linear_acceleration_covariance=np.eye(3).ravel() * float(accel_variance)))
+
     def pose_stamped(self, topic, stamp_ns, frame, row):
         self.write(topic, stamp_ns, _T['geometry_msgs/msg/PoseStamped'](
             header=_header(stamp_ns, frame), pose=_pose(row)))

@@ -461,8 +461,8 @@ def test_fusing_the_tip_finds_a_hidden_load_and_scores_the_held_out_plates(tmp_p
     proto = Protocol(('right',), (60e3,), trials=1, ramp_s=1.5, hold_s=0.5, rest_s=0.2,
                      mocap_rate_hz=20.0)
     noise = Perturbations(0, 0, 2e-4, 0, 0, 0, 0, seed=4)
-    generate(ARM, sm.Loads(tip_force=hidden, cables=SCENE.cables), proto, out,
-             perturbations=noise)
+    generate(ARM, SCENE, proto, out, perturbations=noise, hidden=((0.0, hidden),))
+    assert bagio.custom_metadata(out)['hidden_tip_force'] == [[0.0, list(hidden)]]
     log = read_log(out, ARM, inputs=InputConfig(scene=SCENE))
     res = replay(log, ARM)
     f = fz.fuse(log, ARM, res, fz.parse_plates('tip', ARM.n_plates), ('tip_force',),
@@ -497,3 +497,34 @@ def test_fusing_the_tip_finds_a_hidden_load_and_scores_the_held_out_plates(tmp_p
         fz.parse_plates('tip,elbow', ARM.n_plates)
     with pytest.raises(sm.ConfigError, match='plate 0 out of range'):
         fz.parse_plates('plate_0', ARM.n_plates)
+
+
+def test_the_generator_records_an_imu_reading_the_support_force(tmp_path):
+    """``imu=Imu(plate, noise, bias)``: /imu/plate_<k> holds -R^T g + bias (noise 0 here),
+    R the true plate's rotation, which a solve of the same inputs gives."""
+    from softarm_ros.synthetic import Imu
+    arm = sm.load_arm('spatial_40mm')
+    scene = sm.Loads(gravity=(0.0, 0.0, -9.81))
+    proto = Protocol(('a1',), (50e3,), trials=1, ramp_s=0.5, hold_s=0.2, rest_s=0.1,
+                     mocap_rate_hz=10.0)
+    out = tmp_path / 'imu'
+    bias = (0.01, -0.02, 0.03)
+    generate(arm, scene, proto, out, perturbations=NONE, imu=Imu(3, 0.0, bias))
+    with bagio.open_reader(out) as r:
+        conns = [c for c in r.connections if c.topic == '/imu/plate_3']
+        assert conns and conns[0].msgtype == 'sensor_msgs/msg/Imu'
+        msgs = [(t, r.deserialize(raw, c.msgtype)) for c, t, raw in r.messages(conns)]
+        pres = {}
+        for c, t, raw in r.messages([c for c in r.connections
+                                     if c.topic.startswith('/pressure/')]):
+            pres.setdefault(t, {})[c.topic.split('/')[-1]] = r.deserialize(
+                raw, c.msgtype).fluid_pressure
+    assert len(msgs) > 5
+    t, m = msgs[len(msgs) // 2]
+    # The recorded pressures are the true ones here (no perturbations, no lag).
+    st = sm.solve(arm, pres[t], scene)
+    rot = st.rotations[st.plate_index[3]]
+    want = -(rot.T @ np.array(scene.gravity)) + np.array(bias)
+    a = m.linear_acceleration
+    np.testing.assert_allclose((a.x, a.y, a.z), want, atol=1e-6)
+    assert m.orientation_covariance[0] == -1.0
