@@ -606,7 +606,26 @@ def _snap_at(path, p_lo: Point, p_hi: Point, kind: str, t_crit: float, stop: flo
 
 def _mode(path, pt: Point, uscale, three_d: bool):
     """The critical mode at ``pt`` (physical units) in the unknowns of the kernel the
-    descent runs in (``three_d``): ('in-plane' | 'out-of-plane' | '3-D', vector)."""
+    descent runs in (``three_d``): ('in-plane' | 'out-of-plane' | '3-D', vector), its
+    sign by one convention (:func:`_signed`)."""
+    name, v = _mode_unsigned(path, pt, uscale, three_d)
+    return name, _signed(v, uscale)
+
+
+def _signed(v: np.ndarray, uscale) -> np.ndarray:
+    """``v`` with its largest scaled component positive.  At a symmetric bifurcation (a
+    planar arm falling out of its plane) either side is an answer; the descent tries
+    ``+v`` first, so that every path to one bifurcation (a cold load path, a ramp, a warm
+    step) falls to the same side instead of to the side an eigenvector's arbitrary sign
+    gives."""
+    us = np.asarray(uscale, float)
+    if len(us) != len(v):                 # a planar path's mode in the 3-D unknowns
+        us = np.ones(len(v))
+    k = int(np.argmax(np.abs(v / us)))
+    return -v if v[k] < 0.0 else v
+
+
+def _mode_unsigned(path, pt: Point, uscale, three_d: bool):
     sc = path.scene(pt.t)
     jac = pt.jac
     if jac is None:
