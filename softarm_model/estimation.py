@@ -49,7 +49,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from . import measurements as ms
-from ._check import real
+from ._check import integer, real
 from .design import Arm
 from .errors import InputError
 from .loads import Loads, PointForce
@@ -129,13 +129,15 @@ class Observability:
 class Residual:
     """One measurement's fit: ``residual`` (measured - predicted, SI; rotations as a
     rotation vector [rad]), ``normalized`` (whitened by its covariance), ``chi2`` (its
-    squared norm: about ``size`` on average where the model and covariance are right)."""
+    squared norm: about ``size`` on average where the model and covariance are right);
+    ``measurement``: its index among those given (the gate may leave some out)."""
 
     kind: str
     plate: int
     residual: np.ndarray
     normalized: np.ndarray
     chi2: float
+    measurement: int = -1          # its index in the measurements given
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,11 +210,21 @@ class _Unknowns:
         self.arm, self.loads, self.names = arm, loads, names
         self.slices, self.labels, o = {}, [], 0
         n_pl = arm.n_plates
+        plates = {}
         for name in names:
             kind, plate = _kind(name, n_pl)
-            if kind == 'gravity_direction' and loads.gravity is None:
-                raise InputError("unknown 'gravity_direction' needs loads with gravity (the "
-                                 'mounting tilts it)')
+            if kind == 'point_force':
+                if plate in plates:
+                    raise InputError(f'unknown {name!r} is plate {plate}, as '
+                                     f'{plates[plate]!r} is: each plate once')
+                if plate == n_pl - 1 and 'tip_force' in names:
+                    raise InputError(f"unknown {name!r} is the tip plate: with 'tip_force' "
+                                     'the same load twice (no measurement can split it)')
+                plates[plate] = name
+            if kind == 'gravity_direction' and (loads.gravity is None
+                                                or not np.any(loads.gravity)):
+                raise InputError("unknown 'gravity_direction' needs loads with non-zero "
+                                 'gravity (the mounting tilts it)')
             if kind == 'force_scale' and not hasattr(arm.law, 'force_scale'):
                 raise InputError(f"unknown 'force_scale': the arm's law "
                                  f'{type(arm.law).__name__} has none')
@@ -314,9 +326,13 @@ def _kind(name, n_plates: int):
         except ValueError:
             raise InputError(f"unknown {name!r}: 'point_force:<plate>' takes a plate "
                              f'index, got {tail!r}') from None
-        if not -n_plates <= k < n_plates:
-            raise InputError(f'unknown {name!r}: plate {k} out of range for an arm of '
-                             f'{n_plates} plates')
+        if tail != tail.strip() or not -n_plates <= k < n_plates:
+            raise InputError(f'unknown {name!r}: a plate index in [{-n_plates}, '
+                             f'{n_plates - 1}] for an arm of {n_plates} plates')
+        k %= n_plates
+        if k == 0:
+            raise InputError(f'unknown {name!r}: plate 0 is the clamped base (a force there '
+                             'moves nothing)')
         return 'point_force', k
     if name not in DEFAULT_SIGMA or name == 'point_force':
         raise InputError(f'unknown {name!r} is not one of {_ALLOWED}')
@@ -352,11 +368,13 @@ def _prior(prior, unk: _Unknowns) -> Prior:
             m = ms._vector(np.reshape(value[0], -1), n, f'prior[{name!r}] mean', 'SI')
             c = ms._covariance(value[1], n, f'prior[{name!r}] covariance', 'SI squared')
         else:
-            s = real(value, f'prior[{name!r}] sigma', lo=0.0, lo_open=True)
+            s = real(value, f'prior[{name!r}] sigma', lo=0.0, lo_open=True, hi=1e15)
             m, c = mean[sl], np.eye(n) * s * s
         mean[sl] = m
         cov[sl, sl] = c
-    return Prior(mean, cov)
+    cov = ms._covariance(cov, unk.n, 'prior (assembled from the mapping and the defaults)',
+                         'SI units squared')
+    return Prior(mean, np.array(cov))
 
 
 # -- one evaluation -------------------------------------------------------------------
@@ -367,13 +385,17 @@ class _Model:
     def __init__(self, unk, p, meas, steps, tol, allow_unstable):
         self.unk, self.p, self.meas = unk, p, meas
         self.steps, self.tol, self.allow_unstable = steps, tol, allow_unstable
-        self.whiten = [ms.whitener(m.covariance) for m in meas]
-        self.solves = 0
+        self.whiten = [ms.whitener(m.covariance, f'{m.kind}.covariance') for m in meas]
+        self.counter = [0]          # solves, shared with the models keep() makes
         self._last = None
+
+    @property
+    def solves(self) -> int:
+        return self.counter[0]
 
     def solve(self, theta, start):
         arm, p, loads = self.unk.apply(theta, self.p)
-        self.solves += 1
+        self.counter[0] += 1
         st = solve(arm, p, loads, start=start, steps=self.steps, tol=self.tol,
                    allow_unstable=self.allow_unstable)
         return st if st.converged else None
@@ -435,7 +457,7 @@ class _Model:
 
     def _probe(self, theta, state):
         arm, p, loads = self.unk.apply(theta, self.p)
-        self.solves += 1
+        self.counter[0] += 1
         st = solve(arm, p, loads, start=state, steps=self.steps, tol=min(self.tol, _FD_TOL),
                    continuation=False, bend_plane=state.bend_plane
                    if state.bend_plane in ('fixed', 'free') and not arm.planar else None)
@@ -461,7 +483,7 @@ class _Model:
         """This model with only the measurements ``kept`` (indices); caches carried."""
         other = _Model(self.unk, self.p, tuple(self.meas[i] for i in kept), self.steps,
                        self.tol, self.allow_unstable)
-        other.solves, other._last = self.solves, self._last
+        other.counter, other._last = self.counter, self._last
         return other
 
 
@@ -487,11 +509,13 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None
     covariance); ``start``: an :class:`~.result.ArmState` to warm-start the first solve
     from (the branch to follow); ``initial``: the unknowns to start from (default: the
     prior mean); ``max_iter``: Levenberg-Marquardt iterations at most; ``gate``: a
-    probability (e.g. 0.999): a measurement whose innovation at the start (its residual
-    against the covariance H P H^T + R it should have under the prior) lies beyond that
-    quantile of chi^2 is not fused (an outlier: ``Estimate.rejected``; its squared
-    Mahalanobis distance is in ``Estimate.innovations``).  Where none is fused the result
-    is the prior's prediction (``status`` 'prediction_only').  ``cost_tol``: the stop
+    probability (e.g. 0.999): the fit's data are tested against the prior by twice its
+    MAP cost (the squared Mahalanobis distance of the innovation, r^T (H P H^T + R)^-1 r,
+    for linear models; here without linearizing at the prior mean), and while that lies
+    beyond chi^2's quantile for their size, the measurement that fits worst is left out
+    and the rest refitted (``Estimate.rejected``, ``Estimate.innovations``: the distance
+    of the fit each was tested in).  Where none is fused the result is the prior's
+    prediction (``status`` 'prediction_only').  ``cost_tol``: the stop
     (:data:`COST_TOL`; smaller needs a ``tol`` whose cost rounding is below it).
     """
     from .statics import pressure_vector
@@ -500,111 +524,147 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None
     loads = Loads() if loads is None else loads
     if not isinstance(loads, Loads):
         raise InputError(f'loads must be a Loads, got {type(loads).__name__}')
+    steps = integer(steps, 'steps', lo=1, hi=100000)
+    tol = real(tol, 'tol', lo=0.0, lo_open=True, hi=1e-2, unit='N')
     p = np.asarray(pressure_vector(arm, pressures), float)
     unk = _Unknowns(arm, loads, unknown)
     gravity0 = unk.gravity(np.zeros(unk.n)) if loads.gravity is not None else None
     meas = ms.check_all(measurements, arm.n_plates, gravity0, allow_empty=_allow_empty)
     pr = _prior(prior, unk)
-    max_iter = int(real(max_iter, 'max_iter', lo=1, hi=1000))
+    max_iter = integer(max_iter, 'max_iter', lo=1, hi=1000)
+    gate = None if gate is None else real(gate, 'gate', lo=0.0, hi=1.0, lo_open=True)
+    cost_tol = real(cost_tol, 'cost_tol', lo=0.0, lo_open=True, hi=1.0)
     lo, hi = unk.bounds(p)
     theta = pr.mean.copy() if initial is None else np.array(
         ms._vector(initial, unk.n, 'initial', 'SI units of each unknown'))
     theta = np.clip(theta, lo, hi)
-    lp = ms.whitener(pr.covariance)
-    sd = np.sqrt(np.diag(pr.covariance))
-    model = _Model(unk, p, meas, int(steps), float(tol), allow_unstable)
-
-    gate = None if gate is None else real(gate, 'gate', lo=0.0, hi=1.0, lo_open=True)
-    cost_tol = real(cost_tol, 'cost_tol', lo=0.0, lo_open=True)
+    lp = ms.whitener(pr.covariance, 'prior.covariance')
+    model = _Model(unk, p, meas, steps, tol, allow_unstable)
     state = model.solve(theta, start)
     if state is None:
         raise InputError('estimate: no equilibrium at the initial unknowns '
                          f'{dict(zip(unk.labels, theta.tolist()))}')
-    innovations, rejected = (), ()
-    if gate is not None and meas:
-        innovations = _innovations(model, theta, state, pr)
-        kept = tuple(i for i, (m, d2) in enumerate(zip(meas, innovations))
-                     if not d2 > _chi2(gate, m.size))
-        rejected = tuple(i for i in range(len(meas)) if i not in kept)
-        if rejected:
-            model = model.keep(kept)
-    if not model.meas:
-        got = _result(unk, model, pr, lp, theta, state, model.jacobian(theta, state),
-                      'prediction_only', 0, 0.5 * float(
-                          (lp @ (theta - pr.mean)) @ (lp @ (theta - pr.mean))))
-        return dataclasses.replace(got, converged=True, innovations=innovations,
-                                   rejected=rejected)
+    fit = _Fit(model, pr, lp, lo, hi, max_iter, cost_tol)
+    kept = list(range(len(meas)))
+    stats = [None] * len(meas)
+    while True:
+        sub = model.keep(kept) if len(kept) < len(meas) else model
+        if not sub.meas:
+            got = _result(unk, sub, pr, lp, theta, state, sub.jacobian(theta, state),
+                          'prediction_only', 0, 0.5 * float(
+                              (lp @ (theta - pr.mean)) @ (lp @ (theta - pr.mean))))
+            got = dataclasses.replace(got, converged=True)
+            break
+        end = fit.run(sub, theta, state)
+        d2 = 2.0 * end.cost
+        dof = sum(m.size for m in sub.meas)
+        for i in kept:
+            stats[i] = d2
+        if gate is None or not d2 > _chi2(gate, dof):
+            got = _result(unk, sub, pr, lp, end.theta, end.state, end.lin, end.status,
+                          end.iterations, end.cost)
+            break
+        # the worst fit of the kept measurements leaves; the rest start from the prior
+        res = sub.residual(end.theta, end.state)
+        worst = max(range(len(kept)), key=lambda j: float(
+            (sub.whiten[j] @ res[j]) @ (sub.whiten[j] @ res[j])) / sub.meas[j].size)
+        kept.pop(worst)
+    got = dataclasses.replace(got, evaluations=model.solves, residuals=tuple(
+        dataclasses.replace(r, measurement=kept[j]) for j, r in enumerate(got.residuals)))
+    if gate is None:
+        return got
+    return dataclasses.replace(got, innovations=tuple(stats),
+                               rejected=tuple(i for i in range(len(meas)) if i not in kept))
 
-    def cost_of(th, st):
-        e = np.concatenate([model.whitened(model.residual(th, st)), lp @ (th - pr.mean)])
-        return 0.5 * float(e @ e), e
 
-    cost, e = cost_of(theta, state)
-    lam, radius, status, it = LAMBDA0, RADIUS0, 'iteration_limit', 0
-    for it in range(1, max_iter + 1):
-        try:
-            jac = model.jacobian(theta, state)[0]
-        except _NoColumn as err:
-            status = f'no_equilibrium (no column for {err})'
-            break
-        a = np.vstack([_whitened_jacobian(model, jac), -lp])  # d(e)/d(theta) = -a
-        g = a.T @ e                                           # descent: a^T a d = a^T e
-        hess = a.T @ a
-        free = _free(theta, g, lo, hi)
-        if _predicted(g, hess, _step(hess, g, 0.0, free)) < cost_tol:
-            status = 'converged'                  # Gauss-Newton has nothing left to gain
-            break
-        accepted = False
-        while radius >= RADIUS_MIN:
-            d = _step(hess, g, lam, free)
-            big = float(np.max(np.abs(d / sd)))
-            if big > radius:
-                d *= radius / big
-            trial = np.clip(theta + d, lo, hi)
-            d = trial - theta
-            st = model.solve(trial, state)
-            if st is not None:
-                c, e_t = cost_of(trial, st)
-                if c < cost:
-                    accepted = True
-                    break
-            lam, radius = lam * 4.0, radius * 0.25
-        if not accepted:
-            status = 'damping_limit'
-            break
-        rho = (cost - c) / max(_predicted(g, hess, d), 1e-300)
-        if rho > 0.75:
-            lam, radius = max(lam / 3.0, 1e-12), min(max(radius, 2.0 * big), RADIUS_MAX)
-        elif rho < 0.25:
-            lam, radius = lam * 2.0, radius * 0.5
-        theta, state, e, cost = trial, st, e_t, c
-    try:
-        lin = model.jacobian(theta, state)
-    except _NoColumn as err:
-        raise InputError(f'estimate: the state reached ({status}) has no equilibrium next '
-                         f'to it along {err}: at or near a fold, nothing to linearize') from None
-    got = _result(unk, model, pr, lp, theta, state, lin, status, it, cost)
-    return dataclasses.replace(got, innovations=innovations, rejected=rejected) if (
-        gate is not None) else got
+@dataclass
+class _End:
+    theta: np.ndarray
+    state: object
+    cost: float
+    lin: tuple
+    status: str
+    iterations: int
+
+
+class _Fit:
+    """The bounded Levenberg-Marquardt iteration in a trust region (module docstring)."""
+
+    def __init__(self, model, pr, lp, lo, hi, max_iter, cost_tol):
+        self.pr, self.lp, self.lo, self.hi = pr, lp, lo, hi
+        self.max_iter, self.cost_tol = max_iter, cost_tol
+        self.sd = np.sqrt(np.diag(pr.covariance))
+
+    def cost_of(self, model, th, st):
+        e = np.concatenate([model.whitened(model.residual(th, st)),
+                            self.lp @ (th - self.pr.mean)])
+        c = 0.5 * float(e @ e)
+        if not np.isfinite(c):
+            raise InputError('estimate: a measurement lies beyond any equilibrium (its '
+                             'whitened residual is not finite): check its units (m) and '
+                             'covariance')
+        return c, e
+
+    def run(self, model, theta, state) -> _End:
+        lo, hi, sd, lp = self.lo, self.hi, self.sd, self.lp
+        cost, e = self.cost_of(model, theta, state)
+        lam, radius, status, it = LAMBDA0, RADIUS0, 'iteration_limit', 0
+        good = None                                    # (theta, state, lin) last linearized
+        for it in range(1, self.max_iter + 1):
+            try:
+                lin = model.jacobian(theta, state)
+            except _NoColumn as err:
+                status = f'no_equilibrium (no column for {err})'
+                break
+            good = (theta, state, lin, cost)
+            a = np.vstack([_whitened_jacobian(model, lin[0]), -lp])   # d(e)/d(theta) = -a
+            g = a.T @ e                                  # descent: a^T a d = a^T e
+            hess = a.T @ a
+            free = _free(theta, g, lo, hi)
+            if _predicted(g, hess, _step(hess, g, 0.0, free)) < self.cost_tol:
+                status = 'converged'             # Gauss-Newton has nothing left to gain
+                break
+            accepted = False
+            while radius >= RADIUS_MIN:
+                d = _step(hess, g, lam, free)
+                big = float(np.max(np.abs(d / sd)))
+                if big > radius:
+                    d *= radius / big
+                trial = np.clip(theta + d, lo, hi)
+                d = trial - theta
+                st = model.solve(trial, state)
+                if st is not None:
+                    c, e_t = self.cost_of(model, trial, st)
+                    if c < cost:
+                        accepted = True
+                        break
+                lam, radius = lam * 4.0, radius * 0.25
+            if not accepted:
+                status = 'damping_limit'
+                break
+            rho = (cost - c) / max(_predicted(g, hess, d), 1e-300)
+            if rho > 0.75:
+                lam, radius = max(lam / 3.0, 1e-12), min(max(radius, 2.0 * big), RADIUS_MAX)
+            elif rho < 0.25:
+                lam, radius = lam * 2.0, radius * 0.5
+            theta, state, e, cost = trial, st, e_t, c
+        else:
+            good = None                              # the last step's point is not linearized
+        if good is None or good[0] is not theta:
+            try:
+                good = (theta, state, model.jacobian(theta, state), cost)
+            except _NoColumn as err:
+                if good is None:
+                    raise InputError(f'estimate: no equilibrium next to the state reached '
+                                     f'along {err}: nothing to linearize (at or near a fold, '
+                                     'or a direction the bend plane cannot carry)') from None
+                status = f'no_equilibrium (no column for {err}; the last linearized point)'
+        return _End(good[0], good[1], good[3], good[2], status, it)
 
 
 def _chi2(prob: float, dof: int) -> float:
     from scipy.stats import chi2
     return float(chi2.ppf(prob, dof))
-
-
-def _innovations(model, theta, state, pr: Prior) -> tuple:
-    """Each measurement's squared Mahalanobis distance r^T (H P H^T + R)^-1 r at the
-    start (the prior's prediction)."""
-    jac = model.jacobian(theta, state)[0]
-    res = model.residual(theta, state)
-    out, o = [], 0
-    for m, r in zip(model.meas, res):
-        h = jac[o:o + m.size]
-        o += m.size
-        cov = h @ pr.covariance @ h.T + m.covariance
-        out.append(float(r @ np.linalg.solve(cov, r)))
-    return tuple(out)
 
 
 def _whitened_jacobian(model, jac) -> np.ndarray:
@@ -627,7 +687,11 @@ def _step(hess, g, lam, free) -> np.ndarray:
     d = np.zeros(len(g))
     if free.any():
         h = hess[np.ix_(free, free)]
-        d[free] = np.linalg.solve(h + lam * np.diag(np.diag(h) + 1e-300), g[free])
+        m = h + lam * np.diag(np.diag(h) + 1e-300)
+        try:
+            d[free] = np.linalg.solve(m, g[free])
+        except np.linalg.LinAlgError:
+            d[free] = np.linalg.lstsq(m, g[free], rcond=None)[0]
     return d
 
 
@@ -641,7 +705,10 @@ def _result(unk, model, pr, lp, theta, state, lin, status, it, cost) -> Estimate
     a_meas = _whitened_jacobian(model, jac)
     a = np.vstack([a_meas, lp])
     info = a.T @ a
-    cov = np.linalg.inv(info)
+    try:
+        cov = np.linalg.inv(info)
+    except np.linalg.LinAlgError:
+        cov = np.linalg.pinv(info)
     cov = 0.5 * (cov + cov.T)
     gmat = np.concatenate([dpos, drot], axis=1)                  # (n_pl, 6, n)
     plate_cov = np.einsum('kin,nm,kjm->kij', gmat, cov, gmat)
@@ -670,7 +737,11 @@ def ms_res(m, r, w) -> Residual:
 def _observability(a_meas, pr: Prior, labels) -> Observability:
     sd = np.sqrt(np.diag(pr.covariance))
     m = a_meas * sd[None, :]
-    _u, s, vt = np.linalg.svd(m, full_matrices=True)
+    try:
+        _u, s, vt = np.linalg.svd(m, full_matrices=True)
+    except np.linalg.LinAlgError:          # not converging: the eigenvectors of m^T m
+        w, v = np.linalg.eigh(m.T @ m)
+        s, vt = np.sqrt(np.clip(w[::-1], 0.0, None))[:min(m.shape)], v[:, ::-1].T
     n = m.shape[1]
     sv = np.zeros(n)
     sv[:len(s)] = s
@@ -721,7 +792,17 @@ class LoadFilter:
                  gate: Optional[float] = 0.999, restart_after: Optional[int] = 3,
                  steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
                  max_iter: int = MAX_ITER, cost_tol: float = FILTER_COST_TOL):
-        self.arm, self.loads = arm, Loads() if loads is None else loads
+        if not isinstance(arm, Arm):
+            raise InputError(f'arm must be an Arm, got {type(arm).__name__}')
+        loads = Loads() if loads is None else loads
+        if not isinstance(loads, Loads):
+            raise InputError(f'loads must be a Loads, got {type(loads).__name__}')
+        for what, mapping in (('process_noise', process_noise),
+                              ('time_constants', time_constants)):
+            if mapping is not None and not isinstance(mapping, Mapping):
+                raise InputError(f'{what} must be a mapping unknown name -> value, got '
+                                 f'{type(mapping).__name__}')
+        self.arm, self.loads = arm, loads
         self._unk = _Unknowns(arm, self.loads, unknown)
         self.unknown = self._unk.names
         self.labels = self._unk.labels              # one per component, as Estimate's
@@ -744,9 +825,12 @@ class LoadFilter:
         self._q = q
         self.gate = None if gate is None else real(gate, 'gate', lo=0.0, hi=1.0,
                                                    lo_open=True)
-        self.restart_after = None if restart_after is None else int(real(
-            restart_after, 'restart_after', lo=1, hi=10 ** 6))
-        self._opts = dict(steps=steps, tol=tol, max_iter=max_iter, cost_tol=cost_tol)
+        self.restart_after = None if restart_after is None else integer(
+            restart_after, 'restart_after', lo=1, hi=10 ** 6)
+        self._opts = dict(steps=integer(steps, 'steps', lo=1, hi=100000),
+                          tol=real(tol, 'tol', lo=0.0, lo_open=True, hi=1e-2, unit='N'),
+                          max_iter=integer(max_iter, 'max_iter', lo=1, hi=1000),
+                          cost_tol=real(cost_tol, 'cost_tol', lo=0.0, lo_open=True, hi=1.0))
         self.reset()
 
     def reset(self) -> None:
@@ -759,16 +843,23 @@ class LoadFilter:
 
     def predict(self, t: float) -> Prior:
         """The belief over the unknowns at ``t`` [s] before its measurements."""
+        t = real(t, 't', unit='s')
         pr = self._belief
         if self.t is None or t == self.t:
             return pr
+        if t < self.t:
+            raise InputError(f't={t} s is before the last update ({self.t} s): no prediction '
+                             'backwards in time')
         dt = t - self.t
         p0 = self._prior0
         a = np.exp(-dt / self._tau)                       # 1 for random walks
         walk = np.isinf(self._tau)
         mean = p0.mean + a * (pr.mean - p0.mean)
         cov = a[:, None] * pr.covariance * a[None, :]
-        cov += p0.covariance - a[:, None] * p0.covariance * a[None, :]   # back to the prior
+        # back towards the prior: s P0 s with s = sqrt(1 - a^2) (positive semi-definite
+        # for any mix of time constants and walks; (1 - a^2) P0 where all share one tau)
+        s = np.sqrt(1.0 - a * a)
+        cov += s[:, None] * p0.covariance * s[None, :]
         cov += np.diag(np.where(walk, self._q * dt, 0.0))
         return Prior(mean, 0.5 * (cov + cov.T))
 
@@ -789,8 +880,9 @@ class LoadFilter:
         got = estimate(self.arm, pressures, measurements, loads=self.loads,
                        unknown=self.unknown, prior=pr, start=start, initial=pr.mean,
                        gate=self.gate, _allow_empty=True, **self._opts)
-        refused = bool(got.rejected) and len(got.rejected) == len(got.innovations)
-        self._refused = self._refused + 1 if refused else 0
+        if got.innovations:         # an instant with measurements: refused or not
+            refused = len(got.rejected) == len(got.innovations)
+            self._refused = self._refused + 1 if refused else 0
         if self.restart_after is not None and self._refused >= self.restart_after:
             self._refused, self.restarts = 0, self.restarts + 1
             got = estimate(self.arm, pressures, measurements, loads=self.loads,

@@ -27,17 +27,28 @@ from typing import Optional
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from . import _check
 from ._check import integer
 from .errors import InputError
 
 __all__ = ['Measurement', 'TipPosition', 'PlatePosition', 'PlatePose', 'PlateGravity']
 
 
-def _vector(value, n: int, what: str, unit: str) -> np.ndarray:
+def _numbers(value, what: str, unit: str) -> np.ndarray:
+    """``value`` as a float array, real numbers only (no bools, no strings)."""
+    raw = np.asarray(value, dtype=object) if not isinstance(value, np.ndarray) else value
+    if isinstance(value, (str, bytes)) or raw.dtype.kind in 'bUSV' or (
+            raw.dtype.kind == 'O' and not all(_check._is_real(x) for x in raw.ravel())):
+        raise InputError(f'{what} must be real numbers [{unit}] (not bools or strings), got '
+                         f'{value!r}')
     try:
-        a = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f'{what} must be {n} numbers [{unit}], got {value!r}') from None
+        return np.array(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f'{what} must be real numbers [{unit}], got {value!r}') from None
+
+
+def _vector(value, n: int, what: str, unit: str) -> np.ndarray:
+    a = _numbers(value, what, unit)
     if a.shape != (n,) or not np.isfinite(a).all():
         raise InputError(f'{what} must be {n} finite numbers [{unit}], got {value!r}')
     a.setflags(write=False)
@@ -47,11 +58,7 @@ def _vector(value, n: int, what: str, unit: str) -> np.ndarray:
 def _covariance(value, n: int, what: str, unit: str) -> np.ndarray:
     """A symmetric positive-definite (n, n) covariance (a scalar or n variances are taken
     as a diagonal)."""
-    try:
-        c = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f'{what} must be an ({n}, {n}) covariance [{unit}], got '
-                         f'{value!r}') from None
+    c = _numbers(value, what, unit)
     if c.ndim == 0 or c.shape == (n,):
         c = np.diag(np.broadcast_to(c, (n,)).astype(float))
     if c.shape != (n, n) or not np.isfinite(c).all():
@@ -59,13 +66,23 @@ def _covariance(value, n: int, what: str, unit: str) -> np.ndarray:
                          f'variances), got shape {c.shape}')
     if not np.allclose(c, c.T, rtol=1e-9, atol=0.0):
         raise InputError(f'{what} must be symmetric')
-    try:
-        np.linalg.cholesky(c)
-    except np.linalg.LinAlgError:
+    ev = np.linalg.eigvalsh(0.5 * (c + c.T))
+    if not ev[0] > 0.0:
         raise InputError(f'{what} must be positive definite (every variance > 0 [{unit}]); '
-                         f'eigenvalues {np.linalg.eigvalsh(0.5 * (c + c.T))}') from None
+                         f'eigenvalues {ev}')
+    if not (ev[0] >= MIN_VARIANCE and ev[-1] <= MAX_VARIANCE and ev[-1] / ev[0] <= MAX_COND):
+        raise InputError(f'{what}: eigenvalues {ev[0]:.3g} to {ev[-1]:.3g} [{unit}]; allowed '
+                         f'[{MIN_VARIANCE:g}, {MAX_VARIANCE:g}] with a ratio up to {MAX_COND:g} '
+                         '(beyond, the whitened problem loses every digit)')
     c.setflags(write=False)
     return c
+
+
+#: Covariances are refused beyond these eigenvalues (in their SI units squared) and this
+#: condition number: whitening then loses the digits the fit needs (float64 keeps 16).
+MIN_VARIANCE = 1e-30
+MAX_VARIANCE = 1e30
+MAX_COND = 1e12
 
 
 def _plate(value, what: str) -> int:
@@ -144,6 +161,21 @@ class TipPosition(PlatePosition):
         self.__post_init__()
 
 
+#: A pose's quaternion is normalized where its norm is within this of 1 (four printed
+#: decimals: 0.7071 twice is 1 - 1e-5).
+QUAT_NORM_TOL = 1e-3
+
+
+def _rotvec_right_jacobian_inverse(r: np.ndarray) -> np.ndarray:
+    """J_r^-1(r): log(exp(r) exp(-w)) = r - J_r^-1(r) w + O(w^2) (rotation vectors)."""
+    th = float(np.linalg.norm(r))
+    k = _skew(r)
+    if th < 1e-8:
+        return np.eye(3) + 0.5 * k
+    c = 1.0 / th ** 2 - (1.0 + math.cos(th)) / (2.0 * th * math.sin(th))
+    return np.eye(3) + 0.5 * k + c * (k @ k)
+
+
 @dataclass(frozen=True, eq=False)
 class PlatePose(Measurement):
     """Plate ``plate``'s pose: ``pose`` = x, y, z [m], qx, qy, qz, qw (a unit quaternion,
@@ -174,8 +206,9 @@ class PlatePose(Measurement):
             raise InputError(f'PlatePose.pose must be 7 finite numbers (x y z [m], qx qy qz '
                              f'qw) or a 4 x 4 transform, got {self.pose!r}')
         n = float(np.linalg.norm(p[3:]))
-        if not abs(n - 1.0) <= 1e-6:
-            raise InputError(f'PlatePose.pose: the quaternion must have unit norm, got {n:.9g}')
+        if not abs(n - 1.0) <= QUAT_NORM_TOL:
+            raise InputError(f'PlatePose.pose: the quaternion must have unit norm (within '
+                             f'{QUAT_NORM_TOL:g}; it is normalized), got {n:.9g}')
         p[3:] /= n
         p.setflags(write=False)
         object.__setattr__(self, 'pose', p)
@@ -190,7 +223,9 @@ class PlatePose(Measurement):
         return np.concatenate([self.pose[:3] - state.plate_positions[k], dr])
 
     def jacobian(self, state, dpos, drot, gravity=None, dgravity=None) -> np.ndarray:
-        return np.vstack([dpos[self.plate], drot[self.plate]])
+        # r = log(R_meas R^T) with R -> exp(w) R: r - J_r^-1(r) w to first order
+        r = self.residual(state)[3:]
+        return np.vstack([dpos[self.plate], _rotvec_right_jacobian_inverse(r) @ drot[self.plate]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,6 +243,9 @@ class PlateGravity(Measurement):
     def __post_init__(self):
         object.__setattr__(self, 'plate', _plate(self.plate, 'PlateGravity.plate'))
         d = np.array(_vector(self.direction, 3, 'PlateGravity.direction', 'unit vector'))
+        big = float(np.abs(d).max())
+        if big > 0.0:
+            d /= big                               # no overflow or underflow in the norm
         n = float(np.linalg.norm(d))
         if not n > 0.0 or not math.isfinite(n):
             raise InputError('PlateGravity.direction must be a non-zero vector')
@@ -231,9 +269,15 @@ class PlateGravity(Measurement):
         return h if dgravity is None else h + rot.T @ dgravity
 
 
-def whitener(cov: np.ndarray) -> np.ndarray:
+def whitener(cov: np.ndarray, what: str = 'covariance') -> np.ndarray:
     """L^-1 with cov = L L^T: whitened residuals ``L^-1 r`` have unit covariance."""
-    return np.linalg.inv(np.linalg.cholesky(cov))
+    try:
+        w = np.linalg.inv(np.linalg.cholesky(cov))
+    except np.linalg.LinAlgError:
+        w = None
+    if w is None or not np.isfinite(w).all():
+        raise InputError(f'{what} cannot be whitened (not positive definite in float64)')
+    return w
 
 
 def check_all(measurements, n_plates: int, gravity: Optional[np.ndarray],

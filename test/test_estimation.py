@@ -264,7 +264,7 @@ def test_plate_rotation_sensitivities_match_differences_of_solve():
     (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
                              unknown=('wind',)), "unknown 'wind' is not one of"),
     (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
-                             unknown=('point_force:99',)), 'out of range'),
+                             unknown=('point_force:99',)), 'a plate index in'),
     (lambda arm: sm.estimate(arm, [0] * 6, [sm.PlatePosition(12, (0, 0, 0.2), 1e-6)]),
      'PlatePosition.plate=12 out of range'),
     (lambda arm: sm.estimate(arm, [0] * 6, [sm.PlateGravity(0, (0, 0, -1), 1e-4)]),
@@ -274,7 +274,7 @@ def test_plate_rotation_sensitivities_match_differences_of_solve():
     (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
                              prior={'tip_moment': 1.0}), "prior names 'tip_moment'"),
     (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
-                             unknown=('gravity_direction',)), 'needs loads with gravity'),
+                             unknown=('gravity_direction',)), 'needs loads with non-zero'),
     (lambda arm: sm.TipPosition((0, 0, np.nan), 1e-6), 'finite'),
     (lambda arm: sm.TipPosition((0, 0, 0.2), [[1, 2, 0], [2, 1, 0], [0, 0, 1]]),
      'positive definite'),
@@ -355,17 +355,25 @@ def test_the_filter_gates_an_outlier_predicts_without_measurements_and_relaxes()
                                                      + rng.normal(0, sd, 3), sd ** 2)])
     assert got.rejected == ()
     before = got
-    # A marker 20 mm off: its squared Mahalanobis distance under the prediction is
-    # r^T (H P H^T + R)^-1 r, here with this file's H and the filter's own belief plus
-    # the walk over 0.1 s; far beyond chi^2(3)'s 99.9 % (16.3): not fused.
+    h = _fd_tip(arm, p, known, before.values['tip_force'])
+    cov = before.covariance + np.eye(3) * 0.01 ** 2 * 0.1
+    # The gate's statistic is twice the MAP cost of the fit with the instant's data: for a
+    # linear model exactly the innovation's r^T (H P H^T + R)^-1 r, here built by hand
+    # with this file's H and the filter's belief plus the walk over 0.1 s.  A good marker
+    # (linear regime: 0.5 mm against a compliance that barely changes over the belief's
+    # 0.02 N): within 5 %.
+    probe = sm.LoadFilter(arm, unknown=('tip_force',), loads=known,
+                          prior=sm.Prior(before.vector, cov), gate=0.999)
+    z = truth.tip_position + rng.normal(0, sd, 3)
+    good = probe.update(0.0, p, [sm.TipPosition(z, sd ** 2)], )
+    r = z - before.state.tip_position
+    d2_lin = float(r @ np.linalg.solve(h @ cov @ h.T + np.eye(3) * sd ** 2, r))
+    assert good.rejected == () and good.innovations[0] == pytest.approx(d2_lin, rel=0.05)
+    # A marker 20 mm off: far beyond chi^2(3)'s 99.9 % (16.3): not fused.
     z = truth.tip_position + np.array([0.02, 0.0, 0.0])
     out = flt.update(1.0, p, [sm.TipPosition(z, sd ** 2)])
     assert out.rejected == (0,) and out.status == 'prediction_only'
-    h = _fd_tip(arm, p, known, before.values['tip_force'])
-    cov = before.covariance + np.eye(3) * 0.01 ** 2 * 0.1
-    r = z - before.state.tip_position
-    d2 = float(r @ np.linalg.solve(h @ cov @ h.T + np.eye(3) * sd ** 2, r))
-    assert out.innovations[0] == pytest.approx(d2, rel=1e-3) and d2 > 16.3
+    assert out.innovations[0] > 100.0
     np.testing.assert_array_equal(out.values['tip_force'], before.values['tip_force'])
     np.testing.assert_allclose(out.covariance, cov, rtol=1e-12)
     # No measurement: the prediction alone (mean kept, the walk's variance added).
@@ -408,3 +416,122 @@ def test_the_filter_restarts_from_the_prior_when_the_gate_refuses_a_load_change(
     assert flt.restarts == 1 and 'restarted from the prior' in outs[2].status
     d = outs[2].values['tip_force'] - f2
     assert float(d @ np.linalg.solve(outs[2].covariance, d)) < 16.3  # chi2(3), 99.9 %
+
+
+@pytest.mark.parametrize('call, match', [
+    (lambda arm: sm.TipPosition((True, False, True), 1e-6), 'not bools or strings'),
+    (lambda arm: sm.TipPosition(('1', '2', '3'), 1e-6), 'not bools or strings'),
+    (lambda arm: sm.TipPosition((0, 0, 0.2), True), 'not bools or strings'),
+    (lambda arm: sm.TipPosition((0, 0, 0.2), np.diag([1e-8, 1e-8, 1e-24])), 'a ratio up to'),
+    (lambda arm: sm.TipPosition((0, 0, 0.2), 1e-320), 'positive definite|eigenvalues'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             prior={'tip_force': 1e300}), 'sigma must be finite'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             prior={'tip_force': 1e-300}), 'eigenvalues'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             steps='abc'), 'steps must be an integer'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             steps=True), 'steps must be an integer'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             tol='x'), 'tol must be a number'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             max_iter=2.7), 'max_iter must be an integer'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             cost_tol=1e300), 'cost_tol must be finite and in'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             loads=sm.Loads(gravity=(0, 0, 0)),
+                             unknown=('gravity_direction',)), 'non-zero gravity'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             unknown=('point_force:-1', 'point_force:6')), 'each plate once'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             unknown=('tip_force', 'point_force:-1')), 'the same load twice'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             unknown=('point_force:0',)), 'clamped base'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
+                             unknown=('point_force: 3',)), 'a plate index'),
+    (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((1e300, 0, 0), 1e-8)]),
+     'beyond any equilibrium'),
+    (lambda arm: sm.LoadFilter('x'), 'arm must be an Arm'),
+    (lambda arm: sm.LoadFilter(arm, process_noise='x'), 'process_noise must be a mapping'),
+    (lambda arm: sm.LoadFilter(arm, steps='abc'), 'steps must be an integer'),
+    (lambda arm: sm.LoadFilter(arm, restart_after=2.5), 'restart_after must be an integer'),
+])
+def test_more_bad_estimation_inputs_are_typed_errors(call, match):
+    arm = sm.load_arm('spatial_40mm')
+    with pytest.raises(sm.InputError, match=match):
+        call(arm)
+
+
+def test_a_four_decimal_quaternion_is_taken_and_normalized():
+    m = sm.PlatePose(2, (0, 0, 0.1, 0.7071, 0, 0, 0.7071), 1e-6)
+    assert np.linalg.norm(m.pose[3:]) == pytest.approx(1.0, abs=1e-15)
+    g = sm.PlateGravity(1, (1e300, 1e300, 0.0), 1e-4)
+    np.testing.assert_allclose(g.direction, (2 ** -0.5, 2 ** -0.5, 0.0), rtol=1e-12)
+
+
+def test_prediction_stays_positive_definite_with_mixed_time_constants_and_walks():
+    # A prior correlating a Gauss-Markov unknown (tau 0.5 s) with a random walk: the
+    # noise back to the prior, s P0 s, keeps the covariance positive semi-definite.
+    arm = sm.load_arm('spatial_40mm')
+    c = np.diag([0.3 ** 2] * 3 + [0.02 ** 2] * 3)
+    for i in range(3):
+        c[i, 3 + i] = c[3 + i, i] = 0.9 * 0.3 * 0.02
+    flt = sm.LoadFilter(arm, unknown=('tip_force', 'tip_moment'), loads=sm.Loads(gravity=G),
+                        prior=sm.Prior(np.zeros(6), c), time_constants={'tip_force': 0.5},
+                        process_noise={'tip_moment': 1e-4})
+    p = {'a1': 50e3, 'a3': 20e3}
+    st = _truth(arm, p, sm.Loads(gravity=G, tip_force=(0.05, 0.0, -0.1)))
+    pose = sm.PlatePose(-1, st.plate_poses[-1], np.diag([1e-8] * 3 + [1e-6] * 3))
+    flt.update(0.0, p, [sm.TipPosition(st.tip_position, 1e-8), pose])
+    pred = flt.predict(10.0)
+    assert np.linalg.eigvalsh(pred.covariance)[0] > 0.0
+    # 20 time constants later the Gauss-Markov block is the prior's again
+    np.testing.assert_allclose(pred.covariance[:3, :3], c[:3, :3], rtol=1e-6, atol=1e-12)
+    with pytest.raises(sm.InputError, match='backwards'):
+        flt.predict(-1.0)
+    assert flt.update(10.0, p, [sm.TipPosition(st.tip_position, 1e-8), pose]).converged
+
+
+def test_empty_updates_do_not_hold_off_the_restart_after_a_load_change():
+    name, p = SPATIAL
+    arm = _arm(name)
+    known = sm.Loads(gravity=G)
+    t1 = _truth(arm, p, sm.Loads(gravity=G, tip_force=(0.0, 0.0, -0.05)))
+    t2 = _truth(arm, p, sm.Loads(gravity=G, tip_force=(0.15, 0.1, -0.1)))
+    flt = sm.LoadFilter(arm, unknown=('tip_force',), loads=known, prior={'tip_force': 0.3},
+                        process_noise={'tip_force': 0.01})
+    for k in range(10):
+        flt.update(0.1 * k, p, [sm.TipPosition(t1.tip_position, 9e-8)])
+    t = 1.0
+    for k in range(4):                     # a marker, then an update with none, ...
+        flt.update(t, p, [sm.TipPosition(t2.tip_position, 9e-8)])
+        flt.update(t + 0.05, p, [])
+        t += 0.1
+    assert flt.restarts == 1
+
+
+def test_a_pose_with_an_anisotropic_rotation_covariance_reaches_the_brute_force_map():
+    """The rotation residual's Jacobian carries J_r^-1(r): with a 0.1 rad tracker bias and
+    rotation variances 1e-6 .. 1e-2 rad^2, the estimate is the MAP of scipy's
+    least_squares over solve (without the factor it stopped 0.6 posterior sigma off)."""
+    from scipy.spatial.transform import Rotation
+    arm = sm.load_arm('spatial_40mm')
+    p = np.array([50e3, 0, 20e3, 0, 0, 0])
+    f = (0.05, 0.0, -0.1)
+    truth = _truth(arm, p, sm.Loads(gravity=G, tip_force=f))
+    pose = truth.plate_poses[5].copy()
+    pose[3:] = (Rotation.from_rotvec((0.06, -0.05, 0.06)) * Rotation.from_quat(
+        pose[3:])).as_quat()
+    cov = np.diag([1e-8] * 3 + [1e-6, 1e-2, 1e-4])
+    meas = [sm.PlatePose(5, pose, cov), sm.TipPosition(truth.tip_position, 1e-8)]
+    got = sm.estimate(arm, p, meas, loads=sm.Loads(gravity=G), prior={'tip_force': 0.2},
+                      tol=1e-11, cost_tol=1e-10)
+    assert got.converged
+
+    def ms_fn(st):
+        return np.concatenate([m.residual(st) / np.sqrt(np.diag(m.covariance))
+                               for m in meas])
+    want = _whitened_fit(arm, p, sm.Loads(gravity=G), ms_fn, np.full(3, 0.2), None)
+    # both at the same minimum: cost_tol 1e-10 leaves ~1e-5 posterior sigmas
+    np.testing.assert_allclose(got.values['tip_force'], want,
+                               atol=1e-3 * got.sigma['tip_force'].max())
