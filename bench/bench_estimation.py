@@ -61,6 +61,7 @@ def run_tip_force(rng) -> dict:
     open_loop = sm.solve(arm, P, known)
     errs, shape_f, shape_o, inside, update_s, snapped = [], [], [], [], [], 0
     var, nees = [], []
+    series = []              # t, true force, estimate, sigma, shape errors fused / open
     truth = None
     limit = chi2.ppf(0.95, 3)
     for k in range(int(T_END * RATE)):
@@ -72,6 +73,8 @@ def run_tip_force(rng) -> dict:
         got = flt.update(t, P, [sm.TipPosition(z, NOISE ** 2)])
         update_s.append(time.perf_counter() - t0)
         snapped += bool(truth.snapped)
+        series.append((t, *f, *got.values['tip_force'], *got.sigma['tip_force'],
+                       _shape_error(got.state, truth), _shape_error(open_loop, truth)))
         if (t % HOLD) >= SETTLE:
             d = got.values['tip_force'] - f
             errs.append(d)
@@ -105,7 +108,7 @@ def run_tip_force(rng) -> dict:
             'update_ms_median': 1e3 * float(np.median(update_s)),
             'warm_solve_ms_median': 1e3 * float(np.median(warm)),
             'warm_solve_with_sensitivities_ms_median': 1e3 * float(np.median(sens)),
-            'truth_snaps': snapped}
+            'truth_snaps': snapped, '_series': np.array(series)}
 
 
 def run_offsets(rng) -> dict:
@@ -150,11 +153,39 @@ def run_imu(rng) -> dict:
             'shape_error_mm': 1e3 * _shape_error(got.state, truth)}
 
 
+def _figure(series: np.ndarray) -> None:
+    """bench/figures/estimation.png: the estimated and true tip force over time (2 sigma
+    bands) and the whole-length shape error fused against open loop."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    t = series[:, 0]
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    for j, (c, name) in enumerate(zip(('tab:blue', 'tab:orange', 'tab:green'), 'xyz')):
+        est, sd = series[:, 4 + j], series[:, 7 + j]
+        axes[0].plot(t, series[:, 1 + j], color=c, lw=1, ls='--')
+        axes[0].plot(t, est, color=c, lw=1.2, label=f'F_{name}')
+        axes[0].fill_between(t, est - 2 * sd, est + 2 * sd, color=c, alpha=0.15)
+    axes[0].set(ylabel='tip force [N]', title='spatial_40mm: tip force from a 10 Hz tip '
+                'marker (0.3 mm); dashed: truth, bands: 2 sigma')
+    axes[0].legend(fontsize=8, ncol=3)
+    axes[1].semilogy(t, 1e3 * series[:, 11], color='0.5', label='open loop')
+    axes[1].semilogy(t, 1e3 * series[:, 10], color='k', label='fused')
+    axes[1].set(xlabel='t [s]', ylabel='shape error [mm]\n(largest plate distance)')
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    out = Path(__file__).resolve().parent / 'figures' / 'estimation.png'
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+
+
 def main() -> int:
     rng = np.random.default_rng(2026)
     sm.estimate(sm.load_arm(ARM), P, [sm.TipPosition((0.0, 0.0, 0.2), 1e-6)],
                 loads=sm.Loads(gravity=G))                  # kernels compiled
-    out = {"tip_force": run_tip_force(rng), "pressure_offset": run_offsets(rng),
+    tip = run_tip_force(rng)
+    _figure(tip.pop('_series'))
+    out = {"tip_force": tip, "pressure_offset": run_offsets(rng),
            'imu_plate_3': run_imu(rng)}
     OUT.mkdir(exist_ok=True)
     (OUT / 'estimation.json').write_text(json.dumps(out, indent=2))
