@@ -34,7 +34,8 @@ def _nodes(context):
     if p.with_inverse:
         nodes.append(Node(package='softarm_ros', executable='softarm_inverse',
                           name='softarm_inverse', namespace=p.namespace,
-                          parameters=[p.params_file, p.overrides],
+                          parameters=[p.params_file, *([p.inverse_shared] if p.inverse_shared
+                                                       else []), p.overrides],
                           ros_arguments=list(p.ros_arguments), output='screen'))
     if p.rviz:
         nodes.append(Node(package='rviz2', executable='rviz2', name='rviz2',

@@ -44,12 +44,11 @@ from . import conversions as cv
 from .inputs import InputConfig, coerce
 from .noderun import run_node
 from .outputs import RELIABLE
-from .parameters import BY_NAME, ParamSpec, check, descriptor
+from .parameters import BY_NAME, INVERSE_SHARED, ParamSpec, check, descriptor
 
-#: The estimator's parameters this node reads, plus its own.
-SHARED = ('arm_config', 'base_frame', 'tf_prefix', 'steps', 'tolerance', 'gravity',
-          'cable_tension', 'cable_anchor', 'friction_mu', 'friction_direction',
-          'pressure_scale', 'pressure_reference', 'ambient_pressure', 'pressure_offset')
+#: The estimator's parameters this node reads (:data:`.parameters.INVERSE_SHARED`), plus
+#: its own.
+SHARED = INVERSE_SHARED
 READ_ONLY = ('arm_config', 'base_frame', 'tf_prefix')
 OWN = (ParamSpec('target_tolerance', 1e-4, 'm: a target is reached within this distance',
                  1e-7, 0.1),

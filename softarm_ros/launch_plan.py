@@ -25,6 +25,7 @@ from typing import Mapping, Optional
 import softarm_model as sm
 from .frames import arm_frames
 from .inputs import load_params
+from .parameters import INVERSE_SHARED
 
 __all__ = ['ARGUMENTS', 'LOG_LEVELS', 'LaunchPlan', 'plan']
 
@@ -63,6 +64,8 @@ class LaunchPlan:
     with_inverse: bool
     namespace: str
     base_frame: str
+    inverse_shared: dict = None    # the estimator's shared values, where the file names
+                                   # the estimator alone (the inverse node would get none)
 
 
 def _flag(args: Mapping, name: str) -> bool:
@@ -117,5 +120,16 @@ def plan(args: Mapping[str, str], default_params: str = '') -> LaunchPlan:
         static = tuple(a for k, v in zip(('x', 'y', 'z', 'roll', 'pitch', 'yaw'), pose)
                        for a in (f'--{k}', repr(v))) + (
             '--frame-id', parent, '--child-frame-id', frames.base)
+    shared = {}
+    if _flag(args, 'with_inverse') and not _applies(params, 'softarm_inverse'):
+        shared = {k: values[k] for k in INVERSE_SHARED}
     return LaunchPlan(params, overrides, ('--log-level', level), static, _flag(args, 'rviz'),
-                      _flag(args, 'with_inverse'), namespace, frames.base)
+                      _flag(args, 'with_inverse'), namespace, frames.base, shared)
+
+
+def _applies(params_file: str, node: str) -> bool:
+    """Whether a block of the parameter file applies to ``node`` (``/**``, ``<node>``,
+    ``/**/<node>`` or ``/<namespace>/<node>``, as ``--params-file`` matches them)."""
+    from softarm_model.yamlio import load_yaml
+    data = load_yaml(Path(params_file), what='parameter file') or {}
+    return any(str(k).rstrip('/').rsplit('/', 1)[-1] in ('**', node) for k in data)

@@ -17,7 +17,7 @@ import softarm_model as sm
 
 from .estimator_core import MAX_VARIANCE_PA2
 
-__all__ = ['ParamSpec', 'SPECS', 'check', 'descriptor']
+__all__ = ['ParamSpec', 'SPECS', 'INVERSE_SHARED', 'check', 'descriptor']
 
 
 @dataclass(frozen=True)
@@ -121,6 +121,12 @@ SPECS = (
               'sqrt(s), in its SI unit (N, N m, Pa, 1, rad)', 0.0, 1e6),
 )
 BY_NAME = {s.name: s for s in SPECS}
+#: The estimator's parameters softarm_inverse reads too (the same arm, loads and input
+#: conversion).
+INVERSE_SHARED = ('arm_config', 'base_frame', 'tf_prefix', 'steps', 'tolerance', 'gravity',
+                  'cable_tension', 'cable_anchor', 'friction_mu', 'friction_direction',
+                  'pressure_scale', 'pressure_reference', 'ambient_pressure',
+                  'pressure_offset')
 
 
 def _number(v) -> bool:

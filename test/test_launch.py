@@ -148,3 +148,18 @@ def test_the_launch_file_declares_the_arguments_and_builds_the_plan(monkeypatch)
     assert kinds['rviz2']['arguments'][-2:] == ['-f', 'arm1/base']
     for n in nodes:
         assert n.kwargs['namespace'] == 'arm1'
+
+
+def test_the_inverse_node_shares_the_estimators_values_from_a_file_keyed_to_it(tmp_path):
+    """with_inverse:=true and a parameter file keyed ``softarm_estimator:`` only: the
+    inverse node gets the estimator's arm, loads and conversion from it (a file keyed
+    ``/**`` reaches both nodes itself, and nothing is added)."""
+    own = tmp_path / 'own.yaml'
+    own.write_text('softarm_estimator:\n  ros__parameters:\n    arm_config: spatial_40mm\n'
+                   '    gravity: [0.0, 0.0, -9.81]\n    pressure_scale: 1000.0\n')
+    p = plan({'params_file': str(own), 'with_inverse': 'true'})
+    assert p.inverse_shared['arm_config'] == 'spatial_40mm'
+    assert list(p.inverse_shared['gravity']) == [0.0, 0.0, -9.81]
+    assert p.inverse_shared['pressure_scale'] == 1000.0
+    assert plan({'params_file': str(own)}).inverse_shared == {}      # no inverse node
+    assert plan({'params_file': SHIPPED, 'with_inverse': 'true'}).inverse_shared == {}
