@@ -53,7 +53,7 @@ from ._check import integer, real
 from .design import Arm
 from .errors import InputError
 from .loads import Loads, PointForce
-from .sensitivity import sensitivities as _sensitivities
+from .sensitivity import _sensitivities
 from .statics import DEFAULT_STEPS, DEFAULT_TOL, solve
 
 __all__ = ['Prior', 'Observability', 'Residual', 'Estimate', 'estimate', 'LoadFilter',
@@ -237,6 +237,7 @@ class _Unknowns:
             o += size
         self.n = o
         self.labels = tuple(self.labels)
+        self._applied = []
 
     def default_prior(self) -> Prior:
         mean, sd = np.zeros(self.n), np.zeros(self.n)
@@ -257,7 +258,17 @@ class _Unknowns:
         return lo, hi
 
     def apply(self, theta: np.ndarray, p: np.ndarray):
-        """(arm, pressures [Pa], loads) at ``theta``."""
+        """(arm, pressures [Pa], loads) at ``theta`` (the last two kept: a solve and its
+        linearization ask for the same point)."""
+        key = (theta.tobytes(), p.tobytes())
+        for k, got in self._applied:
+            if k == key:
+                return got
+        got = self._apply(theta, p)
+        self._applied = [(key, got)] + self._applied[:1]
+        return got
+
+    def _apply(self, theta: np.ndarray, p: np.ndarray):
         arm, loads, pr = self.arm, self.loads, p
         tip_force = np.array(loads.tip_force, float)
         tip_moment = np.array(loads.tip_moment, float)
