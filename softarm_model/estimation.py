@@ -41,6 +41,7 @@ of the unknowns, is the next prior, and the previous state the next start.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from typing import Mapping, Optional
@@ -83,6 +84,12 @@ RADIUS_MIN = 1e-9
 #: rounding of a cost the solver's tolerance makes noisy (measured ~1e-9 on 1 mm
 #: markers).
 COST_TOL = 1e-6
+#: :class:`LoadFilter`: a step whose actual cost reduction matched the Gauss-Newton
+#: prediction to this fraction was taken in the model's linear range, and the convergence
+#: test uses the step's own linearization (one step from the answer) instead of a new one
+#: there; the instant's covariance and Jacobian are then those of that linearization (an
+#: extended Kalman filter's convention; :func:`estimate` linearizes at its answer).
+LINEAR_RHO = 0.05
 #: The filter's stop: each instant is one of many, and a Gauss-Newton gain below this
 #: moves chi^2 by 2e-3 (about 0.03 posterior sigma): one step after the start's
 #: linearization is then usually enough (the spatial arm's updates: 3 solves -> 2).
@@ -508,7 +515,8 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None
              unknown=('tip_force',), prior=None, start=None, initial=None,
              steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL, max_iter: int = MAX_ITER,
              allow_unstable: bool = False, gate: Optional[float] = None,
-             cost_tol: float = COST_TOL, _allow_empty: bool = False) -> Estimate:
+             cost_tol: float = COST_TOL, _allow_empty: bool = False,
+             _relinearize: bool = True) -> Estimate:
     """The MAP estimate of the ``unknown`` quantities from ``measurements`` (module
     docstring).
 
@@ -555,7 +563,7 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None
     if state is None:
         raise InputError('estimate: no equilibrium at the initial unknowns '
                          f'{dict(zip(unk.labels, theta.tolist()))}')
-    fit = _Fit(model, pr, lp, lo, hi, max_iter, cost_tol)
+    fit = _Fit(model, pr, lp, lo, hi, max_iter, cost_tol, _relinearize)
     kept = list(range(len(meas)))
     stats = [None] * len(meas)
     while True:
@@ -601,7 +609,8 @@ class _End:
 class _Fit:
     """The bounded Levenberg-Marquardt iteration in a trust region (module docstring)."""
 
-    def __init__(self, model, pr, lp, lo, hi, max_iter, cost_tol):
+    def __init__(self, model, pr, lp, lo, hi, max_iter, cost_tol, relinearize=True):
+        self.relinearize = relinearize
         self.pr, self.lp, self.lo, self.hi = pr, lp, lo, hi
         self.max_iter, self.cost_tol = max_iter, cost_tol
         self.sd = np.sqrt(np.diag(pr.covariance))
@@ -659,9 +668,19 @@ class _Fit:
             elif rho < 0.25:
                 lam, radius = lam * 2.0, radius * 0.5
             theta, state, e, cost = trial, st, e_t, c
+            if not self.relinearize and abs(rho - 1.0) <= LINEAR_RHO:
+                # The model was linear across the step (it predicted the cost to
+                # LINEAR_RHO): a Gauss-Newton step from here on the same linearization
+                # says what is left; below cost_tol, stop without linearizing again.
+                g2 = a.T @ e
+                free2 = _free(theta, g2, lo, hi)
+                if _predicted(g2, hess, _step(hess, g2, 0.0, free2)) < self.cost_tol:
+                    good = (theta, state, lin, cost)
+                    status = 'converged'
+                    break
         else:
             good = None                              # the last step's point is not linearized
-        if good is None or good[0] is not theta:
+        if good is None or (good[0] is not theta):
             try:
                 good = (theta, state, model.jacobian(theta, state), cost)
             except _NoColumn as err:
@@ -673,7 +692,10 @@ class _Fit:
         return _End(good[0], good[1], good[3], good[2], status, it)
 
 
+@functools.lru_cache(maxsize=256)
 def _chi2(prob: float, dof: int) -> float:
+    """chi^2's ``prob`` quantile for ``dof`` degrees of freedom (cached: scipy's costs
+    0.2 ms a call, a filter asks for the same few)."""
     from scipy.stats import chi2
     return float(chi2.ppf(prob, dof))
 
@@ -791,10 +813,12 @@ class LoadFilter:
     their own stamps: call :meth:`update` with each as it comes, with the pressures
     latest at its stamp.
 
-    It is an iterated extended Kalman filter: each instant is relinearized until its MAP,
-    past ones are not.  Where the compliance changes much across the estimates' spread
-    its covariance is optimistic (the spatial arm, 2 mm markers, prior 0.3 N: 30 %
-    narrower than the linear posterior after 25 samples; 0.5 mm markers: within 2 %).
+    It is an iterated extended Kalman filter: each instant is relinearized until its MAP
+    (where a step lands in the model's linear range, :data:`LINEAR_RHO`, the step's own
+    linearization serves for the stop and the covariance), past ones are not.  Where the
+    compliance changes much across the estimates' spread its covariance is optimistic
+    (the spatial arm, 2 mm markers, prior 0.3 N: 30 % narrower than the linear posterior
+    after 25 samples; 0.5 mm markers: within 2 %).
     """
 
     def __init__(self, arm: Arm, *, unknown=('tip_force',), loads: Optional[Loads] = None,
@@ -890,7 +914,7 @@ class LoadFilter:
         start = None if self.last is None else self.last.state
         got = estimate(self.arm, pressures, measurements, loads=self.loads,
                        unknown=self.unknown, prior=pr, start=start, initial=pr.mean,
-                       gate=self.gate, _allow_empty=True, **self._opts)
+                       gate=self.gate, _allow_empty=True, _relinearize=False, **self._opts)
         if got.innovations:         # an instant with measurements: refused or not
             refused = len(got.rejected) == len(got.innovations)
             self._refused = self._refused + 1 if refused else 0
