@@ -58,7 +58,7 @@ from .sensitivity import _sensitivities
 from .statics import DEFAULT_STEPS, DEFAULT_TOL, solve
 
 __all__ = ['Prior', 'Observability', 'Residual', 'Estimate', 'estimate', 'LoadFilter',
-           'DEFAULT_SIGMA', 'FD_STEPS']
+           'DEFAULT_SIGMA', 'FD_STEPS', 'relative_process_noise']
 
 #: The prior's default standard deviation per unknown (module docstring).
 DEFAULT_SIGMA = {'tip_force': 1.0, 'tip_moment': 0.05, 'point_force': 1.0,
@@ -162,7 +162,10 @@ class Estimate:
     ``cost`` (half the squared whitened residual, prior included), ``jacobian`` (n_meas,
     n): d(predicted)/d(unknowns) of the fused measurements; ``innovations``: with a gate,
     each given measurement's squared Mahalanobis distance under the prior, and
-    ``rejected``: the indices of those not fused.
+    ``rejected``: the indices of those not fused; ``note``: what else happened (a
+    filter's restart from the prior).  Check ``converged`` before reading ``values``: a
+    fit that stopped elsewhere (measurements in the wrong units, an arm with no
+    equilibrium near them) still returns where it stopped.
     """
 
     values: Mapping[str, np.ndarray]
@@ -182,6 +185,7 @@ class Estimate:
     vector: np.ndarray = dataclasses.field(repr=False, default=None)
     innovations: tuple = ()
     rejected: tuple = ()
+    note: str = ''                 # e.g. a filter's restart from the prior
 
     @property
     def tip_covariance(self) -> np.ndarray:
@@ -332,6 +336,16 @@ class _Unknowns:
 
 _ALLOWED = ("'tip_force', 'tip_moment', 'point_force:<plate>', 'pressure_offset', "
             "'force_scale', 'gravity_direction'")
+
+
+def relative_process_noise(unknown, fraction: float) -> dict:
+    """Process noise per unknown as ``fraction`` of its default prior sigma per sqrt(s)
+    (:data:`DEFAULT_SIGMA`: 0.01 gives 0.01 N/sqrt(s) to a tip force, 100 Pa/sqrt(s) to a
+    pressure offset), for :class:`LoadFilter`'s ``process_noise``."""
+    f = real(fraction, 'process noise fraction', lo=0.0, hi=1e3, unit='prior sigma/sqrt(s)')
+    names = (unknown,) if isinstance(unknown, str) else tuple(unknown)
+    return {n: f * DEFAULT_SIGMA[str(n).split(':')[0]] for n in names
+            if str(n).split(':')[0] in DEFAULT_SIGMA}
 
 
 def _kind(name, n_plates: int):
@@ -923,8 +937,8 @@ class LoadFilter:
             got = estimate(self.arm, pressures, measurements, loads=self.loads,
                            unknown=self.unknown, prior=self._prior0, start=start,
                            gate=None, **self._opts)
-            got = dataclasses.replace(got, status=got.status + ' (restarted from the prior: '
-                                      f'{self.restart_after} instants refused by the gate)')
+            got = dataclasses.replace(got, note=f'restarted from the prior: '
+                                      f'{self.restart_after} instants refused by the gate')
         self.t, self.last = t, got
         self._belief = Prior(got.vector.copy(), got.covariance.copy())
         return got

@@ -70,10 +70,18 @@ def _covariance(value, n: int, what: str, unit: str) -> np.ndarray:
     if not ev[0] > 0.0:
         raise InputError(f'{what} must be positive definite (every variance > 0 [{unit}]); '
                          f'eigenvalues {ev}')
-    if not (ev[0] >= MIN_VARIANCE and ev[-1] <= MAX_VARIANCE and ev[-1] / ev[0] <= MAX_COND):
-        raise InputError(f'{what}: eigenvalues {ev[0]:.3g} to {ev[-1]:.3g} [{unit}]; allowed '
-                         f'[{MIN_VARIANCE:g}, {MAX_VARIANCE:g}] with a ratio up to {MAX_COND:g} '
-                         '(beyond, the whitened problem loses every digit)')
+    var = np.diag(c)
+    if not (var.min() >= MIN_VARIANCE and var.max() <= MAX_VARIANCE):
+        raise InputError(f'{what}: variances {var.min():.3g} to {var.max():.3g} [{unit}]; '
+                         f'allowed [{MIN_VARIANCE:g}, {MAX_VARIANCE:g}]')
+    # Conditioning of the correlations (units apart: a force's N^2 beside a pressure's Pa^2
+    # is no ill-conditioning; correlations near +-1 are).
+    sd = np.sqrt(var)
+    rho = np.linalg.eigvalsh(c / np.outer(sd, sd))
+    if not rho[0] >= rho[-1] / MAX_COND:
+        raise InputError(f'{what}: its correlations are singular to {rho[0] / rho[-1]:.1e} '
+                         f'(allowed down to {1 / MAX_COND:g}; beyond, the whitened problem '
+                         'loses every digit): some combination has (almost) no variance')
     c.setflags(write=False)
     return c
 

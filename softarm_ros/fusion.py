@@ -30,7 +30,8 @@ class FusionConfig:
     """``unknown``: the filter's unknowns; ``tip_sigma_m``: per axis where a measured tip
     carries no covariance; ``imu_plates``: plates with an IMU; ``imu_sigma``: of the
     gravity direction per axis (about rad); ``timeout_s``: a measurement older than this
-    is silent; ``process_noise``: per unknown component, SI units per sqrt(s)."""
+    is silent; ``process_noise``: the random walk of each unknown per sqrt(s), as a
+    fraction of its default prior sigma (``sm.estimation.relative_process_noise``)."""
 
     unknown: tuple
     tip_sigma_m: float = 1e-3
@@ -84,7 +85,8 @@ class Fusion:
         try:
             self.filter = sm.LoadFilter(
                 arm, unknown=config.unknown, loads=loads,
-                process_noise={n: config.process_noise for n in config.unknown})
+                process_noise=sm.estimation.relative_process_noise(config.unknown,
+                                                                    config.process_noise))
         except sm.InputError as err:
             raise sm.ConfigError(str(err), source='parameters', key='estimation') from None
         self._lock = threading.Lock()

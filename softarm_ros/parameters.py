@@ -117,8 +117,9 @@ SPECS = (
               'where its linear_acceleration_covariance is zero', 1e-6, 1.0),
     ParamSpec('measurement_timeout', 1.0, 's after which silent measurements mean the '
               'open-loop estimate is published (WARN)', 0.01, 3600.0),
-    ParamSpec('estimation_process_noise', 0.01, 'random walk of each unknown component per '
-              'sqrt(s), in its SI unit (N, N m, Pa, 1, rad)', 0.0, 1e6),
+    ParamSpec('estimation_process_noise', 0.01, 'random walk of each unknown per sqrt(s), '
+              'as a fraction of its default prior sigma (0.01: 0.01 N/sqrt(s) for a tip '
+              'force of prior sigma 1 N, 100 Pa/sqrt(s) for a pressure offset)', 0.0, 1e3),
 )
 BY_NAME = {s.name: s for s in SPECS}
 #: The estimator's parameters softarm_inverse reads too (the same arm, loads and input

@@ -413,7 +413,7 @@ def test_the_filter_restarts_from_the_prior_when_the_gate_refuses_a_load_change(
                                                          + rng.normal(0, sd, 3), sd ** 2)])
             for k in range(3)]
     assert [o.rejected for o in outs[:2]] == [(0,), (0,)]
-    assert flt.restarts == 1 and 'restarted from the prior' in outs[2].status
+    assert flt.restarts == 1 and 'restarted from the prior' in outs[2].note
     d = outs[2].values['tip_force'] - f2
     assert float(d @ np.linalg.solve(outs[2].covariance, d)) < 16.3  # chi2(3), 99.9 %
 
@@ -422,8 +422,10 @@ def test_the_filter_restarts_from_the_prior_when_the_gate_refuses_a_load_change(
     (lambda arm: sm.TipPosition((True, False, True), 1e-6), 'not bools or strings'),
     (lambda arm: sm.TipPosition(('1', '2', '3'), 1e-6), 'not bools or strings'),
     (lambda arm: sm.TipPosition((0, 0, 0.2), True), 'not bools or strings'),
-    (lambda arm: sm.TipPosition((0, 0, 0.2), np.diag([1e-8, 1e-8, 1e-24])), 'a ratio up to'),
-    (lambda arm: sm.TipPosition((0, 0, 0.2), 1e-320), 'positive definite|eigenvalues'),
+    (lambda arm: sm.TipPosition((0, 0, 0.2), [[1e-8, 1e-8 * (1 - 1e-15), 0],
+                                              [1e-8 * (1 - 1e-15), 1e-8, 0], [0, 0, 1e-8]]),
+     'correlations are singular'),
+    (lambda arm: sm.TipPosition((0, 0, 0.2), 1e-320), 'variances 1e-320'),
     (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
                              prior={'tip_force': 1e300}), 'sigma must be finite'),
     (lambda arm: sm.estimate(arm, [0] * 6, [sm.TipPosition((0, 0, 0.2), 1e-6)],
@@ -535,3 +537,17 @@ def test_a_pose_with_an_anisotropic_rotation_covariance_reaches_the_brute_force_
     # both at the same minimum: cost_tol 1e-10 leaves ~1e-5 posterior sigmas
     np.testing.assert_allclose(got.values['tip_force'], want,
                                atol=1e-3 * got.sigma['tip_force'].max())
+
+
+def test_a_filter_over_forces_and_pressure_offsets_keeps_running():
+    """Unknowns of very different units (N beside Pa: variances 1e-5 and 1e8) are not an
+    ill-conditioned covariance; a filter over both runs on (it once refused its own
+    belief after the first update)."""
+    arm = sm.load_arm('spatial_40mm')
+    p = {'a1': 50e3, 'a3': 20e3}
+    st = _truth(arm, p, sm.Loads(gravity=G, tip_force=(0.05, 0.0, -0.1)))
+    flt = sm.LoadFilter(arm, unknown=('tip_force', 'pressure_offset'),
+                        loads=sm.Loads(gravity=G))
+    for k in range(5):
+        got = flt.update(0.1 * k, p, [sm.TipPosition(st.tip_position, 2.5e-7)])
+        assert got.converged, got.status

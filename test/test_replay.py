@@ -491,6 +491,11 @@ def test_fusing_the_tip_finds_a_hidden_load_and_scores_the_held_out_plates(tmp_p
     summary = json.loads((rep / 'summary.json').read_text())
     assert summary['fusion']['held_out_error_fused_mm'] == pytest.approx(
         s['held_out_error_fused_mm'], rel=0.2)
+    # Scored against the hidden schedule the log's metadata keeps: a few sigma (0.01 N at
+    # the end) on average, the first samples' convergence from the prior included
+    # (measured 0.031 N).
+    assert summary['fusion']['hidden_tip_force_rms_error_n'] < 0.06
+    assert summary['fusion']['hidden_tip_force_at_end_n'] == list(hidden)
     assert (rep / 'estimates.csv').read_text().startswith('t_s,tip_force.x')
     assert (rep / 'fusion.png').stat().st_size > 1000
     with pytest.raises(sm.ConfigError, match="takes 'tip' and 'plate_<k>'"):

@@ -85,7 +85,9 @@ def main(argv=None) -> int:
                     help="the filter's unknowns, comma-separated (sm.estimate's names; "
                          'default tip_force)')
     ap.add_argument('--fuse-process-noise', type=cli.nonnegative, default=0.01,
-                    help='random walk of each unknown per sqrt(s), SI units (default 0.01)')
+                    help="random walk of each unknown per sqrt(s), as a fraction of its "
+                         "default prior sigma (default 0.01: 0.01 N/sqrt(s) for a tip "
+                         "force, 100 Pa/sqrt(s) for a pressure offset)")
     cli.add_force(ap)
     ap.add_argument('--debug', action='store_true', help='show tracebacks of errors')
     return cli.run('softarm-replay', _run, ap.parse_args(argv))
@@ -152,7 +154,8 @@ def _replay(args, inputs, arm, topics, out: Path) -> dict:
         unknown = tuple(x.strip() for x in args.fuse_unknown.split(',') if x.strip())
         fused = fz.fuse(log, arm, res, plates, unknown, args.mocap_sigma_mm / 1e3,
                         args.fuse_process_noise)
-        summary['fusion'] = fz.summarize_fused(fused, arm)
+        summary['fusion'] = fz.summarize_fused(fused, arm,
+                                               hidden=log.metadata.get('hidden_tip_force'))
     summary['paper_table'] = paper_table(res, log, arm, levels_kpa=args.levels_kpa,
                                          steps=inputs.settings.steps,
                                          tol=inputs.settings.tolerance)

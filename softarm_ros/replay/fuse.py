@@ -44,6 +44,8 @@ class FusedReplay:
     rejected: np.ndarray
     restarts: int
     nis: np.ndarray
+    t_s: np.ndarray = None          # sample times from the log's start [s]
+    wall_s: float = 0.0
 
 
 def parse_plates(text: str, n_plates: int) -> tuple:
@@ -76,10 +78,12 @@ def fuse(log: LogData, arm: sm.Arm, res: ReplayResult, plates: tuple,
          unknown=('tip_force',), mocap_sigma_m: float = 0.3e-3,
          process_noise: float = 0.01, progress=None) -> FusedReplay:
     """Run the filter over the replayed samples (module docstring)."""
+    import time
+    t_wall = time.perf_counter()
     n, n_pl = len(log.samples), arm.n_plates
     held = tuple(k for k in range(1, n_pl) if k not in plates)
-    flt = sm.LoadFilter(arm, unknown=unknown, process_noise={u: process_noise
-                                                             for u in unknown})
+    flt = sm.LoadFilter(arm, unknown=unknown, process_noise=sm.estimation.
+                        relative_process_noise(unknown, process_noise))
     k_unk = len(flt.labels)
     model = np.full((n, n_pl, 3), np.nan)
     values, sigma = np.full((n, k_unk), np.nan), np.full((n, k_unk), np.nan)
@@ -113,28 +117,49 @@ def fuse(log: LogData, arm: sm.Arm, res: ReplayResult, plates: tuple,
                 err_f[i] = float(np.linalg.norm(model[i, h][ok] - meas[h][ok], axis=1).mean())
                 err_o[i] = float(np.linalg.norm(res.model[i, h][ok] - meas[h][ok],
                                                 axis=1).mean())
+    t_s = np.array([(s.stamp_ns - log.start_ns) / 1e9 for s in log.samples])
     return FusedReplay(plates, held, flt.labels, model, values, sigma,
-                       err_f, err_o, rejected, flt.restarts, np.asarray(nis, float))
+                       err_f, err_o, rejected, flt.restarts, np.asarray(nis, float), t_s,
+                       time.perf_counter() - t_wall)
 
 
-def summarize_fused(f: FusedReplay, arm: sm.Arm) -> dict:
-    """The held-out errors fused and open loop [mm], the estimate at the end and its
+def summarize_fused(f: FusedReplay, arm: sm.Arm, hidden=None) -> dict:
+    """The held-out errors fused (over the instants whose markers were fused; those the
+    gate refused are counted apart) and open loop [mm], the estimate at the end and its
     sigma, the gate's refusals and restarts, the innovations' mean squared Mahalanobis
-    distance (the measurement size, 3 per plate, where the filter is consistent)."""
+    distance (about the measurement size, 3 per plate, where the filter is consistent),
+    the fusion's speed, and, for a synthetic log with a hidden tip-force schedule
+    (``hidden``: the metadata's ``[[t_s, [fx, fy, fz]], ...]``), the estimate's RMS
+    error against it [N]."""
     def mm(v):
         v = v[np.isfinite(v)]
         return 1e3 * float(v.mean()) if v.size else float('nan')
+    fused = ~f.rejected
     last = np.flatnonzero(np.isfinite(f.values).all(axis=1))
     end = {} if not last.size else {
         lab: {'value': float(f.values[last[-1], j]), 'sigma': float(f.sigma[last[-1], j])}
         for j, lab in enumerate(f.labels)}
-    return dict(fused_plates=list(f.plates), held_out_plates=list(f.held_out),
-                samples_fused=int(np.isfinite(f.values).all(axis=1).sum()),
-                held_out_error_fused_mm=mm(f.error_fused),
-                held_out_error_open_loop_mm=mm(f.error_open),
-                estimate_at_end=end, gate_refused=int(f.rejected.sum()),
-                restarts=int(f.restarts),
-                innovation_nis_mean=float(f.nis.mean()) if f.nis.size else float('nan'))
+    out = dict(fused_plates=list(f.plates), held_out_plates=list(f.held_out),
+               samples_fused=int((np.isfinite(f.values).all(axis=1) & fused).sum()),
+               held_out_error_fused_mm=mm(f.error_fused[fused]),
+               held_out_error_open_loop_mm=mm(f.error_open[fused]),
+               held_out_error_refused_mm=mm(f.error_fused[f.rejected]),
+               estimate_at_end=end, gate_refused=int(f.rejected.sum()),
+               restarts=int(f.restarts),
+               innovation_nis_mean=float(f.nis.mean()) if f.nis.size else float('nan'),
+               fusion_wall_s=float(f.wall_s),
+               fusion_samples_per_s=(len(f.values) / f.wall_s if f.wall_s else float('nan')))
+    cols = [f.labels.index(f'tip_force.{c}') for c in 'xyz' if f'tip_force.{c}' in f.labels]
+    if hidden and len(cols) == 3 and f.t_s is not None:
+        truth = np.zeros((len(f.t_s), 3))
+        for start, force in hidden:
+            truth[f.t_s >= float(start)] = force
+        ok = np.isfinite(f.values[:, cols]).all(axis=1) & fused
+        if ok.any():
+            d = f.values[ok][:, cols] - truth[ok]
+            out['hidden_tip_force_rms_error_n'] = float(np.sqrt(np.mean(np.sum(d * d, 1))))
+            out['hidden_tip_force_at_end_n'] = truth[-1].tolist()
+    return out
 
 
 def write_csv(path: Path, f: FusedReplay, t_s: np.ndarray):

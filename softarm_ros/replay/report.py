@@ -78,10 +78,20 @@ def table(summary: dict) -> str:
         lines.append(f"fused {', '.join(f'plate {k}' for k in fu['fused_plates'])} "
                      f"({fu['samples_fused']} samples): held-out plates "
                      f"{fu['held_out_plates']} average {fu['held_out_error_fused_mm']:.2f} mm "
-                     f"fused, {fu['held_out_error_open_loop_mm']:.2f} mm open loop; "
-                     f"{fu['gate_refused']} refused by the gate, {fu['restarts']} restarts")
+                     f"fused, {fu['held_out_error_open_loop_mm']:.2f} mm open loop on the "
+                     f"same samples; {fu['gate_refused']} refused by the gate (held-out "
+                     f"{fu['held_out_error_refused_mm']:.2f} mm there), {fu['restarts']} "
+                     'restarts')
+        lines.append(f"  innovations: mean squared Mahalanobis distance "
+                     f"{fu['innovation_nis_mean']:.3g} (about {3 * len(fu['fused_plates'])} "
+                     f"where the filter is consistent); fusion "
+                     f"{fu['fusion_samples_per_s']:.0f} samples/s")
         for lab, v in fu['estimate_at_end'].items():
             lines.append(f"  {lab} at the end: {v['value']:.4g} +- {v['sigma']:.2g}")
+        if 'hidden_tip_force_rms_error_n' in fu:
+            lines.append(f"  against the log's hidden tip force (synthetic): RMS error "
+                         f"{fu['hidden_tip_force_rms_error_n']:.3g} N; at the end "
+                         f"{fu['hidden_tip_force_at_end_n']} N")
     lines.append(f"throughput {summary['samples_per_s']:.0f} samples/s, "
                  f"{summary['realtime_factor']:.1f}x real time")
     for key in ('truncated',):
