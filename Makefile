@@ -30,6 +30,7 @@ bench: $(STAMP)
 	$(PY) bench/bench_solver.py
 	$(PY) bench/bench_release.py
 	$(PY) bench/bench_inverse.py
+	$(PY) bench/bench_estimation.py
 
 stress: $(STAMP)
 	$(PY) bench/stress.py
