@@ -912,6 +912,15 @@ class LoadFilter:
         cov += np.diag(np.where(walk, self._q * dt, 0.0))
         return Prior(mean, 0.5 * (cov + cov.T))
 
+    def peek(self, t: float, pressures, loads: Optional[Loads] = None) -> Estimate:
+        """The prediction at ``t`` [s] and these inputs, the filter unchanged (its time
+        stays: measurements stamped before ``t`` may still come)."""
+        pr = self.predict(t)
+        start = None if self.last is None else self.last.state
+        return estimate(self.arm, pressures, (), loads=self.loads if loads is None else loads,
+                        unknown=self.unknown, prior=pr, start=start, initial=pr.mean,
+                        _allow_empty=True, _relinearize=False, **self._opts)
+
     def update(self, t: float, pressures, measurements=(),
                loads: Optional[Loads] = None) -> Estimate:
         """One instant (class docstring); ``loads``: the known loads at ``t`` where they

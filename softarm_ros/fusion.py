@@ -5,14 +5,19 @@
 The node converts ``measured_tip`` (geometry_msgs/PointStamped, base frame) and
 ``imu/plate_<k>`` (sensor_msgs/Imu: its linear acceleration at rest is the support force,
 opposite to gravity, in the plate's axes) and hands them here; after each open-loop solve
-:meth:`Fusion.fuse` runs the filter on the newest measurements not yet fused (none: its
-prediction) and returns the fused state and the estimated unknowns.  A measurement silent
+:meth:`Fusion.fuse` runs the filter on the newest measurements not yet fused, each at its
+own stamp with the inputs latest at that stamp (a delayed marker meets the pressures it
+was taken at), then predicts to the inputs' stamp (``LoadFilter.peek``: the filter's own
+time stays at its last measurement), and returns the fused state and the
+estimated unknowns; a measurement older than the last one fused is late (counted, not
+used).  A measurement silent
 for ``timeout_s`` (after one arrived), or none yet, means the open-loop state is
 published instead, with the reason (the node WARNs).  Non-finite measurements are faults,
 counted and not used; outliers are the filter's gate's (counted).
 """
 from __future__ import annotations
 
+import collections
 import math
 import threading
 from dataclasses import dataclass
@@ -23,6 +28,10 @@ import numpy as np
 import softarm_model as sm
 
 __all__ = ['FusionConfig', 'Fused', 'Fusion']
+
+#: Recent input samples kept to fuse a measurement with the inputs at its own stamp (at
+#: 200 Hz, 2.5 s).
+HISTORY = 500
 
 
 @dataclass(frozen=True)
@@ -94,7 +103,8 @@ class Fusion:
         self._imu = {}                     # plate -> (direction, covariance, stamp_ns, fused)
         self._last_seen: Optional[int] = None
         self.stats = {'fused': 0, 'predictions': 0, 'rejected': 0, 'faults': 0,
-                      'fallbacks': 0, 'restarts': 0}
+                      'fallbacks': 0, 'restarts': 0, 'late': 0}
+        self._history = collections.deque(maxlen=HISTORY)   # (stamp_ns, pressures, loads)
         self.last: Optional[sm.Estimate] = None
         self.last_fused: Optional[sm.Estimate] = None     # the last with measurements
         self._nis = []
@@ -145,14 +155,15 @@ class Fusion:
         docstring); ``open_loop``: the state solved without them (the fallback)."""
         with self._lock:
             seen = self._last_seen
-            fresh = []
+            fresh = []                      # (stamp_ns, measurement)
             if self._tip is not None and not self._tip[2]:
-                fresh.append(self._tip[0])
+                fresh.append((self._tip[1], self._tip[0]))
                 self._tip = self._tip[:2] + (True,)
             for k, item in list(self._imu.items()):
                 if not item[2]:
-                    fresh.append(item[0])
+                    fresh.append((item[1], item[0]))
                     self._imu[k] = item[:2] + (True,)
+        self._history.append((int(stamp_ns), np.array(pressures, float), loads))
         if seen is None:
             return self._fallback(open_loop, 'no measurement yet')
         silent = (now_ns - seen) / 1e9
@@ -164,21 +175,49 @@ class Fusion:
             return self._fallback(open_loop, 'input stamp before the last fused one')
         restarts = self.filter.restarts
         try:
-            got = self.filter.update(t, pressures, fresh, loads=loads)
+            got, fused_any = self._update(t, pressures, loads, stamp_ns, fresh)
         except sm.InputError as err:
             self.filter.reset()
             return self._fallback(open_loop, f'estimation failed: {err}')
         if not (got.state.converged and np.isfinite(got.state.backbone).all()):
             return self._fallback(open_loop, f'estimation: {got.status}')
-        self.stats['fused' if fresh else 'predictions'] += 1
-        self.stats['rejected'] += len(got.rejected)
+        self.stats['fused' if fused_any else 'predictions'] += 1
         self.stats['restarts'] += self.filter.restarts - restarts
-        if got.innovations:
-            self._nis = (self._nis + list(got.innovations))[-100:]
         self.last = got
-        if fresh:
-            self.last_fused = got
         return Fused(got.state, got)
+
+    def _update(self, t, pressures, loads, stamp_ns, fresh):
+        """Each fresh measurement at its own stamp, with the inputs latest at it (the
+        history of recent samples), then the prediction to the sample's stamp where a
+        measurement was older; a measurement older than the filter's last instant comes
+        too late (counted, not used).  Returns (the estimate at ``stamp_ns``, whether a
+        measurement was fused)."""
+        fused_any = False
+        got = None
+        for m_ns, m in sorted(fresh, key=lambda x: x[0]):
+            m_ns = min(m_ns, int(stamp_ns))          # stamped ahead of the inputs: now
+            tm = m_ns / 1e9
+            if self.filter.t is not None and tm < self.filter.t:
+                self.stats['late'] += 1
+                continue
+            h_p, h_loads = pressures, loads
+            for h_ns, hp, hl in reversed(self._history):
+                if h_ns <= m_ns:
+                    h_p, h_loads = hp, hl
+                    break
+            got = self.filter.update(tm, h_p, [m], loads=h_loads)
+            fused_any = True
+            self.stats['rejected'] += len(got.rejected)
+            if got.innovations:
+                self._nis = (self._nis + list(got.innovations))[-100:]
+            if not got.rejected:
+                self.last_fused = got
+        if got is None or self.filter.t is None or self.filter.t < t:
+            # the prediction at the inputs' stamp, the filter's time left where the last
+            # measurement was (a delayed one stamped before the inputs may still come)
+            got = (self.filter.update(t, pressures, [], loads=loads)
+                   if self.filter.t is None else self.filter.peek(t, pressures, loads))
+        return got, fused_any
 
     def _fallback(self, open_loop, why: str) -> Fused:
         self.stats['fallbacks'] += 1

@@ -80,3 +80,34 @@ def test_an_imu_reads_the_support_force_in_its_plate_axes():
                       gate=0.999)
     assert got.rejected == () and got.innovations[0] < 1e-3
     assert 'no direction' in fu.submit_imu(3, (0.0, 0.0, 0.0), None, 0, 0)
+
+
+def test_a_delayed_marker_is_fused_with_the_pressures_at_its_stamp():
+    """Pressures sweep; each marker is taken 0.2 s before it arrives.  Fused at its own
+    stamp (the inputs then, from the history), the estimate finds the truth's force; a
+    marker older than the last fused one is late and not used."""
+    fu = Fusion(ARM, FusionConfig(('tip_force',), tip_sigma_m=3e-4, timeout_s=5.0), LOADS)
+    loads_true = dataclasses.replace(LOADS, tip_force=tuple(F))
+    ps = [P + np.array([20e3 * np.sin(0.05 * k), 0, 0, 0, 0, 0]) for k in range(60)]
+    truths = {}
+    start = None
+    for k, p in enumerate(ps):
+        truths[k] = start = sm.solve(ARM, p, loads_true, start=start)
+    delay = 4                                  # samples of 0.05 s: 0.2 s
+    for k in range(delay, 60):
+        t = int(k * 5e7)
+        marker = truths[k - delay].tip_position
+        fu.submit_tip(marker, None, int((k - delay) * 5e7), t)
+        got = fu.fuse(ps[k], LOADS, t, t, OPEN)
+        assert got.fallback is None
+    d = got.estimate.values['tip_force'] - F
+    # Noise-free markers: the truth's force within a few of the reported sigma (the prior's
+    # pull and the walk); fused with the current pressures instead (stamps ignored), the
+    # sweep's ~4 kPa over the delay leaves it off by 0.066 N (measured; fused at their
+    # stamps: 0.003 N).
+    assert float(d @ np.linalg.solve(got.estimate.covariance, d)) < 16.3
+    assert np.abs(d).max() < 0.02
+    # A marker stamped before the last one fused is late.
+    fu.submit_tip(truths[0].tip_position, None, 0, int(61 * 5e7))
+    fu.fuse(ps[-1], LOADS, int(61 * 5e7), int(61 * 5e7), OPEN)
+    assert fu.stats['late'] == 1
