@@ -197,11 +197,7 @@ class PlatePose(Measurement):
 
     def __post_init__(self):
         object.__setattr__(self, 'plate', _plate(self.plate, 'PlatePose.plate'))
-        try:
-            p = np.array(self.pose, dtype=float)
-        except (TypeError, ValueError):
-            raise InputError(f'PlatePose.pose must be 7 numbers (x y z [m], qx qy qz qw) or '
-                             f'a 4 x 4 transform, got {self.pose!r}') from None
+        p = np.array(_numbers(self.pose, 'PlatePose.pose', 'm, then a unit quaternion'))
         if p.shape == (4, 4) and np.isfinite(p).all():
             rot = p[:3, :3]
             if (not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6)

@@ -126,19 +126,9 @@ def _shape_dependent_tip_force(state, cl) -> np.ndarray:
     return ft
 
 
-def _rotation_vector_tangent(rot: np.ndarray, d_frame: np.ndarray) -> np.ndarray:
-    """Small rotation (3, k) of a frame whose columns e_x, e_y, e_z move by ``d_frame``
-    (9, k: e_x, e_y, e_z stacked): omega = 1/2 sum_i e_i x de_i."""
-    e = rot.T                                     # (i, component): the frame's columns
-    d = d_frame.reshape(3, 3, -1)                 # (i, component, k)
-    return 0.5 * np.stack([e[:, 1] @ d[:, 2] - e[:, 2] @ d[:, 1],
-                           e[:, 2] @ d[:, 0] - e[:, 0] @ d[:, 2],
-                           e[:, 0] @ d[:, 1] - e[:, 1] @ d[:, 0]])
-
-
 def _rotation_vector_tangents(rot: np.ndarray, d_frame: np.ndarray) -> np.ndarray:
-    """:func:`_rotation_vector_tangent` of many frames at once: ``rot`` (n, 3, 3),
-    ``d_frame`` (n, 9, k) -> (n, 3, k)."""
+    """Small rotations (n, 3, k) of n frames ``rot`` (n, 3, 3) whose columns e_x, e_y, e_z
+    move by ``d_frame`` (n, 9, k: e_x, e_y, e_z stacked): omega = 1/2 sum_i e_i x de_i."""
     e = np.swapaxes(rot, 1, 2)                     # (n, i, component): the columns
     d = d_frame.reshape(d_frame.shape[0], 3, 3, -1)   # (n, i, component, k)
 
@@ -249,9 +239,9 @@ def _sensitivities(arm, state, loads, steps, tol, forces=True) -> Sensitivities:
     if fixed:
         nodes, missing = _twist_columns(arm, cl, out, ca, nodes, tol, n_ch, forces)
     rots = _view(ca, out, 'rotations')
-    omega = _rotation_vector_tangent(rots[-1], nodes[-1, 3:12])
     plate_omega = _rotation_vector_tangents(rots[ca.plate_index],
                                             nodes[ca.plate_index, 3:12])  # (n_pl, 3, k)
+    omega = plate_omega[-1]                                # the tip plate is the last node
     tip_off = float(np.linalg.norm(_view(ca, out, 'backbone')[-1] - state.tip_position))
     tip, plates = nodes[-1, 0:3], nodes[ca.plate_index, 0:3]
     return Sensitivities(tip=tip[:, :n_ch], plates=plates[:, :, :n_ch],
@@ -372,10 +362,10 @@ def _finite_difference(arm, state, loads, *, steps, tol, forces=True) -> Sensiti
             rots.append(np.full((arm.n_plates, 3), np.nan))
             continue
         cols.append((a.plate_positions - b.plate_positions) / span)
-        rots.append(np.stack([
-            _rotation_vector_tangent(r0, ((ra - rb).T.reshape(9, 1) / span))[:, 0]
-            for r0, ra, rb in zip(state.rotations[state.plate_index],
-                                  a.rotations[a.plate_index], b.rotations[b.plate_index])]))
+        d_frame = np.swapaxes(a.rotations[a.plate_index] - b.rotations[b.plate_index], 1, 2)
+        rots.append(_rotation_vector_tangents(
+            state.rotations[state.plate_index],
+            d_frame.reshape(-1, 9, 1) / span)[:, :, 0])
     if len(missing) == n_ch + 3:
         raise InputError(f'finite-difference sensitivities: no equilibrium at any probe '
                          f'({missing}); the state is at or near a fold')

@@ -27,6 +27,17 @@ def _arm(name):
     return dataclasses.replace(arm, planar_only=True) if name.startswith('table:') else arm
 
 
+def _settled(arm, p, known, tip, sd, n, sigma, seed):
+    """A tip-force LoadFilter (prior ``sigma`` [N], walk 0.01 N/sqrt(s)) after ``n``
+    markers at 10 Hz: ``tip`` [m] plus noise ``sd`` [m].  (filter, last estimate, rng)."""
+    flt = sm.LoadFilter(arm, unknown=('tip_force',), loads=known, prior={'tip_force': sigma},
+                        process_noise={'tip_force': 0.01})
+    rng = np.random.default_rng(seed)
+    for k in range(n):
+        got = flt.update(0.1 * k, p, [sm.TipPosition(tip + rng.normal(0, sd, 3), sd ** 2)])
+    return flt, got, rng
+
+
 def _truth(arm, p, loads):
     st = sm.solve(arm, p, loads, tol=1e-12)
     assert st.converged and st.stable and not st.snapped
@@ -290,7 +301,7 @@ def test_bad_estimation_inputs_are_typed_errors(call, match):
         call(arm)
 
 
-def _whitened_fit(arm, p, loads, ms_fn, prior_sd, case_rng):
+def _whitened_fit(arm, p, loads, ms_fn, prior_sd):
     """This file's own MAP fit: scipy's least_squares over cold solves, differences."""
     from scipy.optimize import least_squares
 
@@ -331,7 +342,7 @@ def test_a_brute_force_fit_reaches_the_same_estimate(seed):
     def ms_fn(st):
         return np.concatenate([m.residual(st) / np.sqrt(np.diag(m.covariance))
                                for m in meas])     # diagonal covariances: whitened
-    want = _whitened_fit(arm, p, loads, ms_fn, prior_sd, rng)
+    want = _whitened_fit(arm, p, loads, ms_fn, prior_sd)
     # Both stop near the same minimum: ours where Gauss-Newton gains < cost_tol (1e-10:
     # 1.4e-5 posterior sigmas, sigma <= 0.2 N: <= 3e-6 N), scipy's at 1e-14.  Measured:
     # 4e-5 relative at most over these 20 (the issue's bar: 1e-4).
@@ -347,12 +358,7 @@ def test_the_filter_gates_an_outlier_predicts_without_measurements_and_relaxes()
     f = np.array([0.04, -0.03, -0.1])
     truth = _truth(arm, p, dataclasses.replace(known, tip_force=tuple(f)))
     sd = 5e-4
-    flt = sm.LoadFilter(arm, unknown=('tip_force',), loads=known, prior={'tip_force': 0.1},
-                        process_noise={'tip_force': 0.01})
-    rng = np.random.default_rng(5)
-    for k in range(10):
-        got = flt.update(0.1 * k, p, [sm.TipPosition(truth.tip_position
-                                                     + rng.normal(0, sd, 3), sd ** 2)])
+    flt, got, rng = _settled(arm, p, known, truth.tip_position, sd, 10, 0.1, 5)
     assert got.rejected == ()
     before = got
     h = _fd_tip(arm, p, known, before.values['tip_force'])
@@ -365,7 +371,7 @@ def test_the_filter_gates_an_outlier_predicts_without_measurements_and_relaxes()
     probe = sm.LoadFilter(arm, unknown=('tip_force',), loads=known,
                           prior=sm.Prior(before.vector, cov), gate=0.999)
     z = truth.tip_position + rng.normal(0, sd, 3)
-    good = probe.update(0.0, p, [sm.TipPosition(z, sd ** 2)], )
+    good = probe.update(0.0, p, [sm.TipPosition(z, sd ** 2)])
     r = z - before.state.tip_position
     d2_lin = float(r @ np.linalg.solve(h @ cov @ h.T + np.eye(3) * sd ** 2, r))
     assert good.rejected == () and good.innovations[0] == pytest.approx(d2_lin, rel=0.05)
@@ -400,12 +406,7 @@ def test_the_filter_restarts_from_the_prior_when_the_gate_refuses_a_load_change(
     t1 = _truth(arm, p, dataclasses.replace(known, tip_force=tuple(f1)))
     t2 = _truth(arm, p, dataclasses.replace(known, tip_force=tuple(f2)))
     sd = 3e-4
-    flt = sm.LoadFilter(arm, unknown=('tip_force',), loads=known, prior={'tip_force': 0.3},
-                        process_noise={'tip_force': 0.01})
-    rng = np.random.default_rng(9)
-    for k in range(20):
-        got = flt.update(0.1 * k, p, [sm.TipPosition(t1.tip_position
-                                                     + rng.normal(0, sd, 3), sd ** 2)])
+    flt, got, rng = _settled(arm, p, known, t1.tip_position, sd, 20, 0.3, 9)
     assert flt.restarts == 0 and got.rejected == ()
     # The load changes by 0.2 N, ~30 posterior sigmas: the gate refuses the new tips, and
     # on the third refused instant the belief restarts from the prior and fuses it.
@@ -533,7 +534,7 @@ def test_a_pose_with_an_anisotropic_rotation_covariance_reaches_the_brute_force_
     def ms_fn(st):
         return np.concatenate([m.residual(st) / np.sqrt(np.diag(m.covariance))
                                for m in meas])
-    want = _whitened_fit(arm, p, sm.Loads(gravity=G), ms_fn, np.full(3, 0.2), None)
+    want = _whitened_fit(arm, p, sm.Loads(gravity=G), ms_fn, np.full(3, 0.2))
     # both at the same minimum: cost_tol 1e-10 leaves ~1e-5 posterior sigmas
     np.testing.assert_allclose(got.values['tip_force'], want,
                                atol=1e-3 * got.sigma['tip_force'].max())
