@@ -10,7 +10,7 @@ EXTRAS ?= fast,ros,plot,test,dask
 
 setup: $(STAMP)
 
-$(STAMP): setup.py setup.cfg package.xml
+$(STAMP): pyproject.toml setup.py setup.cfg package.xml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check --upgrade pip
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[$(EXTRAS)]'
@@ -24,7 +24,8 @@ test: $(STAMP)
 	SOFTARM_NO_SKIP=1 .ci/isolated $(PY) -m pytest -q
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check --line-length 99 --select E,F,W --ignore E741 softarm_model softarm_ros bench test
+	$(VENV)/bin/ruff check softarm_model softarm_ros bench test launch
+	$(VENV)/bin/mypy
 
 bench: $(STAMP)
 	$(PY) bench/bench_solver.py
@@ -36,7 +37,7 @@ stress: $(STAMP)
 	$(PY) bench/stress.py
 	$(PY) bench/load_path.py
 
-# Mutation testing (not in CI: hours on two cores): setup.cfg [mutmut] names the modules
+# Mutation testing (not in CI: hours on two cores): pyproject.toml [tool.mutmut] names the modules
 # and the suites.  MUTANTS='softarm_model.calibration*' runs one module's mutants.
 mutate: $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[mutate]'

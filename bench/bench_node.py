@@ -67,6 +67,7 @@ def run_case(name, rates, seconds, echo=False):
     from geometry_msgs.msg import PointStamped, WrenchStamped
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import FluidPressure
+
     import softarm_model as sm
     arm_name, extra, force, driven = CASES[name]
     arm = sm.load_arm(arm_name)

@@ -25,8 +25,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import softarm_model as sm  # noqa: E402
 from fsolve_baseline import FsolveBaseline  # noqa: E402
+
+import softarm_model as sm  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / 'out'
 G = (0.0, 0.0, -9.81)

@@ -52,8 +52,9 @@ def confirm(arm, p, loads, st) -> str:
     equilibrium of the energy model, and for a snap its descent from the last stable
     state before the last snap lands there), or why not."""
     sys.path.insert(0, str(ROOT / 'test'))
-    from energy_model import attach_state_map, build, check_state
     from scipy.optimize import minimize
+
+    from energy_model import attach_state_map, build, check_state
     idx, _rel, dist, ok, _em, _q = check_state(arm, st, loads)
     if not ok or dist > 2e-3:
         return f'no energy-model equilibrium there ({dist:.1e} m)'

@@ -22,8 +22,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / 'test'), str(ROOT / 'bench')]
 
-import softarm_model as sm  # noqa: E402
 from bench_release import _worktree  # noqa: E402
+
+import softarm_model as sm  # noqa: E402
 from energy_model import check_state  # noqa: E402
 
 PROBE = r'''
@@ -65,7 +66,7 @@ def _run(tree: Path) -> dict:
 
 
 def _mm(t) -> str:
-    return '(%.1f, %.1f, %.1f)' % tuple(1e3 * np.asarray(t)) if t else 'failed'
+    return '({:.1f}, {:.1f}, {:.1f})'.format(*(1e3 * np.asarray(t))) if t else 'failed'
 
 
 def _jumps(sweep) -> list:

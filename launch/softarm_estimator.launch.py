@@ -9,12 +9,12 @@ the inverse node).
 The arguments and what they start are :mod:`softarm_ros.launch_plan` (``arm`` empty keeps
 the parameter file's ``arm_config``); this file only declares them and builds the nodes.
 """
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
+from launch import LaunchDescription
 from softarm_ros.launch_plan import ARGUMENTS, plan
 
 

@@ -11,22 +11,38 @@ Pure numpy/scipy (numba optional, extra ``[fast]``); knows nothing of ROS.
 True
 """
 from . import analysis, calibration, kinematics, special_cases, yamlio
-from .actuators import (REGION_NAMES, ActuatorLaw, CustomLaw, LawEvaluation,
-                        LinearElasticLaw, McKibbenLaw, law_from_mapping)
+from ._follow import SnapEvent
+from .actuators import (
+    REGION_NAMES,
+    ActuatorLaw,
+    CustomLaw,
+    LawEvaluation,
+    LinearElasticLaw,
+    McKibbenLaw,
+    law_from_mapping,
+)
 from .batch import BatchResult, batch_solve
 from .design import Actuator, Arm, Segment, arm_from_mapping, bundled_arm_path, load_arm
 from .errors import ConfigError, InputError, SoftarmError
-from .loads import Cable, Friction, Loads, PointForce, loads_from_mapping
-from .result import ArmState, Validity
+from .estimation import Estimate, LoadFilter, Observability, Prior, estimate
 from .inverse import InverseResult, inverse
+from .loads import Cable, Friction, Loads, PointForce, loads_from_mapping
+from .measurements import PlateGravity, PlatePose, PlatePosition, TipPosition
+from .result import ArmState, Validity
 from .sensitivity import Sensitivities
 from .stability import Stability
-from ._follow import SnapEvent
+from .statics import (
+    DEFAULT_STEPS,
+    DEFAULT_TOL,
+    METHODS,
+    TOL_RANGE,
+    branch_distance,
+    pressure_vector,
+    ramp,
+    solve,
+    solve_sequence,
+)
 from .uncertainty import TipCovariance, tip_covariance
-from .measurements import PlateGravity, PlatePose, PlatePosition, TipPosition
-from .estimation import Estimate, LoadFilter, Observability, Prior, estimate
-from .statics import (DEFAULT_STEPS, DEFAULT_TOL, METHODS, TOL_RANGE, branch_distance,
-                      pressure_vector, ramp, solve, solve_sequence)
 from .warmup import warm_up
 from .yamlio import load_scene
 

@@ -8,8 +8,8 @@ merged into one weighted group (Section 3.3: n actuators per side change nothing
 from __future__ import annotations
 
 import math
-from functools import cached_property
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 

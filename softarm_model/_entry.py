@@ -11,8 +11,26 @@ import numpy as np
 
 from ._jit import njit
 from ._kernels import ST_OK, actuator_pass
-from ._layout import (F_BPR, F_CURV, F_FORCE, F_KAP, F_LAM, F_MOM, F_NAX, F_POS, F_ROT,
-                      F_STATS, F_STRAIN, F_THB, NS, NY, SCRATCH, NodeOut, ShootIn, Tangent)
+from ._layout import (
+    F_BPR,
+    F_CURV,
+    F_FORCE,
+    F_KAP,
+    F_LAM,
+    F_MOM,
+    F_NAX,
+    F_POS,
+    F_ROT,
+    F_STATS,
+    F_STRAIN,
+    F_THB,
+    NS,
+    NY,
+    SCRATCH,
+    NodeOut,
+    ShootIn,
+    Tangent,
+)
 from ._newton import SH_CONVERGED, SH_LOCAL_FAIL, evaluate_once, shoot
 from ._unloaded import closed_form_sections, constant_curvature
 

@@ -29,8 +29,9 @@ Where the steps shrink below :data:`DS_MIN` while the path still goes forward in
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, NamedTuple, Optional
+from typing import NamedTuple
 
 import numpy as np
 
@@ -137,7 +138,7 @@ class LoadPath(Homotopy):
 
     name = 'load'
 
-    def __init__(self, compile_scene: Callable, loads, p, fixed_three_d: Optional[bool]):
+    def __init__(self, compile_scene: Callable, loads, p, fixed_three_d: bool | None):
         self._compile, self.loads, self.p = compile_scene, loads, p
         self.fixed = fixed_three_d
 
@@ -175,7 +176,7 @@ class Point(NamedTuple):
     u: np.ndarray
     t: float
     jac: np.ndarray
-    stability: Optional[Stability]
+    stability: Stability | None
     three_d: bool
     tip: np.ndarray
 
@@ -398,7 +399,7 @@ def _index(pt: Point) -> float:
 
 def follow(hom: Homotopy, start: Point, *, tol: float, three_d: bool, monitor: bool,
            stop: float = 1.0, descend_three_d: bool = False,
-           first_step: Optional[float] = None) -> Followed:
+           first_step: float | None = None) -> Followed:
     """Follow the equilibrium of ``start`` (at ``start.t``) along ``hom`` to ``stop``
     (module docstring).  ``monitor``: track the stability and snap where it is lost;
     ``descend_three_d``: a planar arm's snaps descend in the 3-D kernel (it can fall out

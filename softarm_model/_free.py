@@ -24,7 +24,7 @@ import math
 
 from ._jit import njit
 from ._kernels import ST_LOCAL_FAIL, ST_NONFINITE, ST_OK, section_solve, unit
-from ._layout import NY     # state: p, e_x, e_y, e_z, M (3 each), all in the base frame
+from ._layout import NY  # state: p, e_x, e_y, e_z, M (3 each), all in the base frame
 from ._tangent import tangent_record, tangent_residual, tangent_rhs, tangent_start
 from ._tangent_common import rk_step
 

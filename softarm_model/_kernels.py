@@ -25,10 +25,22 @@ import math
 from ._jit import njit
 from ._law_kernels import law_eval
 from ._tangent_common import rk_step, tip_moment_mismatch
-from ._tangent_fixed import (NF, fixed_record, fixed_residual, fixed_rhs, fixed_segment_base,
-                             fixed_segment_end, fixed_start)
-from ._tangent_planar import (planar_record, planar_residual, planar_rhs, planar_rk_step,
-                              planar_start)
+from ._tangent_fixed import (
+    NF,
+    fixed_record,
+    fixed_residual,
+    fixed_rhs,
+    fixed_segment_base,
+    fixed_segment_end,
+    fixed_start,
+)
+from ._tangent_planar import (
+    planar_record,
+    planar_residual,
+    planar_rhs,
+    planar_rk_step,
+    planar_start,
+)
 
 LOCAL_MAX_ITER = 60
 LOCAL_TOL = 1e-10      # N (moment residual divided by the largest actuator offset)

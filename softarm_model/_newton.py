@@ -15,8 +15,8 @@ import math
 
 import numpy as np
 
-from ._jit import njit
 from ._free import integrate_free
+from ._jit import njit
 from ._kernels import ST_LOCAL_FAIL, ST_OK, integrate
 
 SH_CONVERGED = 0

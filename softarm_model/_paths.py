@@ -6,7 +6,6 @@ scales, and the fixed plane's twist check."""
 from __future__ import annotations
 
 import threading
-from typing import Optional
 
 import numpy as np
 
@@ -15,6 +14,7 @@ from . import _newton as nw
 from ._compile import CompiledArm
 from ._layout import packed_view, tangent
 from .design import Arm
+
 
 def _buffers(ca: CompiledArm):
     """Fresh output buffers (floats NaN, regions -1), copied from templates kept per arm."""
@@ -148,7 +148,7 @@ def _evaluate(ca, cl, p, out, u, alpha, n_m, tg=None):
     return ok, res[0], jac if ok and tgn.nd >= n else None, norm, node
 
 
-def _fixed_plane_twist(ca, cl, out, tol) -> Optional[str]:
+def _fixed_plane_twist(ca, cl, out, tol) -> str | None:
     """The fixed plane shoots on two base-moment components and matches the tip moment
     across the tip section only: a tip torque about the arm axis is left unbalanced.  Say
     so (not converged) instead of returning that answer."""

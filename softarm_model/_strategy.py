@@ -28,7 +28,7 @@
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Optional
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,9 +37,7 @@ from . import _newton as nw
 from ._compile import compile_arm, compile_loads
 from ._paths import _buffers, _has_width, _scales, _shoot
 from .loads import Loads
-from .stability import (UNASSESSED, UNLOADED, Stability, assess, conservative, count,
-                        directions)
-
+from .stability import UNASSESSED, UNLOADED, Stability, assess, conservative, count, directions
 
 #: How far Newton may move the cold guess in a direct step, in units of the guess's own
 #: length (the Euler predictor of a step over the whole load).  The path's shorter steps
@@ -126,8 +124,8 @@ class Solution(NamedTuple):
     """What the strategy found (``statics`` turns it into an :class:`ArmState`)."""
 
     status: object              # _newton.SH_CONVERGED or a reason
-    u: Optional[np.ndarray]
-    jac: Optional[np.ndarray]
+    u: np.ndarray | None
+    jac: np.ndarray | None
     norm: float
     node: int
     ca: object
@@ -140,7 +138,7 @@ class Solution(NamedTuple):
     stability: Stability
     snaps: tuple
     start: str                  # 'cold' | 'warm'
-    note: Optional[str]
+    note: str | None
     warm_kept: bool             # a warm Newton converged on the start's branch
 
 
@@ -242,7 +240,7 @@ def _start_unknowns(start, n_m, n_f, three_d):
     return None
 
 
-def _warm(pb: _Problem, p, start, three_d) -> Optional[Solution]:
+def _warm(pb: _Problem, p, start, three_d) -> Solution | None:
     """Newton from the start, else the path from its inputs (None: solve cold)."""
     ca, cl, n_m = pb.compile(pb.loads, three_d)
     n_u = n_m + cl.n_f
@@ -328,7 +326,7 @@ def _plane(pb: _Problem, three_d: bool) -> str:
     return pb.plane0
 
 
-def _finish(pb: _Problem, p, res: 'fw.Followed', start: str, it0=0, nfev0=0) -> Solution:
+def _finish(pb: _Problem, p, res: fw.Followed, start: str, it0=0, nfev0=0) -> Solution:
     """A followed path's end as a Solution: its shape integrated into fresh buffers."""
     pt = res.point
     ca, cl, n_m = pb.compile(pb.loads, pt.three_d)
@@ -393,7 +391,7 @@ def _cold(pb: _Problem, p, three_d: bool) -> Solution:
     return _finish(pb, p, res, 'cold')
 
 
-def _cold_guess(ca, cl, p, n_m: int, n_u: int) -> Optional[np.ndarray]:
+def _cold_guess(ca, cl, p, n_m: int, n_u: int) -> np.ndarray | None:
     """The cold guess (``_entry.cold_guess``: the loads' moment on the unloaded shape),
     or None where the unloaded shape has no section equilibrium."""
     from . import _entry as en
@@ -416,7 +414,7 @@ def _unloaded_tip(hom, n_u: int, three_d: bool) -> np.ndarray:
     return _view(sc.ca, out, 'backbone')[-1].copy()
 
 
-def _direct(pb, ca, cl, p, out, n_m, n_u, three_d, monitor) -> Optional[Solution]:
+def _direct(pb, ca, cl, p, out, n_m, n_u, three_d, monitor) -> Solution | None:
     """The load path in one step (module docstring), or None where it is not taken: from
     the cold guess Newton must reach (its first full step contract, no step damped below
     ``_newton.LAMBDA_MIN``: ``contract``) and converge, and the answer be stable."""

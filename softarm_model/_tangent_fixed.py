@@ -25,8 +25,14 @@ import math
 from ._jit import njit
 from ._law_kernels import law_eval_right
 from ._layout import NY
-from ._tangent_common import (cable_tangent, inplane_section_tangent, pressure_terms3,
-                              section_inverse3, stage_rows, tip_moment_mismatch)
+from ._tangent_common import (
+    cable_tangent,
+    inplane_section_tangent,
+    pressure_terms3,
+    section_inverse3,
+    stage_rows,
+    tip_moment_mismatch,
+)
 
 NF = 6      # fixed-plane tangent rows: theta, xp, zp, M (3)
 

@@ -8,15 +8,15 @@ the tip plate frame, -x for an arm bent toward +x); *assisting* loads pull with 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple, Optional
+from typing import NamedTuple
 
 import numpy as np
 from scipy.integrate import trapezoid
 from scipy.spatial import ConvexHull, Delaunay, QhullError
 
+from ._check import integer
 from .batch import batch_solve
 from .design import Arm
-from ._check import integer
 from .errors import InputError
 from .loads import Loads
 from .statics import solve, solve_sequence
@@ -26,7 +26,7 @@ __all__ = ['random_pressures', 'Workspace', 'workspace', 'region_area', 'pressur
            'reach_capacity']
 
 
-def random_pressures(arm: Arm, n: int, seed: int = 0, p_max: Optional[float] = None,
+def random_pressures(arm: Arm, n: int, seed: int = 0, p_max: float | None = None,
                      mode: str = 'auto') -> np.ndarray:
     """(n, n_channels) random pressures [Pa] on [0, p_max].
 
@@ -89,8 +89,8 @@ class Workspace:
     boundary: np.ndarray    # (k, 2, 2) alpha-shape boundary edges, plane coordinates [m]
 
 
-def workspace(arm: Arm, n: int = 10000, seed: int = 0, loads: Optional[Loads] = None,
-              processes: Optional[int] = 1, alpha: Optional[float] = None, **kw) -> Workspace:
+def workspace(arm: Arm, n: int = 10000, seed: int = 0, loads: Loads | None = None,
+              processes: int | None = 1, alpha: float | None = None, **kw) -> Workspace:
     """Unloaded (or loaded) workspace by random pressures (Fig. 12: 10,000 sets)."""
     n = integer(n, 'n (pressure sets)', lo=1, hi=10 ** 8)
     seed = integer(seed, 'seed', lo=0, hi=2 ** 63 - 1)
@@ -121,8 +121,8 @@ def _channel_of(arm: Arm, channel) -> str:
     return channel
 
 
-def pressure_tip_path(arm: Arm, channel: str, n: int = 41, loads: Optional[Loads] = None,
-                      p_max: Optional[float] = None) -> list:
+def pressure_tip_path(arm: Arm, channel: str, n: int = 41, loads: Loads | None = None,
+                      p_max: float | None = None) -> list:
     """States along a pressure sweep 0..p_max of one channel (warm-started, Fig. 11a/b)."""
     _channel_of(arm, channel)
     n = integer(n, 'n (sweep points)', lo=2, hi=100000)
@@ -228,7 +228,7 @@ class ReachCapacity:
         return float(self.s[ok].max()) if ok.any() else 0.0
 
 
-def reach_capacity(arm: Arm, channel: str, p_max: Optional[float] = None, n: int = 60,
+def reach_capacity(arm: Arm, channel: str, p_max: float | None = None, n: int = 60,
                    f_max: float = 10.0) -> ReachCapacity:
     """Opposing follower load ramped at ``p_max`` until equilibrium ends (bracketed).
 

@@ -5,9 +5,9 @@ over processes (``concurrent.futures``) or a Dask cluster with the same call."""
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from typing import Callable, Optional, Sequence
 
 import numpy as np
 
@@ -51,9 +51,9 @@ def _solve_chunk(args):
 
 
 def batch_solve(arm: Arm, pressures, loads: Loads | Sequence[Loads] | None = None, *,
-                warm: bool = True, processes: Optional[int] = 1, backend: str = 'process',
-                client=None, chunks: Optional[int] = None,
-                progress: Optional[Callable[[int], None]] = None, **solve_kwargs) -> BatchResult:
+                warm: bool = True, processes: int | None = 1, backend: str = 'process',
+                client=None, chunks: int | None = None,
+                progress: Callable[[int], None] | None = None, **solve_kwargs) -> BatchResult:
     """Solve every row of ``pressures`` [Pa] (N, n_channels) under ``loads``.
 
     ``loads``: one :class:`Loads` for all rows or a sequence of N.  ``warm``: each row

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Optional, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -58,7 +58,7 @@ class Calibration:
     (``softarm-calibrate``); the node's tip covariance floor."""
 
     channels: tuple = ()          # ((name, ChannelCalibration), ...)
-    model_position_sigma_m: Optional[float] = None
+    model_position_sigma_m: float | None = None
 
     def __post_init__(self):
         r = self.model_position_sigma_m
@@ -260,8 +260,8 @@ class CalibrationFit:
     message: str
     parameters: tuple = field(default=())
     split: str = ''
-    force_scale: Optional[float] = None      # the law's fitted force scale ('law')
-    force_scale_std: Optional[float] = None
+    force_scale: float | None = None      # the law's fitted force scale ('law')
+    force_scale_std: float | None = None
     warnings: tuple = ()
     held_out_tip_error_m: tuple = ()         # (before, after) per held-out sample [m]
 
@@ -392,7 +392,7 @@ class _Problem:
 def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.ndarray,
         loads: Sequence, measured_plates: np.ndarray, *, what: Sequence[str] = ('offsets',
                                                                                'gains'),
-        fit_mask: Optional[np.ndarray] = None, prior: Optional[Calibration] = None,
+        fit_mask: np.ndarray | None = None, prior: Calibration | None = None,
         steps: int = 18, tol: float = 1e-8, max_samples: int = 240) -> CalibrationFit:
     """Fit the channel calibration of ``arm`` to measured plate positions.
 

@@ -43,8 +43,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping, Optional
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -307,7 +307,7 @@ class _Unknowns:
             gravity=None if gravity is None else tuple(gravity.tolist()))
         return arm, pr, new
 
-    def gravity(self, theta) -> Optional[np.ndarray]:
+    def gravity(self, theta) -> np.ndarray | None:
         """The unit gravity direction in the base frame at ``theta`` (None: no gravity)."""
         if self.loads.gravity is None:
             return None
@@ -318,7 +318,7 @@ class _Unknowns:
         n = float(np.linalg.norm(g))
         return g / n if n > 0 else None
 
-    def dgravity(self, theta) -> Optional[np.ndarray]:
+    def dgravity(self, theta) -> np.ndarray | None:
         """d(unit gravity)/d(theta) (3, n): central differences of the rotation (exact to
         rounding at 1e-7 rad), zero outside the mounting's columns."""
         sl = self.slices.get('gravity_direction')
@@ -511,7 +511,7 @@ class _Model:
         jac = np.vstack(rows) if rows else np.zeros((0, self.unk.n))
         return jac, dpos, drot
 
-    def keep(self, kept) -> '_Model':
+    def keep(self, kept) -> _Model:
         """This model with only the measurements ``kept`` (indices); caches carried."""
         other = _Model(self.unk, self.p, tuple(self.meas[i] for i in kept), self.steps,
                        self.tol, self.allow_unstable)
@@ -525,10 +525,10 @@ class _NoColumn(Exception):
 
 # -- the estimate ---------------------------------------------------------------------
 
-def estimate(arm: Arm, pressures, measurements, *, loads: Optional[Loads] = None,
+def estimate(arm: Arm, pressures, measurements, *, loads: Loads | None = None,
              unknown=('tip_force',), prior=None, start=None, initial=None,
              steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL, max_iter: int = MAX_ITER,
-             allow_unstable: bool = False, gate: Optional[float] = None,
+             allow_unstable: bool = False, gate: float | None = None,
              cost_tol: float = COST_TOL, _allow_empty: bool = False,
              _relinearize: bool = True) -> Estimate:
     """The MAP estimate of the ``unknown`` quantities from ``measurements`` (module
@@ -835,10 +835,10 @@ class LoadFilter:
     after 25 samples; 0.5 mm markers: within 2 %).
     """
 
-    def __init__(self, arm: Arm, *, unknown=('tip_force',), loads: Optional[Loads] = None,
-                 prior=None, process_noise: Optional[Mapping[str, float]] = None,
-                 time_constants: Optional[Mapping[str, float]] = None,
-                 gate: Optional[float] = 0.999, restart_after: Optional[int] = 3,
+    def __init__(self, arm: Arm, *, unknown=('tip_force',), loads: Loads | None = None,
+                 prior=None, process_noise: Mapping[str, float] | None = None,
+                 time_constants: Mapping[str, float] | None = None,
+                 gate: float | None = 0.999, restart_after: int | None = 3,
                  steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
                  max_iter: int = MAX_ITER, cost_tol: float = FILTER_COST_TOL):
         if not isinstance(arm, Arm):
@@ -884,8 +884,8 @@ class LoadFilter:
 
     def reset(self) -> None:
         """Back to the prior and a cold start."""
-        self.t: Optional[float] = None
-        self.last: Optional[Estimate] = None
+        self.t: float | None = None
+        self.last: Estimate | None = None
         self._belief = self._prior0
         self._refused = 0           # consecutive instants the gate refused entirely
         self.restarts = 0
@@ -912,7 +912,7 @@ class LoadFilter:
         cov += np.diag(np.where(walk, self._q * dt, 0.0))
         return Prior(mean, 0.5 * (cov + cov.T))
 
-    def peek(self, t: float, pressures, loads: Optional[Loads] = None) -> Estimate:
+    def peek(self, t: float, pressures, loads: Loads | None = None) -> Estimate:
         """The prediction at ``t`` [s] and these inputs, the filter unchanged (its time
         stays: measurements stamped before ``t`` may still come)."""
         pr = self.predict(t)
@@ -922,7 +922,7 @@ class LoadFilter:
                         _allow_empty=True, _relinearize=False, **self._opts)
 
     def update(self, t: float, pressures, measurements=(),
-               loads: Optional[Loads] = None) -> Estimate:
+               loads: Loads | None = None) -> Estimate:
         """One instant (class docstring); ``loads``: the known loads at ``t`` where they
         changed (default: the filter's)."""
         t = real(t, 't', unit='s')

@@ -18,9 +18,9 @@ from __future__ import annotations
 import math
 import numbers
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Optional, Sequence
 
 import numpy as np
 
@@ -65,32 +65,32 @@ class InverseResult:
     snapshot: object = field(default=None, repr=False, compare=False)
 
     @cached_property
-    def state(self) -> Optional[ArmState]:
+    def state(self) -> ArmState | None:
         """The forward solution at :attr:`pressures` (None if there was none)."""
         if self.model is None or not np.isfinite(self.tip_error):
             return None
         return self.model.state(self.pressures, self.snapshot)
 
     @property
-    def stable(self) -> Optional[bool]:
+    def stable(self) -> bool | None:
         """The state's stability (None: no state, or not assessed)."""
         return None if self.state is None else self.state.stable
 
     @cached_property
-    def _cold(self) -> Optional[ArmState]:
+    def _cold(self) -> ArmState | None:
         if self.state is None or not self.state.converged:
             return None
         m = self.model
         return solve(m.arm, self.pressures, m.loads, steps=m.steps, tol=m.tol)
 
     @property
-    def cold_tip(self) -> Optional[np.ndarray]:
+    def cold_tip(self) -> np.ndarray | None:
         """The tip [m] a cold solve of :attr:`pressures` reaches (None if none)."""
         return None if self._cold is None or not self._cold.converged else \
             self._cold.tip_position
 
     @property
-    def branch(self) -> Optional[str]:
+    def branch(self) -> str | None:
         """``'unique'`` or ``'multiple'`` (see the class); None without a converged state."""
         if self.state is None or not self.state.converged:
             return None
@@ -406,8 +406,8 @@ def _checked(arm, target_tip, loads, channels, p_bounds, start, tol, max_starts,
     return target, loads, idx, base, prev_state, lo, hi
 
 
-def inverse(arm: Arm, target_tip, loads: Optional[Loads] = None, *,
-            channels: Optional[Sequence[str]] = None, p_bounds=None, start=None,
+def inverse(arm: Arm, target_tip, loads: Loads | None = None, *,
+            channels: Sequence[str] | None = None, p_bounds=None, start=None,
             tol: float = TIP_TOL, max_starts: int = 8, seed: int = 0,
             steps: int = DEFAULT_STEPS, solve_tol: float = DEFAULT_TOL) -> InverseResult:
     """Pressures [Pa] that put the tip of ``arm`` at ``target_tip`` [m] (base frame).

@@ -8,8 +8,8 @@ Loads combine freely; the solver evaluates them on the deformed shape.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping, Optional
 
 import numpy as np
 
@@ -83,10 +83,10 @@ class Loads:
     tip_moment: tuple = (0.0, 0.0, 0.0)
     tip_force_local: tuple = (0.0, 0.0, 0.0)
     tip_moment_local: tuple = (0.0, 0.0, 0.0)
-    gravity: Optional[tuple] = None
+    gravity: tuple | None = None
     cables: tuple = ()
     point_forces: tuple = ()
-    friction: Optional[Friction] = None
+    friction: Friction | None = None
 
     def __post_init__(self):
         for name in ('tip_force', 'tip_moment', 'tip_force_local', 'tip_moment_local'):
@@ -128,7 +128,7 @@ class Loads:
                     or any(c.tension > 0 for c in self.cables)
                     or any(any(p.force) for p in self.point_forces))
 
-    def scaled(self, factor: float) -> 'Loads':
+    def scaled(self, factor: float) -> Loads:
         """These loads with every force and moment (and gravity) multiplied by ``factor``."""
         f = float(factor)
         return Loads(

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -284,7 +283,7 @@ def whitener(cov: np.ndarray, what: str = 'covariance') -> np.ndarray:
     return w
 
 
-def check_all(measurements, n_plates: int, gravity: Optional[np.ndarray],
+def check_all(measurements, n_plates: int, gravity: np.ndarray | None,
               allow_empty: bool = False) -> tuple:
     """The measurements as a tuple, each typed and its plate in range (InputError)."""
     if isinstance(measurements, Measurement):

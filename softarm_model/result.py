@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 from functools import cached_property
-from typing import Optional
 
 import numpy as np
 
@@ -35,7 +34,7 @@ class Validity:
 
     @classmethod
     def _build(cls, in_domain, out_of_domain, max_strain, min_strain, bend_plane_residual,
-               out_of_plane_load) -> 'Validity':
+               out_of_plane_load) -> Validity:
         """The solver's constructor (every field, in order, one step; see ArmState._adopt)."""
         obj = object.__new__(cls)
         object.__setattr__(obj, '__dict__', {
@@ -87,7 +86,7 @@ class ArmState:
     residual: float
     iterations: int
     evaluations: int
-    failure: Optional[str]
+    failure: str | None
     pressures: np.ndarray
     s: np.ndarray
     backbone: np.ndarray
@@ -105,22 +104,22 @@ class ArmState:
     segment_nodes: np.ndarray
     validity: Validity = field(default_factory=Validity)
     warnings: tuple = ()
-    shooting_unknowns: Optional[np.ndarray] = None
-    jacobian: Optional[np.ndarray] = field(default=None, repr=False)
+    shooting_unknowns: np.ndarray | None = None
+    jacobian: np.ndarray | None = field(default=None, repr=False)
     arm_name: str = ''
     bend_plane: str = 'planar'
     start: str = 'cold'
     snapped: bool = False
     branch: str = 'unchecked'
-    alternate_tip: Optional[np.ndarray] = None
-    sensitivities: Optional[object] = field(default=None, repr=False)
-    loads: Optional[object] = field(default=None, repr=False)
-    unknowns_slope: Optional[np.ndarray] = field(default=None, repr=False)
-    stability: Optional[object] = None
+    alternate_tip: np.ndarray | None = None
+    sensitivities: object | None = field(default=None, repr=False)
+    loads: object | None = field(default=None, repr=False)
+    unknowns_slope: np.ndarray | None = field(default=None, repr=False)
+    stability: object | None = None
     snaps: tuple = ()
 
     @classmethod
-    def _build(cls, **values) -> 'ArmState':
+    def _build(cls, **values) -> ArmState:
         """The solver's constructor: every field given (checked), set in one step instead of
         the frozen ``__init__``'s one ``object.__setattr__`` per field (7 us of a 50 us
         unloaded solve on the 2-core VM)."""
@@ -132,7 +131,7 @@ class ArmState:
         return obj
 
     @classmethod
-    def _adopt(cls, values: dict) -> 'ArmState':
+    def _adopt(cls, values: dict) -> ArmState:
         """The solver's constructor: the state takes over ``values``, a dict of every field
         but the arrays of :data:`_VIEW_FIELDS`, plus ``'_packed'``: (``view_index``, float
         buffer, region buffer) of its compiled arm's outputs.  Those arrays are made on first
@@ -157,7 +156,7 @@ class ArmState:
         self.__dict__[name] = view
         return view
 
-    def _replace(self, **changes) -> 'ArmState':
+    def _replace(self, **changes) -> ArmState:
         """``dataclasses.replace`` for the solver's own fields (no cached properties are
         carried over; arrays not made yet stay so), without the frozen ``__init__``."""
         unknown = set(changes) - set(_FIELD_NAMES)
@@ -178,13 +177,13 @@ class ArmState:
         return obj
 
     @property
-    def stable(self) -> Optional[bool]:
+    def stable(self) -> bool | None:
         """True where the equilibrium is stable (stability index 0), False where it is not,
         None where it was not assessed (:class:`~softarm_model.Stability`)."""
         return None if self.stability is None else self.stability.stable
 
     @property
-    def stability_index(self) -> Optional[int]:
+    def stability_index(self) -> int | None:
         """Unstable directions of the second variation of the energy (0: stable; None:
         not assessed)."""
         return None if self.stability is None else self.stability.index

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -85,13 +84,13 @@ class Sensitivities:
     unavailable: tuple = ()        # inputs whose column is NaN (see the fixed plane)
     forces: bool = True            # the tip-force columns were computed (not 'pressures')
     tip_compliance_min: float = float('nan')   # [m/N], see ``unstable``
-    unstable: Optional[bool] = None
+    unstable: bool | None = None
     arm: object = field(default=None, repr=False)      # what was linearized (for checks)
     loads: object = field(default=None, repr=False)
     steps: int = 0
     tol: float = 0.0
-    plate_rotation: Optional[np.ndarray] = None
-    plate_rotation_force: Optional[np.ndarray] = None
+    plate_rotation: np.ndarray | None = None
+    plate_rotation_force: np.ndarray | None = None
 
 
 def _tangent_for(ca, n_m: int, n_f: int, n_ch: int, force_dirs: tuple):

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import threading
-from typing import NamedTuple, Optional
+from typing import NamedTuple
 
 import numpy as np
 
@@ -58,13 +58,13 @@ class Stability(NamedTuple):
     ``out_of_plane`` (sideways buckling) parts; None elsewhere.
     """
 
-    index: Optional[int]
-    stable: Optional[bool]
+    index: int | None
+    stable: bool | None
     method: str
     detail: str = ''
     phase_step: float = 0.0
-    in_plane: Optional[int] = None
-    out_of_plane: Optional[int] = None
+    in_plane: int | None = None
+    out_of_plane: int | None = None
 
 
 UNLOADED = Stability(0, True, 'unloaded', 'no load: the section stiffness alone')
@@ -251,7 +251,7 @@ def _split(a: int, b: int) -> str:
     return hit
 
 
-def _refined(ca, cl, loads, p, u, n_m, tol, alpha, level) -> Optional[Stability]:
+def _refined(ca, cl, loads, p, u, n_m, tol, alpha, level) -> Stability | None:
     """The index of the same equilibrium on a grid twice as fine (Newton there from
     ``u``), or None where that grid finds no equilibrium next to it."""
     from ._compile import compile_arm, compile_loads
@@ -278,7 +278,7 @@ def _scratch(ca):
     return hit
 
 
-def out_of_plane_mode(ca, cl, loads, p, u, out, tol, alpha=1.0) -> Optional[np.ndarray]:
+def out_of_plane_mode(ca, cl, loads, p, u, out, tol, alpha=1.0) -> np.ndarray | None:
     """A planar arm's sideways critical mode at the in-plane state ``u``: the base-moment
     change (M_x, 0, M_z) [N m] along the eigenvector of the smallest eigenvalue of the
     out-of-plane family Hessian X^T J (tip rotation against tip moment), or None."""

@@ -20,7 +20,7 @@ import dataclasses
 import math
 import numbers
 import sys
-from typing import Mapping, Optional, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -29,11 +29,11 @@ from ._check import as_float, integer
 from ._compile import CompiledArm, compile_arm
 from ._paths import _buffers, _fixed_plane_twist, _unloaded
 from ._strategy import PREDICTOR_STEP, secant, solve_loaded  # noqa: F401 (re-export)
-from .stability import UNASSESSED, UNLOADED
 from .design import BEND_PLANES, Arm
 from .errors import InputError
 from .loads import Loads
 from .result import ArmState, Validity
+from .stability import UNASSESSED, UNLOADED
 
 __all__ = ['solve', 'solve_sequence', 'ramp', 'pressure_vector', 'DEFAULT_STEPS',
            'DEFAULT_TOL', 'METHODS', 'TOL_RANGE', 'branch_distance']
@@ -168,10 +168,10 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_pl
     return p, loads
 
 
-def solve(arm: Arm, pressures, loads: Optional[Loads] = None, *, start: Optional[ArmState] = None,
+def solve(arm: Arm, pressures, loads: Loads | None = None, *, start: ArmState | None = None,
           method: str = 'auto', steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
           max_iter: int = DEFAULT_MAX_ITER, continuation: bool = True,
-          bend_plane: Optional[str] = None, check_branch: bool = False,
+          bend_plane: str | None = None, check_branch: bool = False,
           sensitivities: bool | str = False, allow_unstable: bool = False) -> ArmState:
     """Solve the equilibrium shape of ``arm`` at ``pressures`` [Pa] under ``loads``.
 

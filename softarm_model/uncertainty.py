@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import numbers
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -77,7 +76,7 @@ def _variances(value, n: int) -> np.ndarray:
     return v
 
 
-def tip_covariance(state, pressure_variance, load_covariance: Optional[np.ndarray] = None,
+def tip_covariance(state, pressure_variance, load_covariance: np.ndarray | None = None,
                    *, check: bool = True) -> TipCovariance:
     """First-order covariance of the tip (and plates) of ``state``.
 

@@ -10,7 +10,6 @@ it, and the node and the replay call it before they subscribe or read.
 from __future__ import annotations
 
 import time
-from typing import Optional
 
 __all__ = ['warm_up']
 
@@ -37,7 +36,7 @@ def warm_up(arm=None) -> float:
     return time.perf_counter() - t0
 
 
-def _own(arm, solve, pull: Optional[object]):
+def _own(arm, solve, pull: object | None):
     p = {arm.channels[-1]: 0.5 * min(arm.law.p_max, 1e5)}
     solve(arm, p)
     solve(arm, p, pull)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -188,7 +187,7 @@ def custom_metadata(path: Path) -> dict:
         return {}                          # unreadable metadata: the log is still replayed
 
 
-def message_count(path: Path) -> Optional[int]:
+def message_count(path: Path) -> int | None:
     """The message count a rosbag2 directory's metadata.yaml records (None if unknown)."""
     import yaml
     meta = Path(path) / 'metadata.yaml'

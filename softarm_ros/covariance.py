@@ -15,7 +15,6 @@ a planar arm solved in its plane (whose first-order terms out of the plane are z
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
@@ -67,7 +66,7 @@ def model_error(arm: sm.Arm, position_sigma_m: float = -1.0,
 
 
 def tip_pose_covariance(state: sm.ArmState, pressure_variance, floor: ModelError,
-                        force_sigma_n: float = 0.0) -> Optional[np.ndarray]:
+                        force_sigma_n: float = 0.0) -> np.ndarray | None:
     """(6, 6) tip pose covariance (position [m^2], rotation vector [rad^2], base frame) of
     a state solved with sensitivities (the tip-force columns where ``force_sigma_n`` > 0),
     or None where it is not finite."""

@@ -13,7 +13,6 @@ import dataclasses
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -54,7 +53,7 @@ class Sample:
     stamp_ns: int
     pressures: np.ndarray
     loads: sm.Loads
-    variances: Optional[np.ndarray] = None
+    variances: np.ndarray | None = None
     input_stamps: tuple = ()
 
 
@@ -63,10 +62,10 @@ class Outcome:
     """What one solve produced; ``state`` is None when nothing may be published."""
 
     sample: Sample
-    state: Optional[sm.ArmState]
+    state: sm.ArmState | None
     reused: bool = False
     solve_time_s: float = 0.0
-    problem: Optional[str] = None
+    problem: str | None = None
 
 
 @dataclass
@@ -87,7 +86,7 @@ class _Stats:
     markers: int = 0
     last_problem: str = ''
     times: collections.deque = field(default_factory=lambda: collections.deque(maxlen=2000))
-    last_state: Optional[sm.ArmState] = None
+    last_state: sm.ArmState | None = None
 
 
 class EstimatorCore:
@@ -110,13 +109,13 @@ class EstimatorCore:
         self._rate_mark = None                        # (time, counts) of the last summary
         self._last_input_ns = None
         self._held = None                             # (level, message, time) of a fault
-        self._pending: Optional[Sample] = None
-        self._latest: Optional[tuple] = None          # (sample, receive time) last queued
-        self._wrench: Optional[tuple] = None          # (force, torque, follower, recv time)
+        self._pending: Sample | None = None
+        self._latest: tuple | None = None          # (sample, receive time) last queued
+        self._wrench: tuple | None = None          # (force, torque, follower, recv time)
         self._loads = scene
         self._stale_warned = False
-        self._prev: Optional[sm.ArmState] = None
-        self._last_solved: Optional[Sample] = None
+        self._prev: sm.ArmState | None = None
+        self._last_solved: Sample | None = None
         self._reset = False                           # drop the branch at the next solve
         self.stats = _Stats()
 
@@ -130,7 +129,7 @@ class EstimatorCore:
 
     # ----------------------------------------------------------------- inputs
 
-    def _check(self, p: np.ndarray) -> tuple[Optional[np.ndarray], Optional[str]]:
+    def _check(self, p: np.ndarray) -> tuple[np.ndarray | None, str | None]:
         tol = self.settings.pressure_tolerance_pa
         if p.shape != (self.n,):
             return None, f'expected {self.n} pressures {list(self.arm.channels)}, got {p.size}'
@@ -151,7 +150,7 @@ class EstimatorCore:
         return why
 
     def submit_pressures(self, pressures, stamp_ns: int, now_ns: int,
-                         variances=None, input_stamps: tuple = ()) -> Optional[str]:
+                         variances=None, input_stamps: tuple = ()) -> str | None:
         """Queue a full pressure vector [Pa]; returns a reason if it was rejected.
 
         ``variances`` [Pa^2] per channel; 0 or None takes ``pressure_variance_pa2``."""
@@ -168,7 +167,7 @@ class EstimatorCore:
         return None
 
     def submit_channel(self, index: int, pressure: float, stamp_ns: int,
-                       now_ns: int, variance: float = 0.0) -> Optional[str]:
+                       now_ns: int, variance: float = 0.0) -> str | None:
         """Update one channel [Pa].  A sample is queued once every channel has a fresh
         reading since the last sample (one per sensor cycle, however many channels).
 
@@ -257,7 +256,7 @@ class EstimatorCore:
             stamps = tuple(int(x) for x in self._stamps)
         return self.submit_pressures(vec, oldest, now_ns, var, stamps)
 
-    def submit_wrench(self, force, torque, follower: bool, now_ns: int) -> Optional[str]:
+    def submit_wrench(self, force, torque, follower: bool, now_ns: int) -> str | None:
         """Set the measured tip wrench (base frame, or tip frame when ``follower``)."""
         f, t = np.asarray(force, float), np.asarray(torque, float)
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(t))):
@@ -303,7 +302,7 @@ class EstimatorCore:
             self._pending = Sample(int(stamp_ns), p, self._loads, var, input_stamps)
             self._latest = (self._pending, int(now_ns))
 
-    def latest_input(self) -> Optional[tuple]:
+    def latest_input(self) -> tuple | None:
         """(sample, receive time [ns]) of the newest queued sample, solved or not; the
         replay pairs each measurement with it."""
         with self._lock:
@@ -335,7 +334,7 @@ class EstimatorCore:
 
     # ----------------------------------------------------------------- solving
 
-    def solve_next(self, sensitivities: bool | str = False) -> Optional[Outcome]:
+    def solve_next(self, sensitivities: bool | str = False) -> Outcome | None:
         """Solve the newest pending sample (warm-started); None when nothing is pending.
 
         ``sensitivities``: the state also carries its Jacobians (for the tip covariance;
@@ -379,7 +378,7 @@ class EstimatorCore:
 
     # ----------------------------------------------------------------- reporting
 
-    def summary(self, now_ns: Optional[int] = None) -> tuple[int, str, dict]:
+    def summary(self, now_ns: int | None = None) -> tuple[int, str, dict]:
         """(level 0 OK / 1 WARN / 2 ERROR / 3 STALE, message, key -> value) for a diagnostic
         status at time ``now_ns`` (the input clock).  A fault's level is held for
         ``fault_hold_s`` after it was last seen, so it stays visible."""
@@ -441,7 +440,7 @@ class EstimatorCore:
         rate = (self._count - mark[1]) / ((now_ns - mark[0]) / 1e9)
         return {f'input_rate_hz_{c}': f'{r:.1f}' for c, r in zip(self.arm.channels, rate)}
 
-    def _hold(self, level: int, msg: str, now_ns: Optional[int]) -> tuple:
+    def _hold(self, level: int, msg: str, now_ns: int | None) -> tuple:
         if level in (1, 2):
             self._held = (level, msg, now_ns)
             return level, msg

@@ -20,8 +20,8 @@ from __future__ import annotations
 import collections
 import math
 import threading
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping, Optional
 
 import numpy as np
 
@@ -50,7 +50,7 @@ class FusionConfig:
     process_noise: float = 0.01
 
     @classmethod
-    def from_values(cls, values: Mapping, n_plates: int) -> Optional['FusionConfig']:
+    def from_values(cls, values: Mapping, n_plates: int) -> FusionConfig | None:
         """From the node's parameter values; None where ``estimation`` is 'off'."""
         text = str(values.get('estimation', 'off')).strip()
         if text in ('', 'off'):
@@ -82,8 +82,8 @@ class Fused:
     ``estimate`` is None), ``fallback``: why it is open loop (None: fused)."""
 
     state: sm.ArmState
-    estimate: Optional[sm.Estimate] = None
-    fallback: Optional[str] = None
+    estimate: sm.Estimate | None = None
+    fallback: str | None = None
 
 
 class Fusion:
@@ -101,15 +101,15 @@ class Fusion:
         self._lock = threading.Lock()
         self._tip = None                   # (position, covariance, stamp_ns, fused)
         self._imu = {}                     # plate -> (direction, covariance, stamp_ns, fused)
-        self._last_seen: Optional[int] = None
+        self._last_seen: int | None = None
         self.stats = {'fused': 0, 'predictions': 0, 'rejected': 0, 'faults': 0,
                       'fallbacks': 0, 'restarts': 0, 'late': 0}
         self._history = collections.deque(maxlen=HISTORY)   # (stamp_ns, pressures, loads)
-        self.last: Optional[sm.Estimate] = None
-        self.last_fused: Optional[sm.Estimate] = None     # the last with measurements
+        self.last: sm.Estimate | None = None
+        self.last_fused: sm.Estimate | None = None     # the last with measurements
         self._nis = []
 
-    def submit_tip(self, position, covariance, stamp_ns: int, now_ns: int) -> Optional[str]:
+    def submit_tip(self, position, covariance, stamp_ns: int, now_ns: int) -> str | None:
         """A measured tip [m] in the base frame (covariance [m^2] or None: the
         configured sigma); returns why it was not taken."""
         p = np.asarray(position, float)
@@ -129,7 +129,7 @@ class Fusion:
         return None
 
     def submit_imu(self, plate: int, accel, covariance, stamp_ns: int,
-                   now_ns: int) -> Optional[str]:
+                   now_ns: int) -> str | None:
         """An IMU's linear acceleration [m/s^2] at rest in plate ``plate``'s axes (the
         support force: gravity is its opposite)."""
         a = np.asarray(accel, float)

@@ -13,9 +13,9 @@ the log time.  So a log replays exactly as the node would have run on it.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Optional
 
 import numpy as np
 
@@ -23,8 +23,8 @@ import softarm_model as sm
 from softarm_model.yamlio import load_yaml
 
 from . import conversions as cv
-from .frames import ArmFrames, arm_frames
 from .estimator_core import EstimatorCore, Settings
+from .frames import ArmFrames, arm_frames
 from .parameters import BY_NAME, SPECS, check
 
 __all__ = ['defaults', 'coerce', 'load_params', 'InputConfig', 'InputStage']
@@ -130,12 +130,12 @@ class InputConfig:
     tip_frame: str = 'softarm_tip'
     frames: ArmFrames = field(default_factory=arm_frames, compare=False)
     values: Mapping = field(default_factory=defaults, compare=False, repr=False)
-    source: Optional[str] = field(default=None, compare=False)   # the parameter file
+    source: str | None = field(default=None, compare=False)   # the parameter file
 
     @classmethod
-    def from_values(cls, values: Mapping, *, scene: Optional[sm.Loads] = None,
-                    check_branch: bool = False, source: Optional[str] = None,
-                    namespace: str = '') -> 'InputConfig':
+    def from_values(cls, values: Mapping, *, scene: sm.Loads | None = None,
+                    check_branch: bool = False, source: str | None = None,
+                    namespace: str = '') -> InputConfig:
         """From parameter values (missing ones at their defaults); ``scene`` replaces the
         parameters' loads (gravity, cable, friction) when given.  ``source``: the parameter
         file they come from (then the log's pressure topics must match its input_mode).
@@ -155,8 +155,8 @@ class InputConfig:
                    source=source)
 
     @classmethod
-    def from_file(cls, path, *, scene: Optional[sm.Loads] = None,
-                  check_branch: bool = False) -> 'InputConfig':
+    def from_file(cls, path, *, scene: sm.Loads | None = None,
+                  check_branch: bool = False) -> InputConfig:
         """From the node's parameter file (:func:`load_params`)."""
         return cls.from_values(load_params(path), scene=scene, check_branch=check_branch,
                                source=str(path))
@@ -202,7 +202,7 @@ class InputStage:
         return {'pressure_conversion': conversion,
                 'calibration': 'model pressure = ' + '; '.join(parts) + where}
 
-    def channel(self, index: int, msg, now_ns: int) -> Optional[str]:
+    def channel(self, index: int, msg, now_ns: int) -> str | None:
         """sensor_msgs/FluidPressure of channel ``index`` (stamp 0: the receive time)."""
         c = self.config
         p = cv.pressure_of(msg, c.offset_pa, c.scale)
@@ -214,7 +214,7 @@ class InputStage:
             p, var = self.calibrate(index, stamp / 1e9, p), var * gain ** 2
         return self.core.submit_channel(index, p, stamp, now_ns, var)
 
-    def array(self, msg, now_ns: int) -> Optional[str]:
+    def array(self, msg, now_ns: int) -> str | None:
         """Float{32,64}MultiArray of every channel; it has no header: stamped ``now_ns``."""
         c = self.config
         p = cv.pressures_of_array(msg, c.scale, c.offset_pa)
@@ -224,7 +224,7 @@ class InputStage:
                 p = np.array([self.calibrate(k, now_ns / 1e9, v) for k, v in enumerate(p)])
         return self.core.submit_pressures(p, now_ns, now_ns)
 
-    def wrench(self, msg, now_ns: int) -> Optional[str]:
+    def wrench(self, msg, now_ns: int) -> str | None:
         """geometry_msgs/WrenchStamped in the base frame (or the base plate's, or none: a
         dead load) or the tip frame (a follower load)."""
         c = self.config

@@ -18,11 +18,12 @@ helpers; the launch file only declares the arguments and calls :func:`plan`.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Optional
 
 import softarm_model as sm
+
 from .frames import arm_frames
 from .inputs import load_params
 from .parameters import INVERSE_SHARED
@@ -59,7 +60,7 @@ class LaunchPlan:
     params_file: str
     overrides: dict
     ros_arguments: tuple
-    static_transform: Optional[tuple]
+    static_transform: tuple | None
     rviz: bool
     with_inverse: bool
     namespace: str

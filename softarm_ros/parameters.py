@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -27,8 +27,8 @@ class ParamSpec:
     name: str
     default: Any
     description: str
-    low: Optional[float] = None
-    high: Optional[float] = None
+    low: float | None = None
+    high: float | None = None
     choices: tuple = ()
     read_only: bool = False
 
@@ -134,7 +134,7 @@ def _number(v) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
 
 
-def check(name: str, value, spec: Optional[ParamSpec] = None) -> Optional[str]:
+def check(name: str, value, spec: ParamSpec | None = None) -> str | None:
     """Return why ``value`` is not allowed for parameter ``name`` (None if it is), by
     ``spec`` (default: the estimator's, :data:`SPECS`; another node passes its own).
 

@@ -15,7 +15,6 @@ import sqlite3
 import struct
 import zlib
 from pathlib import Path
-from typing import Optional
 
 from .bagio import TYPESTORE
 
@@ -42,7 +41,7 @@ class _Salvaged:
 
     def __init__(self):
         self.connections, self.message_count, self.start_time = [], 0, 0
-        self.lost: Optional[str] = None         # what was skipped, one line
+        self.lost: str | None = None         # what was skipped, one line
         self.spans: list = []
         self.damaged_messages = 0
         self._msgs: list = []
@@ -270,7 +269,7 @@ class Db3SalvageReader(_Salvaged):
     #: A cut file is padded to the size its header gives, at most this many times its own.
     MAX_PAD = 8
 
-    def __init__(self, path: Path, expected: Optional[int] = None):
+    def __init__(self, path: Path, expected: int | None = None):
         super().__init__()
         self.path, self.expected = Path(path), expected
 

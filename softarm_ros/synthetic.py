@@ -19,7 +19,6 @@ import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 
@@ -118,7 +117,7 @@ def generate(arm: sm.Arm, scene: sm.Loads, protocol: Protocol, out: Path, *,
              perturbations: Perturbations = Perturbations(), storage: str = 'mcap',
              layout: str = 'pose_stamped', tip_wrench=None,
              mocap_frame: tuple = ((0.4, 0.1, 0.05), 30.0), arm_file: str = '',
-             hidden=(), imu: Optional[Imu] = None) -> dict:
+             hidden=(), imu: Imu | None = None) -> dict:
     """Write a synthetic log to ``out``; returns a summary (also stored in the metadata).
 
     ``tip_wrench`` (force [N], torque [N m]) in the base frame acts on the true arm and is

@@ -303,7 +303,7 @@ class EnergyArm:
 def build(arm, pressures, loads, per_interval=4) -> EnergyArm:
     """The energy model of ``arm`` at ``pressures`` [Pa, channel order] under ``loads``
     (``sm.Loads``), with ``per_interval`` elements between consecutive plates."""
-    import softarm_model as sm                 # public API only: the design and the loads
+    import softarm_model as sm  # public API only: the design and the loads
     planar = arm.planar_only
     h, ax, ay, pp, mmid = [], [], [], [], []
     node_plate = [0]            # the node of each plate (shared plates once)

@@ -10,10 +10,9 @@ import numpy as np
 import pytest
 
 import softarm_model as sm
+from conftest import ROOT
 from softarm_model import analysis as an
 from softarm_model.batch import batch_solve
-
-from conftest import ROOT
 
 WIDTHS = (20, 30, 40, 50, 60)
 

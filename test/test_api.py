@@ -9,10 +9,10 @@ import sys
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import softarm_model as sm
-
 from conftest import ROOT
 
 ARM = sm.load_arm('planar_30mm')

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 import softarm_model as sm
-
 from conftest import ROOT
 
 ARM = sm.load_arm('planar_30mm')

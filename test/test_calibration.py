@@ -10,17 +10,16 @@ import sys
 import numpy as np
 import pytest
 import yaml
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import softarm_model as sm
-from softarm_model.calibration import (Calibration, ChannelCalibration, LagFilter, fit,
-                                       lag_filter)
+from conftest import ROOT
+from softarm_model.calibration import Calibration, ChannelCalibration, LagFilter, fit, lag_filter
 from softarm_ros.inputs import InputConfig
 from softarm_ros.replay import read_log, replay, summarize
 from softarm_ros.replay.metrics import to_base_frame
 from softarm_ros.synthetic import Perturbations, Protocol, generate
-
-from conftest import ROOT
 
 ARM = sm.load_arm('planar_30mm')
 SCENE = sm.Loads(cables=(sm.Cable(0.67, (-0.3, 0.0, 0.235)),))

@@ -11,11 +11,10 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 import softarm_model as sm
+from conftest import ROOT
 from softarm_ros import bagio
 from softarm_ros.replay import LogError, read_log
 from softarm_ros.synthetic import Perturbations, Protocol, generate
-
-from conftest import ROOT
 
 ARM = sm.load_arm('planar_30mm')
 SCENE = sm.Loads(cables=(sm.Cable(0.67, (-0.3, 0.0, 0.235)),))

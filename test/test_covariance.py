@@ -9,8 +9,12 @@ import yaml
 
 import softarm_model as sm
 from softarm_model.calibration import Calibration
-from softarm_ros.covariance import (DEFAULT_POSITION_SIGMA_M, DEFAULT_ROTATION_SIGMA_RAD,
-                                    model_error, tip_pose_covariance)
+from softarm_ros.covariance import (
+    DEFAULT_POSITION_SIGMA_M,
+    DEFAULT_ROTATION_SIGMA_RAD,
+    model_error,
+    tip_pose_covariance,
+)
 
 ARM = sm.load_arm('planar_30mm')
 

@@ -7,10 +7,9 @@ import pytest
 import yaml
 
 import softarm_model as sm
+from conftest import ROOT
 from softarm_ros.estimator_core import EstimatorCore, Settings
 from softarm_ros.parameters import SPECS, check
-
-from conftest import ROOT
 
 ARM = sm.load_arm('planar_30mm')
 S = 1_000_000_000

@@ -11,7 +11,8 @@ state's base moment (Eqs. 11-12 at s = 0).
 import math
 
 import numpy as np
-from hypothesis import HealthCheck, event, given, settings, strategies as st
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
 
 import softarm_model as sm
 

@@ -9,9 +9,8 @@ import types
 import pytest
 
 import softarm_model as sm
-from softarm_ros.launch_plan import ARGUMENTS, LOG_LEVELS, plan
-
 from conftest import ROOT
+from softarm_ros.launch_plan import ARGUMENTS, LOG_LEVELS, plan
 
 SHIPPED = str(ROOT / 'config' / 'softarm_estimator.yaml')
 

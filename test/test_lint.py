@@ -1,6 +1,7 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""Lint like ament (flake8 rules, 99 columns) with ruff, and the Apache copyright header."""
+"""Lint (ruff with the rules of pyproject.toml: ament's flake8 rules at 99 columns, import
+order, pyupgrade), the Apache copyright header, package.xml's dependencies and the version."""
 import shutil
 import subprocess
 import sys
@@ -20,9 +21,8 @@ def _ruff():
 
 @pytest.mark.skipif(_ruff() is None, reason='ruff not installed')
 def test_flake8_rules_pass():
-    res = subprocess.run([_ruff(), 'check', '--line-length', '99', '--select', 'E,F,W',
-                          '--ignore', 'E741', *SOURCES], cwd=ROOT, capture_output=True,
-                         text=True)
+    res = subprocess.run([_ruff(), 'check', *SOURCES, 'launch'], cwd=ROOT,
+                         capture_output=True, text=True)
     assert res.returncode == 0, res.stdout
 
 
@@ -53,12 +53,22 @@ def test_every_ros_package_imported_is_an_exec_depend():
 
 
 def test_the_version_is_one_and_the_changelogs_last_release():
-    """setup.py, package.xml and softarm_model.__version__ name one version, the newest
-    released heading of CHANGELOG.rst (above it only 'Forthcoming')."""
+    """The version is written once, in softarm_model/__init__.py (pyproject.toml reads it
+    from there); package.xml, which cannot read it, names the same one, and so does the
+    newest released heading of CHANGELOG.rst (above it only 'Forthcoming')."""
     import re
     import xml.etree.ElementTree as ET
+
+    import tomllib
+
     import softarm_model
-    setup = re.search(r"version='([^']+)'", (ROOT / 'setup.py').read_text()).group(1)
+    project = tomllib.loads((ROOT / 'pyproject.toml').read_text())
+    assert project['project']['dynamic'] == ['version']
+    assert project['tool']['setuptools']['dynamic']['version'] == {
+        'attr': 'softarm_model.__version__'}
+    assert 'version' not in (ROOT / 'setup.py').read_text()
+    from importlib.metadata import version
+    setup = version('softarm_ros')          # what the installed distribution says
     xml = ET.parse(ROOT / 'package.xml').getroot().findtext('version')
     released = re.findall(r'^(\d+\.\d+\.\d+) \(\d{4}-\d\d-\d\d\)$',
                           (ROOT / 'CHANGELOG.rst').read_text(), re.M)

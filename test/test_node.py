@@ -17,8 +17,8 @@ from sensor_msgs.msg import FluidPressure  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from visualization_msgs.msg import MarkerArray  # noqa: E402
 
-from rosgraph import Client, NodeProcess, graph  # noqa: E402
 from conftest import ROOT as ROOT_DIR  # noqa: E402
+from rosgraph import Client, NodeProcess, graph  # noqa: E402
 
 pytestmark = pytest.mark.ros
 ARM = sm.load_arm('planar_30mm')

@@ -12,12 +12,11 @@ import yaml
 from rosbags.highlevel import AnyReader
 
 import softarm_model as sm
+from conftest import ROOT, ros_env
 from softarm_ros import bagio
 from softarm_ros.inputs import InputConfig, defaults, load_params
 from softarm_ros.replay import read_log, replay
 from softarm_ros.synthetic import Perturbations, Protocol, generate
-
-from conftest import ROOT, ros_env
 
 ARM = sm.load_arm('planar_30mm')
 CABLE = sm.Cable(0.67, (-0.3, 0.0, 0.235))
@@ -180,6 +179,7 @@ def test_the_node_live_and_the_replay_offline_give_the_same_states(live_log, tmp
     same calibration as the replay's."""
     from diagnostic_msgs.msg import DiagnosticStatus
     from geometry_msgs.msg import PointStamped
+
     from rosgraph import graph
     arm, extra = ARM, {}
     if calibrated:

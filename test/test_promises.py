@@ -11,10 +11,9 @@ import numpy as np
 import pytest
 
 import softarm_model as sm
-from softarm_ros.frames import arm_frames
-from softarm_model import kinematics as km
-
 from conftest import ROOT
+from softarm_model import kinematics as km
+from softarm_ros.frames import arm_frames
 from test_fuzz import _base_moment_of_loads
 
 G = (0.0, 0.0, -9.81)
@@ -260,8 +259,8 @@ def test_plate_and_tip_frames_for_tf(arms):
 
 def test_absolute_sensors_zero_stamps_and_marker_lifetime(arms):
     from builtin_interfaces.msg import Time
-    from std_msgs.msg import ColorRGBA
     from geometry_msgs.msg import Point
+    from std_msgs.msg import ColorRGBA
     from visualization_msgs.msg import Marker, MarkerArray
 
     from softarm_ros import conversions as cv

@@ -8,7 +8,6 @@ import re
 import pytest
 
 import softarm_model as sm
-
 from conftest import ROOT
 
 README = (ROOT / 'README.md').read_text()

@@ -10,14 +10,12 @@ import numpy as np
 import pytest
 
 import softarm_model as sm
-
+from conftest import ROOT, ros_env
 from softarm_ros import bagio
 from softarm_ros.inputs import InputConfig
 from softarm_ros.replay import LogError, TopicMap, read_log, replay, summarize
 from softarm_ros.replay.tables import paper_table
 from softarm_ros.synthetic import Perturbations, Protocol, generate
-
-from conftest import ROOT, ros_env
 
 ARM = sm.load_arm('planar_30mm')
 SCENE = sm.Loads(cables=(sm.Cable(0.67, (-0.3, 0.0, 0.235)),))
@@ -407,9 +405,10 @@ def test_player_clock_and_restamp_on_a_real_graph(tmp_path):
     import time
 
     from rosbags.highlevel import AnyReader
-    from rosgraph import Client
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import FluidPressure
+
+    from rosgraph import Client
     path = _log(tmp_path)
     with AnyReader([path], default_typestore=bagio.TYPESTORE) as rd:
         conns = [c for c in rd.connections if c.topic == '/pressure/right']

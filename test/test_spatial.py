@@ -316,6 +316,7 @@ def test_fixed_plane_is_unchanged_from_release_0_1(arms):
     """Release 0.1 (the paper's fixed plane, before the 3-D kernel) as a separate
     implementation: its answers, recorded by test/data/make_fixed_plane_reference.py."""
     import json
+
     from conftest import ROOT
     ref = json.loads((ROOT / 'test' / 'data' / 'fixed_plane_release_0_1.json').read_text())
     flipped = 0

@@ -10,9 +10,8 @@ from scipy.optimize import brentq
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
 import softarm_model as sm
-from softarm_model import special_cases as sc
-
 from conftest import CLOSED_FORM_RTOL, ELASTICA_RTOL, PATH_ATOL
+from softarm_model import special_cases as sc
 
 TIP_LEFT = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
 
@@ -679,7 +678,9 @@ def test_cold_solve_without_an_unloaded_shape_ends_typed(arms):
     evaluation, and the solve (no load path starts there) ends in a typed failure, not an
     exception."""
     import dataclasses
-    from softarm_model import _newton as nw, _paths
+
+    from softarm_model import _newton as nw
+    from softarm_model import _paths
     from softarm_model._compile import compile_arm, compile_loads
     arm = dataclasses.replace(arms['planar_30mm'], law=sm.LinearElasticLaw(
         stiffness=30.0, free_strain_per_pa=-1e-5))

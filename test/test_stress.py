@@ -3,7 +3,6 @@
 """A fast seeded subset of bench/stress.py: every solve ends converged or typed."""
 import sys
 
-
 from conftest import ROOT
 
 sys.path.insert(0, str(ROOT / 'bench'))
@@ -62,6 +61,7 @@ def test_a_cold_path_that_leaves_its_branch_for_one_that_ends_is_followed_again(
     stable and is where a 400-step ramp of the load ends (both solved to 1e-8 N: they
     agree to 0.01 mm, measured 1e-5 mm)."""
     import numpy as np
+
     import softarm_model as sm
     for seed in (1134, 2996):
         rng = np.random.default_rng(seed)

@@ -15,7 +15,6 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 
@@ -173,7 +172,7 @@ def write_csv(path: Path, f: FusedReplay, t_s: np.ndarray):
                         f.error_open[i], int(f.rejected[i])])
 
 
-def write_plot(folder: Path, f: FusedReplay, t_s: np.ndarray) -> Optional[Path]:
+def write_plot(folder: Path, f: FusedReplay, t_s: np.ndarray) -> Path | None:
     """fusion.png: the estimated unknowns over time (with 2 sigma) and the held-out errors
     fused against open loop."""
     import matplotlib

@@ -13,9 +13,9 @@ read before the damage and reports where it stopped.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping, Optional
 
 import numpy as np
 
@@ -50,11 +50,11 @@ class TopicMap:
     wrench: str = '/tip_wrench'
     plates: str = '/mocap/plates'
     bodies: tuple = ()
-    base_frame: Optional[str] = None
-    tip_frame: Optional[str] = None
+    base_frame: str | None = None
+    tip_frame: str | None = None
 
     @classmethod
-    def from_mapping(cls, data: Mapping, source: str = '<mapping>') -> 'TopicMap':
+    def from_mapping(cls, data: Mapping, source: str = '<mapping>') -> TopicMap:
         allowed = {f for f in cls.__dataclass_fields__}
         for k in data:
             if k not in allowed:
@@ -113,11 +113,11 @@ class LogData:
     rejected_pressures: int = 0   # outside [0, p_max] beyond the tolerance, skipped
     channel_faults: int = 0       # a silent (channel_timeout) or non-finite channel
     backward_stamps: int = 0      # pressure readings stamped before their channel's newest
-    config: Optional[InputConfig] = None
+    config: InputConfig | None = None
     series_t_ns: list = field(default_factory=list)   # every pressure message: log time
     series_pa: list = field(default_factory=list)     # and the measured vector [Pa] then
     sample_series: list = field(default_factory=list)  # per sample: its series row
-    truncated: Optional[str] = None
+    truncated: str | None = None
     metadata: dict = field(default_factory=dict)
     pressure_mode: str = 'per_channel'
     raw: list = field(default_factory=list)      # (topic, msgtype, stamp, bytes) for output
@@ -194,7 +194,7 @@ def _instant_order(reader, connections, rank):
 
 
 def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
-             inputs: Optional[InputConfig] = None, tolerance_s: float = 0.05,
+             inputs: InputConfig | None = None, tolerance_s: float = 0.05,
              keep_raw: bool = False, progress=None) -> LogData:
     """Read and align a log; see the module docstring.
 

@@ -224,6 +224,7 @@ def write_mcap(path: Path, log: LogData, r: ReplayResult, log_samples, meta: dic
     ``/diagnostics`` per sample; and ``/softarm/tip_error`` (std_msgs/Float64 [m]).  The
     Foxglove layout ``config/foxglove/softarm_replay.json`` shows them."""
     import shutil
+
     from ..frames import arm_frames
     frames = arm_frames() if frames is None else frames
     if floor is None and arm is not None:

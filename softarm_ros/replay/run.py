@@ -7,7 +7,6 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -53,7 +52,7 @@ class ReplayResult:
     # The tip pose covariance from the pressure noise alone [m^2, rad^2], and the floor the
     # ellipsoid test added to it (the node adds its own, with a guess where none is known).
     tip_cov: np.ndarray = field(default_factory=lambda: np.zeros((0, 6, 6)))
-    floor: Optional[ModelError] = None
+    floor: ModelError | None = None
     states: list = field(default_factory=list)   # the ArmState per sample (None: unsolved)
 
 
@@ -76,9 +75,9 @@ def mahalanobis2(e: np.ndarray, cov: np.ndarray) -> float:
     return float(np.sum(z[~null] ** 2 / w[~null]))
 
 
-def replay(log: LogData, arm: sm.Arm, settings: Optional[Settings] = None,
+def replay(log: LogData, arm: sm.Arm, settings: Settings | None = None,
            progress=None, covariance: bool = True,
-           mocap_sigma_m: float = 0.3e-3, floor: Optional[ModelError] = None) -> ReplayResult:
+           mocap_sigma_m: float = 0.3e-3, floor: ModelError | None = None) -> ReplayResult:
     """Solve every aligned sample (warm-started) and compute the paper's metrics.
 
     The samples carry their pressures and loads from the node's input stage (see
