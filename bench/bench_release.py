@@ -80,7 +80,7 @@ for name, (arm_name, p, loads) in SCENES.items():
                      stable=getattr(st, 'stable', None), snapped=bool(st.snapped))
     if name == 'planar_unloaded' and sys.argv[2] == 'new':
         from softarm_model import _paths
-        from softarm_model._compile import compile_arm
+        from softarm_model._kernels.compile import compile_arm
         ca = compile_arm(arm, sm.DEFAULT_STEPS)
         pv = sm.pressure_vector(arm, p)
         buf = _paths._buffers(ca)

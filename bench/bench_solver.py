@@ -299,7 +299,7 @@ def main(argv=None):
     sm.solve(sm.load_arm('planar_30mm'), [0, 1e3], sm.Loads(tip_force=(0.1, 0, 0)))  # JIT warm
     report = {'machine': f'{platform.processor() or platform.machine()}, {os.cpu_count()} '
                          f'cores, Python {platform.python_version()}, numba '
-                         f'{"on" if sm._jit.JIT_ENABLED else "off"}', 'scenes': {}}
+                         f'{"on" if sm._kernels.jit.JIT_ENABLED else "off"}', 'scenes': {}}
     lines = ['# softarm_model solver benchmark', '', report['machine'], '']
     for name in args.scenes:
         arm, p, loads, ref, rows = bench_scene(name, args.quick)

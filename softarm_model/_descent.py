@@ -28,8 +28,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _newton as nw
-from ._layout import tangent, tip_force_components
+from ._kernels import layout as kl
+from ._kernels.layout import tangent, tip_force_components
 from ._paths import _evaluate, _scales, _shoot, _view
 
 MAX_EVALUATIONS = 400       # integrations one descent may spend
@@ -40,7 +40,7 @@ _CURVATURE = 0.5            # a probe is accepted where |dPhi/dt| fell to this f
 
 
 class Descent(NamedTuple):
-    """Outcome of :func:`descend`: ``status`` (``_newton.SH_*`` or a reason), the
+    """Outcome of :func:`descend`: ``status`` (``_kernels.layout.SH_*`` or a reason), the
     unknowns, the scaled Jacobian there, the residual norm, integrations spent."""
 
     status: object
@@ -108,7 +108,7 @@ def descend(ca, cl, p, out, u0, alpha, n_m, direction, tol, max_iter=40) -> Desc
     got = gradient(ca, cl, p, out, x * uscale, alpha, n_m)
     nfev = 1
     if got is None:
-        return Descent(nw.SH_LOCAL_FAIL, u0, np.zeros((n, n)), math.inf, nfev)
+        return Descent(kl.SH_LOCAL_FAIL, u0, np.zeros((n, n)), math.inf, nfev)
     g, r_s, jac, norm, amat = got
     v = np.asarray(direction, float)
     v = v / max(float(np.linalg.norm(v)), 1e-300)
@@ -122,7 +122,7 @@ def descend(ca, cl, p, out, u0, alpha, n_m, direction, tol, max_iter=40) -> Desc
         if k and np.abs(r_s).max() <= HANDOVER and _convex(amat, jac, ca, cl, n_m):
             break
         if nfev > MAX_EVALUATIONS:
-            return Descent(nw.SH_MAX_ITER, x * uscale, jac, norm, nfev)
+            return Descent(kl.SH_MAX_ITER, x * uscale, jac, norm, nfev)
         slope = float(g @ d)
         if k and not slope < 0.0:
             d = -g if hinv is None else -(hinv @ g)

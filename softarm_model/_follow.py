@@ -35,8 +35,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _newton as nw
 from ._descent import descend
+from ._kernels import layout as kl
 from ._paths import NO_TANGENT, _buffers, _evaluate, _scales, _shoot, _view
 from .stability import Stability, assess, out_of_plane_mode
 
@@ -182,7 +182,7 @@ class Point(NamedTuple):
 
 
 class Followed(NamedTuple):
-    """Outcome of :func:`follow`: status (``_newton.SH_*`` or a reason), the last point,
+    """Outcome of :func:`follow`: status (``_kernels.layout.SH_*`` or a reason), the last point,
     the fraction reached, the snaps, iterations and integrations spent."""
 
     status: object
@@ -329,7 +329,7 @@ class _Path:
                                               sc.n_m, self.tol, FINISH_ITER)
         self.cnt.nfev += fe
         self.cnt.iters += it
-        if status != nw.SH_CONVERGED:
+        if status != kl.SH_CONVERGED:
             return None
         return u / uscale, j
 
@@ -417,7 +417,7 @@ def follow(hom: Homotopy, start: Point, *, tol: float, three_d: bool, monitor: b
     reached = cur.t
     for _step in range(MAX_STEPS):
         if cur.t >= stop:
-            return Followed(nw.SH_CONVERGED, cur, cur.t, tuple(snaps), cnt.iters, cnt.nfev)
+            return Followed(kl.SH_CONVERGED, cur, cur.t, tuple(snaps), cnt.iters, cnt.nfev)
         if cnt.nfev > MAX_EVALUATIONS:
             return Followed(f'iteration_limit (evaluation budget {MAX_EVALUATIONS} spent at '
                             f'{100 * reached:.1f} % of the path)', cur, reached, tuple(snaps),
@@ -430,12 +430,12 @@ def follow(hom: Homotopy, start: Point, *, tol: float, three_d: bool, monitor: b
             got = _eval(sc, out, x, uscale)
             cnt.nfev += 1
             if got is None:
-                return Followed(nw.SH_LOCAL_FAIL, cur, reached, tuple(snaps), cnt.iters,
+                return Followed(kl.SH_LOCAL_FAIL, cur, reached, tuple(snaps), cnt.iters,
                                 cnt.nfev)
             gt = _dr_dt(hom, cur.t, path.three_d, x, uscale, got[0], cnt)
             tau = None if gt is None else _tangent(got[1], gt)
             if tau is None:
-                return Followed(nw.SH_SINGULAR, cur, reached, tuple(snaps), cnt.iters,
+                return Followed(kl.SH_SINGULAR, cur, reached, tuple(snaps), cnt.iters,
                                 cnt.nfev)
             if ds is None:
                 span = (stop - cur.t) if first_step is None else first_step
@@ -490,7 +490,7 @@ def follow(hom: Homotopy, start: Point, *, tol: float, three_d: bool, monitor: b
         x1, t1, j1, gt1, theta0 = new
         pt = path.point(x1, t1, j1, uscale)
         if not (monitor and _index(pt) > _index(cur)) and t1 >= stop:
-            return Followed(nw.SH_CONVERGED, pt, t1, tuple(snaps), cnt.iters, cnt.nfev)
+            return Followed(kl.SH_CONVERGED, pt, t1, tuple(snaps), cnt.iters, cnt.nfev)
         if monitor and _index(pt) > _index(cur):
             got = _snap(path, cur, x, tau, ds, pt, x1, t1, uscale, stop, descend_three_d)
             if got is None:                       # not one branch: a shorter step
@@ -582,7 +582,7 @@ def _snap_at(path, p_lo: Point, p_hi: Point, kind: str, t_crit: float, stop: flo
         d = descend(sc.ca, sc.cl, sc.p, out, u0.copy(), sc.alpha, sc.n_m, sign * v / us,
                     path.tol)
         path.cnt.nfev += d.evaluations
-        if d.status != nw.SH_CONVERGED:
+        if d.status != kl.SH_CONVERGED:
             continue
         stab = None
         if path.monitor:

@@ -9,10 +9,10 @@ import threading
 
 import numpy as np
 
-from . import _entry as en
-from . import _newton as nw
-from ._compile import CompiledArm
-from ._layout import packed_view, tangent
+from ._kernels import entry as en
+from ._kernels import layout as kl
+from ._kernels.compile import CompiledArm
+from ._kernels.layout import packed_view, tangent
 from .design import Arm
 
 
@@ -26,7 +26,7 @@ def _buffers(ca: CompiledArm):
 
 
 def _view(ca: CompiledArm, out, name: str) -> np.ndarray:
-    """One named view into the packed output buffers (:data:`._layout.OUT_FIELDS`)."""
+    """One named view into the packed output buffers (:data:`._kernels.layout.OUT_FIELDS`)."""
     return packed_view(ca.view_index, out[0], out[1], name)
 
 
@@ -57,7 +57,7 @@ def _entry(ca: CompiledArm):
     """The packed kernel entry for this arm's law (built-in or a CustomLaw)."""
     if ca.law_id in (0, 1):
         return en.solve_packed
-    from ._custom import solve_packed_for
+    from ._kernels.entry import solve_packed_for
     return solve_packed_for(ca.arm.law.kernel())
 
 
@@ -107,9 +107,9 @@ def _shoot(ca, cl, p, out, u, jac, have_j, alpha, n_m, tol, max_iter, tg=None,
            full_steps=False, tgn=None):
     """One shooting run through the kernel entry (``u``, ``jac`` in place).  ``cold``: from
     the cold guess on the unloaded shape, both computed in the same call (``u`` is
-    overwritten; ``_entry.MODE_COLD_START``: no evaluation where the unloaded shape fails);
-    ``finish_plain``, ``exact_first``, ``contract``: the flags ``_entry.MODE_FINISH_PLAIN``,
-    ``MODE_EXACT_FIRST``, ``MODE_CONTRACT``."""
+    overwritten; ``_kernels.entry.MODE_COLD_START``: no evaluation where the unloaded shape
+    fails); ``finish_plain``, ``exact_first``, ``contract``: the flags
+    ``_kernels.entry.MODE_FINISH_PLAIN``, ``MODE_EXACT_FIRST``, ``MODE_CONTRACT``."""
     n = len(u)
     have_j = have_j and not cold        # a cold start has no Jacobian yet
     scales = _scales(ca, cl, n_m, n)
@@ -144,7 +144,7 @@ def _evaluate(ca, cl, p, out, u, alpha, n_m, tg=None):
         mode, u, jac, False, scales[0], scales[1], 0.0, 0, float(alpha), p, ca.I, ca.G, cl.LI,
         cl.LF, ca.out_offsets, out[0], out[1], res, tgn.header, tgn.buf, tgn.header,
         tgn.buf)
-    ok = status == nw.SH_CONVERGED
+    ok = status == kl.SH_CONVERGED
     return ok, res[0], jac if ok and tgn.nd >= n else None, norm, node
 
 

@@ -33,8 +33,8 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _follow as fw
-from . import _newton as nw
-from ._compile import compile_arm, compile_loads
+from ._kernels import layout as kl
+from ._kernels.compile import compile_arm, compile_loads
 from ._paths import _buffers, _has_width, _scales, _shoot
 from .loads import Loads
 from .stability import UNASSESSED, UNLOADED, Stability, assess, conservative, count, directions
@@ -123,7 +123,7 @@ def secant(start, p, u):
 class Solution(NamedTuple):
     """What the strategy found (``statics`` turns it into an :class:`ArmState`)."""
 
-    status: object              # _newton.SH_CONVERGED or a reason
+    status: object              # layout.SH_CONVERGED or a reason
     u: np.ndarray | None
     jac: np.ndarray | None
     norm: float
@@ -193,7 +193,7 @@ def solve_loaded(arm, p, loads, start, steps, tol, max_iter, continuation, plane
         if got is not None:
             return got
         cold = _cold(pb, p, three_d)
-        if cold.status == nw.SH_CONVERGED:
+        if cold.status == kl.SH_CONVERGED:
             note = ('branch lost: no stable equilibrium along the way from the start state; '
                     're-solved from the unloaded shape as a cold solve is')
             lost = fw.SnapEvent('inputs', math.nan, start.tip_position, _tip(cold), 'lost',
@@ -272,9 +272,9 @@ def _warm(pb: _Problem, p, start, three_d) -> Solution | None:
                                               n_m, pb.tol, warm_iter, exact_first=tgn is not None,
                                               contract=pb.continuation, full_steps=True,
                                               tgn=tgn)
-        if status == nw.SH_CONVERGED:
+        if status == kl.SH_CONVERGED:
             u, jac, it_ok = u_pred, j_pred, it
-    if status != nw.SH_CONVERGED:
+    if status != kl.SH_CONVERGED:
         u1, j1 = u.copy(), jac.copy()
         status, it2, nfev2, norm, node = _shoot(ca, cl, p, out, u1, j1, have_j, 1.0, n_m,
                                                 pb.tol, warm_iter,
@@ -282,11 +282,11 @@ def _warm(pb: _Problem, p, start, three_d) -> Solution | None:
                                                 contract=pb.continuation, full_steps=True,
                                                 tgn=tgn)
         it, nfev = it + it2, nfev + nfev2
-        if status == nw.SH_CONVERGED:
+        if status == kl.SH_CONVERGED:
             u, jac, it_ok = u1, j1, it2
     plane = _plane(pb, three_d)
     start_index = start.stability_index
-    if status == nw.SH_CONVERGED:
+    if status == kl.SH_CONVERGED:
         if dirs is not None and it_ok <= WARM_COUNT_ITER:
             stab = count(ca, cl, pb.loads, p, u, out, n_m, pb.tol, 1.0, dirs)
         else:
@@ -296,7 +296,7 @@ def _warm(pb: _Problem, p, start, three_d) -> Solution | None:
             return Solution(status, u, jac, norm, node, ca, cl, out, plane, 'shooting', it,
                             nfev, stab, (), 'warm', None, True)
     if not pb.continuation:
-        stab = UNASSESSED('no equilibrium') if status != nw.SH_CONVERGED else stab
+        stab = UNASSESSED('no equilibrium') if status != kl.SH_CONVERGED else stab
         return Solution(status, u, jac, norm, node, ca, cl, out, plane, 'shooting', it, nfev,
                         stab, (), 'warm', None, False)
     if pb.monitored(three_d) and start_index != 0:
@@ -314,7 +314,7 @@ def _warm(pb: _Problem, p, start, three_d) -> Solution | None:
     res = fw.follow(hom, pt, tol=pb.tol, three_d=path_three_d,
                     monitor=pb.monitored(path_three_d), descend_three_d=pb.width,
                     first_step=WARM_FIRST_STEP)
-    if res.status != nw.SH_CONVERGED:
+    if res.status != kl.SH_CONVERGED:
         return None
     sol = _finish(pb, p, res, 'warm', it, nfev)
     return sol._replace(method='shooting' if not res.snaps else 'shooting+continuation')
@@ -357,9 +357,9 @@ def _cold(pb: _Problem, p, three_d: bool) -> Solution:
         if fe == 0:
             status, it, fe, norm, node = _shoot(ca, cl, p, out, u, jac, False, 1.0, n_m,
                                                 pb.tol, pb.max_iter)
-        if status == nw.SH_CONVERGED or not pb.continuation:
+        if status == kl.SH_CONVERGED or not pb.continuation:
             stab = (pb.stability(ca, cl, p, u, out, n_m, three_d)
-                    if status == nw.SH_CONVERGED else UNASSESSED('no equilibrium'))
+                    if status == kl.SH_CONVERGED else UNASSESSED('no equilibrium'))
             return Solution(status, u, jac, norm, node, ca, cl, out, plane, 'shooting', it,
                             fe + 1, stab, (), 'cold', None, False)
     # The direct step: the cold guess, Newton at full load, accepted where it contracts.
@@ -378,10 +378,10 @@ def _cold(pb: _Problem, p, three_d: bool) -> Solution:
         # path's end is the report.
         again = fw.follow(hom, start, tol=pb.tol, three_d=three_d, monitor=monitor,
                           descend_three_d=pb.width, first_step=SHORT_FIRST_STEP)
-        res = (again if again.status == nw.SH_CONVERGED else res)._replace(
+        res = (again if again.status == kl.SH_CONVERGED else res)._replace(
             iterations=res.iterations + again.iterations,
             evaluations=res.evaluations + again.evaluations)
-    if res.status != nw.SH_CONVERGED:
+    if res.status != kl.SH_CONVERGED:
         status = res.status
         if isinstance(status, str) and status.startswith(fw.DEAD_END):
             status = 'load_beyond_capacity' + status[len(fw.DEAD_END):]
@@ -392,13 +392,13 @@ def _cold(pb: _Problem, p, three_d: bool) -> Solution:
 
 
 def _cold_guess(ca, cl, p, n_m: int, n_u: int) -> np.ndarray | None:
-    """The cold guess (``_entry.cold_guess``: the loads' moment on the unloaded shape),
+    """The cold guess (``_kernels.entry.cold_guess``: the loads' moment on the unloaded shape),
     or None where the unloaded shape has no section equilibrium."""
-    from . import _entry as en
+    from ._kernels import entry as en
     from ._paths import _unloaded
     out = _buffers(ca)
     st, _node = _unloaded(ca, p, out, False)
-    if st != nw.SH_CONVERGED:
+    if st != kl.SH_CONVERGED:
         return None
     u = np.zeros(n_u)
     en.cold_guess(n_m, ca.I, cl.LI, cl.LF, ca.out_offsets, out[0], u)
@@ -417,7 +417,7 @@ def _unloaded_tip(hom, n_u: int, three_d: bool) -> np.ndarray:
 def _direct(pb, ca, cl, p, out, n_m, n_u, three_d, monitor) -> Solution | None:
     """The load path in one step (module docstring), or None where it is not taken: from
     the cold guess Newton must reach (its first full step contract, no step damped below
-    ``_newton.LAMBDA_MIN``: ``contract``) and converge, and the answer be stable."""
+    ``_kernels.newton.LAMBDA_MIN``: ``contract``) and converge, and the answer be stable."""
     guess = _cold_guess(ca, cl, p, n_m, n_u)
     if guess is None:
         return None
@@ -433,7 +433,7 @@ def _direct(pb, ca, cl, p, out, n_m, n_u, three_d, monitor) -> Solution | None:
                                         min(pb.max_iter, fw.CORRECTOR_ITER),
                                         contract=True, finish_plain=n_m >= 2,
                                         tgn=None if dirs is None else dirs.tangent)
-    if status != nw.SH_CONVERGED:
+    if status != kl.SH_CONVERGED:
         return None
     # The predictor test: Newton may move the predictor (the cold guess, the Euler step
     # from the unloaded unknowns 0) by no more than its length (:data:`DIRECT_REACH`).

@@ -21,13 +21,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import _law_kernels as lk
+from ._kernels import entry as en
+from ._kernels import layout as kl
 from .errors import ConfigError
 
 __all__ = ['ActuatorLaw', 'McKibbenLaw', 'LinearElasticLaw', 'CustomLaw', 'LawEvaluation',
            'REGION_NAMES', 'law_from_mapping']
 
-REGION_NAMES = lk.REGION_NAMES
+REGION_NAMES = kl.REGION_NAMES
 
 
 class LawEvaluation(NamedTuple):
@@ -54,7 +55,7 @@ class ActuatorLaw:
 
     def kernel(self) -> Callable:
         """Return the scalar kernel ``(c, strain, pressure_pa) -> (F, dF/de, dF/dP, region)``."""
-        return {lk.LAW_MCKIBBEN: lk.mckibben_eval, lk.LAW_LINEAR: lk.linear_eval}[self.law_id]
+        return {kl.LAW_MCKIBBEN: en.mckibben_eval, kl.LAW_LINEAR: en.linear_eval}[self.law_id]
 
     def evaluate(self, strain, pressure) -> LawEvaluation:
         """Force, analytic partial derivatives and region at ``strain`` and ``pressure`` [Pa]."""
@@ -63,8 +64,8 @@ class ActuatorLaw:
         out = np.empty((3, ef.size))
         reg = np.empty(ef.size, dtype=np.int64)
         c = self.coefficients
-        if self.law_id in (lk.LAW_MCKIBBEN, lk.LAW_LINEAR):
-            lk.evaluate_many(self.law_id, c, ef, pf, out, reg)
+        if self.law_id in (kl.LAW_MCKIBBEN, kl.LAW_LINEAR):
+            en.evaluate_many(self.law_id, c, ef, pf, out, reg)
         else:
             kern = self.kernel()
             for i in range(ef.size):
@@ -93,7 +94,7 @@ class ActuatorLaw:
         c = self.coefficients
         kern_id = self.law_id
         p = np.asarray(pressure, float)
-        out = np.array([lk.free_contraction_strain(kern_id, c, float(v), lo, hi)
+        out = np.array([en.free_contraction_strain(kern_id, c, float(v), lo, hi)
                         for v in p.ravel()])
         return out.reshape(p.shape)
 
@@ -127,7 +128,7 @@ class McKibbenLaw(ActuatorLaw):
     strain_domain: tuple = (-0.44, 0.05)
     name: str = 'mckibben_table_a5'
     force_scale: float = 1.0
-    law_id: int = field(default=lk.LAW_MCKIBBEN, init=False)
+    law_id: int = field(default=kl.LAW_MCKIBBEN, init=False)
 
     def __post_init__(self):
         for key, n in (('k_c', 4), ('k_e', 3), ('k_ar', 2), ('k_fc', 4), ('k_pe', 3),
@@ -142,41 +143,41 @@ class McKibbenLaw(ActuatorLaw):
                               f'eps_limit={self.eps_limit}', key='actuator_law.eps_limit')
         if not self.p_max > 0.0:
             raise ConfigError(f'must be > 0 Pa, got {self.p_max}', key='actuator_law.p_max')
-        c = np.zeros(lk.MK_SIZE)
-        c[lk.MK_C:lk.MK_C + 4] = self.k_c
-        c[lk.MK_E:lk.MK_E + 3] = self.k_e
-        c[lk.MK_AR:lk.MK_AR + 2] = self.k_ar
-        c[lk.MK_FC:lk.MK_FC + 4] = self.k_fc
-        c[lk.MK_PE:lk.MK_PE + 3] = self.k_pe
-        c[lk.MK_PCA:lk.MK_PCA + 2] = self.k_pc_a
-        c[lk.MK_PCB1] = self.k_pc_b
+        c = np.zeros(kl.MK_SIZE)
+        c[kl.MK_C:kl.MK_C + 4] = self.k_c
+        c[kl.MK_E:kl.MK_E + 3] = self.k_e
+        c[kl.MK_AR:kl.MK_AR + 2] = self.k_ar
+        c[kl.MK_FC:kl.MK_FC + 4] = self.k_fc
+        c[kl.MK_PE:kl.MK_PE + 3] = self.k_pe
+        c[kl.MK_PCA:kl.MK_PCA + 2] = self.k_pc_a
+        c[kl.MK_PCB1] = self.k_pc_b
         if not (isinstance(self.force_scale, (int, float)) and not isinstance(
                 self.force_scale, bool) and 0.2 <= self.force_scale <= 5.0):
             raise ConfigError(f'must be a number in [0.2, 5] (a scale on the actuator force),'
                               f' got {self.force_scale!r}', key='actuator_law.force_scale')
-        c[lk.MK_SCALE] = float(self.force_scale)
-        c[lk.MK_EPS_LIMIT] = self.eps_limit
-        c[lk.MK_EPS_CRIT] = self.eps_crit
+        c[kl.MK_SCALE] = float(self.force_scale)
+        c[kl.MK_EPS_LIMIT] = self.eps_limit
+        c[kl.MK_EPS_CRIT] = self.eps_crit
         k_ar1, k_ar2 = self.k_ar
-        c[lk.MK_PE_B] = math.sqrt(k_ar1 * k_ar2 ** 2 / self.k_pe[0])
+        c[kl.MK_PE_B] = math.sqrt(k_ar1 * k_ar2 ** 2 / self.k_pe[0])
         k_a1, k_a2 = self.k_pc_a
         d_lim = k_a1 * (k_a2 + self.eps_limit) ** 2
-        c[lk.MK_PCB_B] = d_lim / (self.eps_limit - self.eps_crit) ** 2
-        fc_lim = lk.poly_c(c, self.eps_limit)[0]
-        c[lk.MK_PCRIT_B] = fc_lim / d_lim + lk.poly_fc(c, self.eps_limit)[0]
+        c[kl.MK_PCB_B] = d_lim / (self.eps_limit - self.eps_crit) ** 2
+        fc_lim = en.poly_c(c, self.eps_limit)[0]
+        c[kl.MK_PCRIT_B] = fc_lim / d_lim + en.poly_fc(c, self.eps_limit)[0]
         c.setflags(write=False)
         object.__setattr__(self, '_c', c)
         object.__setattr__(self, 'solver_strain_bounds', (self._passive_turnover(), 0.25))
 
     @property
     def coefficients(self) -> np.ndarray:
-        """Packed kernel coefficients (read-only), layout ``_law_kernels.MK_*``."""
+        """Packed kernel coefficients (read-only), layout ``_kernels.law.MK_*``."""
         return self._c
 
     def _passive_turnover(self) -> float:
         """Most compressive strain before F_C (A.1) stops being monotone (solver bound)."""
         e = self.strain_domain[0]
-        while e > -0.99 and lk.poly_c(self._c, e - 0.01)[1] > 0.0:
+        while e > -0.99 and en.poly_c(self._c, e - 0.01)[1] > 0.0:
             e -= 0.01
         return e
 
@@ -200,7 +201,7 @@ class LinearElasticLaw(ActuatorLaw):
     p_max: float = math.inf
     name: str = 'linear_elastic'
     force_scale: float = 1.0
-    law_id: int = field(default=lk.LAW_LINEAR, init=False)
+    law_id: int = field(default=kl.LAW_LINEAR, init=False)
 
     def __post_init__(self):
         if not (math.isfinite(self.stiffness) and self.stiffness > 0.0):

@@ -8,7 +8,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ._layout import packed_view
+from ._kernels.layout import packed_view
 from .actuators import REGION_NAMES
 from .kinematics import bend_direction, rotation_to_quaternion
 

@@ -2,19 +2,19 @@
 # SPDX-License-Identifier: Apache-2.0
 """Exact sensitivities of a solved shape: d(plate poses)/d(pressures, tip force).
 
-The free-plane integration carries its variational equations (``_tangent``): the shooting
-residual's derivatives in the unknowns ``u`` and in the inputs ``theta`` (channel pressures
-[Pa], then the tip force [N]), and the state's at every node.  At the equilibrium the
-implicit function theorem gives ``du/dtheta = -(dr/du)^-1 dr/dtheta``, so
+The free-plane integration carries its variational equations (``_kernels.tangent_free``):
+the shooting residual's derivatives in the unknowns ``u`` and in the inputs ``theta``
+(channel pressures [Pa], then the tip force [N]), and the state's at every node.  At the
+equilibrium the implicit function theorem gives ``du/dtheta = -(dr/du)^-1 dr/dtheta``, so
 
     d(node)/d(theta) = d(node)/du du/dtheta + d(node)/d(theta)|_u.
 
-A planar state is linearized by the planar kernel that solved it (``_tangent_planar``): the
+A planar state is linearized by the planar kernel that solved it (``_kernels.tangent_planar``): the
 pressure and in-plane tip-force columns are exact derivatives of that discrete solution.
 The out-of-plane tip force moves nothing in the plane (symmetry); its column is the 3-D
 kernel's for an arm with out-of-plane stiffness and zero for ``planar: true`` arms.  A
 spatial arm solved with ``bend_plane: fixed`` is linearized by the fixed-plane kernel
-(``_tangent_fixed``); the inputs that plane cannot carry (they twist the tip, which it
+(``_kernels.tangent_fixed``); the inputs that plane cannot carry (they twist the tip, which it
 leaves unbalanced) are NaN columns, named in ``unavailable``; a fixed-plane state with a
 straight segment base (:data:`STRAIGHT_BASE`), or one where the shooting run does not
 converge, gets central differences of
@@ -27,9 +27,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _newton as nw
-from ._compile import compile_arm, compile_loads
-from ._layout import tangent
+from ._kernels import layout as kl
+from ._kernels.compile import compile_arm, compile_loads
+from ._kernels.layout import tangent
 from ._paths import _buffers, _shoot, _view
 from .errors import InputError
 
@@ -191,7 +191,7 @@ def _linearize(ca, cl, n_m, state, pressures, tol, n_ch, force_dirs):
     jac = np.zeros((n_u, n_u))
     status, _it, _fe, _norm, _node = _shoot(ca, cl, pressures, out, u, jac, False, 1.0, n_m,
                                             tol, _POLISH_ITER, tg)
-    if status != nw.SH_CONVERGED:
+    if status != kl.SH_CONVERGED:
         return None
     ju, jt = tg.dres[:, :n_u], tg.dres[:, n_u:]
     du = -np.linalg.solve(ju, jt)
@@ -436,7 +436,7 @@ class TipModel:
             jac = np.zeros((self.n_u, self.n_u))
             status, _it, _fe, _n, _node = _shoot(self.ca, self.cl, p, self.out, u, jac, False,
                                                  1.0, 3, self.tol, _POLISH_ITER, self.tg)
-            if status == nw.SH_CONVERGED:
+            if status == kl.SH_CONVERGED:
                 break
             if attempt == 1:
                 self.u = None               # lost the branch: cold solve, then once more

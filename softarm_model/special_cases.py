@@ -5,7 +5,7 @@
 Structurally minimal unloaded segments carry no actuator force (Eqs. 16-18, 22-25): every
 actuator sits at its free-contraction strain eps_FC(P).  The strains then fix stretch and
 curvature through the linear kinematics of Eq. 7 (the solver's ``closed_form`` path,
-``_newton.closed_form_sections``, does this for any minimal layout; the functions here are
+``_kernels.newton.closed_form_sections``, does this for any minimal layout; the functions here are
 the paper's printed special cases, as corrected, for checks and for designers).
 
 Two printed relations needed correcting when re-derived (tests pin both):

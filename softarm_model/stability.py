@@ -4,9 +4,9 @@
 
 The index is the number of unstable directions of the second variation of the total
 potential energy at the equilibrium (0: stable).  It is counted from the Jacobi fields
-(conjugate points, ``_stability.maslov_index``) of the model the arm file declares: in the
+(conjugate points, ``_kernels.maslov.maslov_index``) of the model the arm file declares: in the
 plane for ``planar: true`` arms, in 3-D otherwise.  A planar arm's in-plane state is
-linearized by the planar kernel with its out-of-plane rows (``_tangent_planar``): the arm
+linearized by the planar kernel with its out-of-plane rows (``_kernels.tangent_planar``): the arm
 can fall sideways out of its plane, which an in-plane analysis cannot see.
 
 Loads: dead loads (tip force, point forces, gravity, friction as a tip force) are
@@ -29,10 +29,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _newton as nw
-from ._layout import tangent
+from ._kernels import layout as kl
+from ._kernels.entry import maslov_index
+from ._kernels.layout import MASLOV_SCRATCH, tangent
 from ._paths import _has_width, _shoot, _view
-from ._stability import SCRATCH, maslov_index
 
 __all__ = ['Stability', 'UNASSESSED', 'assess', 'count', 'directions', 'out_of_plane_mode']
 
@@ -190,7 +190,7 @@ def assess(ca, cl, loads, p, u, out, n_m: int, tol: float, alpha: float = 1.0,
     uu = np.array(u, float)
     status, _it, _fe, _norm, _node = _shoot(ca, cl, p, out, uu, jac, False, alpha, n_m,
                                             max(tol, 1e-300), 0, dirs.tangent)
-    if status != nw.SH_CONVERGED:
+    if status != kl.SH_CONVERGED:
         return UNASSESSED(f'the linearization did not reproduce the state ({status})')
     return count(ca, cl, loads, p, u, out, n_m, tol, alpha, dirs, _level)
 
@@ -254,7 +254,7 @@ def _split(a: int, b: int) -> str:
 def _refined(ca, cl, loads, p, u, n_m, tol, alpha, level) -> Stability | None:
     """The index of the same equilibrium on a grid twice as fine (Newton there from
     ``u``), or None where that grid finds no equilibrium next to it."""
-    from ._compile import compile_arm, compile_loads
+    from ._kernels.compile import compile_arm, compile_loads
     from ._paths import _buffers
     fine = compile_arm(ca.arm, 2 * ca.steps, three_d=ca.spatial)
     clf = compile_loads(fine, loads)
@@ -263,7 +263,7 @@ def _refined(ca, cl, loads, p, u, n_m, tol, alpha, level) -> Stability | None:
     jac = np.zeros((len(uf), len(uf)))
     status, _it, _fe, _norm, _node = _shoot(fine, clf, p, outf, uf, jac, False, alpha, n_m,
                                             tol, 12)
-    if status != nw.SH_CONVERGED:
+    if status != kl.SH_CONVERGED:
         return None
     got = assess(fine, clf, loads, p, uf, outf, n_m, tol, alpha, level + 1)
     return None if got.index is None else got
@@ -274,7 +274,7 @@ def _scratch(ca):
     key = ('_maslov_scratch', threading.get_ident())
     hit = ca.__dict__.get(key)
     if hit is None:
-        hit = ca.__dict__[key] = (np.zeros(SCRATCH), np.zeros(4))
+        hit = ca.__dict__[key] = (np.zeros(MASLOV_SCRATCH), np.zeros(4))
     return hit
 
 
@@ -289,7 +289,7 @@ def out_of_plane_mode(ca, cl, loads, p, u, out, tol, alpha=1.0) -> np.ndarray | 
     jac = np.zeros((len(u), len(u)))
     status, _it, _fe, _norm, _node = _shoot(ca, cl, p, out, np.array(u, float), jac, False,
                                             alpha, 1, max(tol, 1e-300), 0, dirs.tangent)
-    if status != nw.SH_CONVERGED:
+    if status != kl.SH_CONVERGED:
         return None
     cols = [int(c) for c in dirs.blocks[1][1]]            # dM_x, dM_z at the base
     tip = dirs.tangent.node[-1]

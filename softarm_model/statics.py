@@ -4,8 +4,9 @@
 
 ``solve`` picks the cheapest exact path (Section 3.3): the closed form for structurally
 minimal unloaded arms, constant curvature for any other unloaded arm, otherwise shooting
-(see ``_kernels``).  It raises :class:`InputError` only for invalid input; a solve that
-finds no equilibrium returns a state with ``converged == False`` and a ``failure`` reason.
+(see ``_kernels.integrate_plane``).  It raises :class:`InputError` only for invalid input;
+a solve that finds no equilibrium returns a state with ``converged == False`` and a
+``failure`` reason.
 
 Branches: the answer is the stable equilibrium the arm reaches (``state.stability``;
 ``stability``).  A cold solve pressurizes, then follows the load from the unloaded shape;
@@ -24,9 +25,9 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from . import _newton as nw
 from ._check import as_float, integer
-from ._compile import CompiledArm, compile_arm
+from ._kernels import layout as kl
+from ._kernels.compile import CompiledArm, compile_arm
 from ._paths import _buffers, _fixed_plane_twist, _unloaded
 from ._strategy import PREDICTOR_STEP, secant, solve_loaded  # noqa: F401 (re-export)
 from .design import BEND_PLANES, Arm
@@ -240,15 +241,15 @@ def _solve(arm, p, loads, start, method, steps, tol, max_iter, continuation, ben
         out = _buffers(ca)
         st, node = _unloaded(ca, p, out, method == 'closed_form')
         return _state(ca, p, out, st, method, 0.0, 0, 1, None, None, 0.0, node, plane=plane,
-                      loads=loads, stability=UNLOADED if st == nw.SH_CONVERGED else None)
+                      loads=loads, stability=UNLOADED if st == kl.SH_CONVERGED else None)
     usable = (start is not None and start.converged and start.arm_name == arm.name
               and _usable_start(start, len(p)))
     sol = solve_loaded(arm, p, loads, start, int(steps), tol, max_iter, continuation, plane,
                        allow_unstable, usable)
     status = sol.status
-    if status == nw.SH_CONVERGED and sol.plane == 'fixed':
+    if status == kl.SH_CONVERGED and sol.plane == 'fixed':
         status = _fixed_plane_twist(sol.ca, sol.cl, sol.out, tol) or status
-    converged = status == nw.SH_CONVERGED
+    converged = status == kl.SH_CONVERGED
     notes = [sol.note] if sol.note else []
     snapped = converged and bool(sol.snaps)
     if snapped and not sol.note:
@@ -339,10 +340,10 @@ def _usable_start(start: ArmState, n_ch: int) -> bool:
 def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, dropped, node,
            note=None, *, plane='planar', start='cold', snapped=False, loads=None, slope=None,
            stability=None, snaps=()):
-    converged = status == nw.SH_CONVERGED
+    converged = status == kl.SH_CONVERGED
     failure = None
     if not converged:
-        reason = status if isinstance(status, str) else nw.SH_REASONS[status]
+        reason = status if isinstance(status, str) else kl.SH_REASONS[status]
         where = f' at s = {ca.s[min(node, len(ca.s) - 1)]:.4f} m' if node >= 0 else ''
         failure = reason + where
         out[0][:] = np.nan

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import softarm_model as sm
-from softarm_model import _law_kernels as lk
-from softarm_model._law_kernels import MK_PE_B, mckibben_eval
+from softarm_model._kernels import law as lk
+from softarm_model._kernels.law import MK_PE_B, mckibben_eval
 
 LAW = sm.McKibbenLaw()
 

@@ -34,9 +34,9 @@ def test_pure_python_path_gives_the_same_answers():
     code = ('import json, softarm_model as sm;'
             'a = sm.load_arm("planar_30mm");'
             's = sm.solve(a, {"right": 8e4}, sm.Loads(tip_force=(-0.67, 0, 0)), steps=6);'
-            'print(json.dumps([sm._jit.JIT_ENABLED, s.tip_position.tolist()]))')
+            'print(json.dumps([sm._kernels.jit.JIT_ENABLED, s.tip_position.tolist()]))')
     env = dict(os.environ, SOFTARM_NO_JIT='1')
-    out = subprocess.run([sys.executable, '-c', 'import softarm_model._jit;' + code],
+    out = subprocess.run([sys.executable, '-c', 'import softarm_model._kernels.jit;' + code],
                          cwd=ROOT, capture_output=True, text=True, env=env, check=True)
     jit, tip = json.loads(out.stdout)
     assert jit is False
@@ -76,7 +76,7 @@ print(json.dumps([before.alloc, after.alloc - before.alloc, after.free - before.
 
 
 def test_kernels_free_every_array_they_create():
-    """The kernels that run without numba's reference counting (``_jit.njit``) must not
+    """The kernels that run without numba's reference counting (``_kernels.jit.njit``) must not
     hold an array a callee created: each solve path, run three times, frees what it
     allocates (numba's allocation counters, on in the subprocess)."""
     env = dict(os.environ, NUMBA_NRT_STATS='1')
@@ -199,7 +199,7 @@ def test_plain_install_without_extras_gives_a_working_model(tmp_path):
                     capture_output=True, timeout=300)
     code = ('import sys; sys.modules["numba"] = None; sys.path.insert(0, sys.argv[1]);'
             'import softarm_model as sm; assert sm.__file__.startswith(sys.argv[1]);'
-            'assert not sm._jit.JIT_ENABLED;'
+            'assert not sm._kernels.jit.JIT_ENABLED;'
             's = sm.solve(sm.load_arm("planar_30mm"), {"right": 5e4},'
             '             sm.Loads(tip_force=(-0.2, 0, 0)), steps=6);'
             'print(s.converged, [m for m, v in sys.modules.items() if v is not None and'

@@ -75,12 +75,12 @@ def test_planar_kernel_jacobians_match_its_own_finite_differences(steps):
 
 
 def test_planar_and_3d_kernels_linearize_alike_up_to_discretization():
-    """Two implementations of the variational equations (planar ``_tangent_planar`` and 3-D
-    ``_tangent``, no shared tangent code) linearize the same planar equilibrium; they
+    """Two implementations of the variational equations (planar ``_kernels.tangent_planar`` and 3-D
+    ``_kernels.tangent_free``, no shared tangent code) linearize the same planar equilibrium; they
     discretize differently, so their Jacobians differ by an error that must fall at RK4's
     order (measured 1.5e-4, 1.3e-5, 2.6e-7 at 9, 18, 36 steps; required at least 8x per
     doubling and < 1e-4 at 18)."""
-    from softarm_model._compile import compile_arm, compile_loads
+    from softarm_model._kernels.compile import compile_arm, compile_loads
     from softarm_model.sensitivity import _linearize
     arm = sm.load_arm('planar_30mm')
     loads = sm.Loads(tip_force=(-0.67, 0.0, 0.0))
@@ -235,7 +235,7 @@ def test_unloaded_closed_form_states_are_linearized_and_flagged_one_sided():
     ([60e3, 5e3, 5e3, 5e3, 5e3, 5e3], sm.Loads(gravity=G)),
 ], ids=['two_planes', 'one_actuator'])
 def test_fixed_bend_plane_variational_jacobians_match_its_finite_differences(p, loads):
-    """The fixed plane's own variational equations (``_tangent_fixed``: the bend angle set
+    """The fixed plane's own variational equations (``_kernels.tangent_fixed``: the bend angle set
     at each segment base moves with the inputs) against central differences of fixed-plane
     solves: measured 1.5e-7 and 1.4e-6 relative (bound 1e-5).  Columns the fixed plane
     cannot carry (a tip twist that outgrows the solver's acceptance within one

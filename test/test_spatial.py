@@ -238,8 +238,8 @@ def test_planar_true_opts_out_of_3d_and_warns(arms):
 # ------------------------------------------------------------------ the kernel interface
 
 def test_output_layout_round_trip(arms):
-    from softarm_model._compile import compile_arm
-    from softarm_model._layout import OUT_FIELDS, out_fields, out_offsets, out_views
+    from softarm_model._kernels.compile import compile_arm
+    from softarm_model._kernels.layout import OUT_FIELDS, out_fields, out_offsets, out_views
     ca = compile_arm(arms['planar_two_segment'], 18)
     n, n_a, n_seg = ca.n_nodes, ca.n_actuators, len(ca.seg_a) - 1
     buf = np.arange(float(ca.n_out))
@@ -256,7 +256,7 @@ def test_output_layout_round_trip(arms):
 
 
 def test_registry_holds_every_kernel():
-    from softarm_model import _jit
+    from softarm_model._kernels import jit as _jit
     for name in ('closed_form_sections', 'free_contraction_strain', 'integrate_free',
                  'integrate', 'shoot', 'solve_packed', 'section_solve', 'actuator_pass'):
         assert name in _jit.REGISTRY

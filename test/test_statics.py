@@ -430,7 +430,7 @@ def test_cold_guess_is_the_loads_moment_on_the_unloaded_shape(arms):
     overwrote the moment sum in the guess; the solve still converged, two iterations
     later)."""
     from softarm_model import _paths
-    from softarm_model._compile import compile_arm, compile_loads
+    from softarm_model._kernels.compile import compile_arm, compile_loads
     arm = arms['planar_30mm']
     cable = sm.Cable(0.67, (-0.30, 0.0, 0.235))
     loads = sm.Loads(cables=(cable,), tip_force=(0.1, 0.0, -0.2))
@@ -453,7 +453,7 @@ def test_fine_pass_takes_the_exact_jacobian_at_its_first_evaluation(arms):
     one at its first evaluation; the exact one comes from the cold start's own path (no
     Jacobian given), and the one handed in is off the fine grid's by ~10 %."""
     from softarm_model import _paths
-    from softarm_model._compile import compile_arm, compile_loads
+    from softarm_model._kernels.compile import compile_arm, compile_loads
     arm = arms['planar_30mm']
     p = sm.pressure_vector(arm, {'right': 80e3})
     ca = compile_arm(arm, sm.DEFAULT_STEPS)
@@ -620,7 +620,7 @@ def test_3d_cold_plain_finish_keeps_within_exact_newtons_iteration_budget():
     steps at most.  Wherever exact Newton meets a small ``max_iter`` from the cold guess,
     the solve must too (unbounded, it missed a budget of 4 in 25 of 600 random scenes)."""
     from softarm_model import _paths
-    from softarm_model._compile import compile_arm, compile_loads
+    from softarm_model._kernels.compile import compile_arm, compile_loads
     rng = np.random.default_rng(11)
     arms = [sm.load_arm(n) for n in ('spatial_40mm', 'planar_20mm', 'planar_40mm')]
     met = 0
@@ -645,10 +645,10 @@ def test_3d_cold_plain_finish_keeps_within_exact_newtons_iteration_budget():
 
 
 def test_small_dense_solve_matches_lapack():
-    """``_newton.solve_small`` (Gaussian elimination with partial pivoting, the shooting
+    """``_kernels.newton.solve_small`` (Gaussian elimination with partial pivoting, the shooting
     step) against LAPACK's solve on random systems of the shooting sizes, one that needs
     a row swap, and singular or non-finite ones (refused)."""
-    from softarm_model._newton import solve_small
+    from softarm_model._kernels.newton import solve_small
     rng = np.random.default_rng(7)
     eps = np.finfo(float).eps
     worst = 0.0
@@ -679,9 +679,9 @@ def test_cold_solve_without_an_unloaded_shape_ends_typed(arms):
     exception."""
     import dataclasses
 
-    from softarm_model import _newton as nw
     from softarm_model import _paths
-    from softarm_model._compile import compile_arm, compile_loads
+    from softarm_model._kernels import newton as nw
+    from softarm_model._kernels.compile import compile_arm, compile_loads
     arm = dataclasses.replace(arms['planar_30mm'], law=sm.LinearElasticLaw(
         stiffness=30.0, free_strain_per_pa=-1e-5))
     p = sm.pressure_vector(arm, {'right': 96e3})

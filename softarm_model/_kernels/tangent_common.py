@@ -1,14 +1,14 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""Pieces the three variational kernels share (``_tangent``, ``_tangent_planar``,
-``_tangent_fixed``): the stage tangent, the RK4 step on the tangent rows, the inverse 3 x 3
+"""Pieces the three variational kernels share (``tangent_free``, ``tangent_planar``,
+``tangent_fixed``): the stage tangent, the RK4 step on the tangent rows, the inverse 3 x 3
 section Jacobian (Eqs. 13-15), the section equations' pressure terms, the in-plane section
 tangent and the cable's tip-force tangent; and the tip-moment mismatch that the fixed-plane
-kernel's residual (``_kernels._residual``) and its tangent both need."""
+kernel's residual (``integrate_plane._residual``) and its tangent both need."""
 import math
 
-from ._jit import njit
-from ._law_kernels import law_eval_right
+from .jit import njit
+from .law import law_eval_right
 
 
 @njit(inline=True)

@@ -13,10 +13,19 @@ from functools import cached_property
 
 import numpy as np
 
-from ._layout import out_fields, out_offsets
-from .design import Arm
-from .errors import InputError
-from .loads import Loads
+from ..design import Arm
+from ..errors import InputError
+from ..loads import Loads
+from .layout import (
+    GEOMETRY_FIELDS,
+    INT_FIELDS,
+    LOAD_FIELDS,
+    LOAD_INT_FIELDS,
+    arm_dims,
+    out_fields,
+    out_offsets,
+    pack,
+)
 
 __all__ = ['CompiledArm', 'CompiledLoads', 'compile_arm', 'compile_loads']
 
@@ -43,9 +52,9 @@ class CompiledArm:
     plates_beyond: np.ndarray   # (n_steps, n_plates) bool: plate p distal of step j
     minimal: bool           # structurally minimal segments only (closed form applies)
     length: float
-    I: np.ndarray           # packed integer layout (see _entry.solve_packed)
-    G: np.ndarray           # packed float layout
-    out_offsets: np.ndarray  # output layout (_layout.OUT_FIELDS), for the kernel
+    I: np.ndarray           # packed integer settings (layout.INT_FIELDS)
+    G: np.ndarray           # packed floats (layout.GEOMETRY_FIELDS)
+    out_offsets: np.ndarray  # output layout (layout.OUT_FIELDS), for the kernel
     out_fields: tuple       # the same as (name, start, stop, shape), for the Python views
 
     @property
@@ -61,7 +70,7 @@ class CompiledArm:
     @cached_property
     def view_index(self) -> dict:
         """``out_fields`` by name: (start, stop, shape) of each output field, and
-        ``'regions'``'s shape (``_layout.packed_view``)."""
+        ``'regions'``'s shape (``layout.packed_view``)."""
         index = {name: (a, b, shape) for name, a, b, shape in self.out_fields}
         index['regions'] = (0, 0, (len(self.s), len(self.actuator_group)))
         return index
@@ -155,12 +164,16 @@ def _compile_arm(arm: Arm, steps: int, planar: bool) -> CompiledArm:
     n_seg, n_g, n_st, n_a = len(arm.segments), len(ax), len(h), len(fx)
     if planar:
         # The in-plane kernel reads no y offsets but the out-of-plane stiffness
-        # (w sum F' y^2, ``_tangent_planar``): a merged group's r.m.s. offset gives it.
+        # (w sum F' y^2, ``tangent_planar``): a merged group's r.m.s. offset gives it.
         ay = [math.sqrt(q / w) for q, w in zip(yy, aw)]
-    I = np.concatenate([[law.law_id, 0 if planar else 1, n_seg, n_g, n_st, n_a, len(lc)],
-                        seg_a, seg_st, seg_f, gch, a_ch]).astype(np.int64)
-    G = np.concatenate([[*law.solver_strain_bounds, *law.strain_domain], lc, ax, ay, aw,
-                        amaxs, h, fx, fy]).astype(float)
+    dims = arm_dims(n_seg, n_g, n_st, n_a, len(lc))
+    I = pack(INT_FIELDS, dims, dict(
+        law_id=law.law_id, spatial=0 if planar else 1, n_seg=n_seg, n_g=n_g, n_st=n_st,
+        n_a=n_a, n_lc=len(lc), seg_a=seg_a, seg_st=seg_st, seg_f=seg_f, g_ch=gch, a_ch=a_ch),
+        np.int64)
+    G = pack(GEOMETRY_FIELDS, dims, dict(
+        bounds=[*law.solver_strain_bounds, *law.strain_domain], lc=lc, ax=ax, ay=ay, aw=aw,
+        amaxs=amaxs, h=h, fx=fx, fy=fy))
     n = n_st + 1
     s = np.array(s)
     plate_index = np.asarray(plate_index, np.int64)
@@ -189,8 +202,8 @@ class CompiledLoads:
     f_loc: np.ndarray   # follower tip force [N]
     cab_t: np.ndarray
     cab_a: np.ndarray
-    LI: np.ndarray      # packed (n_f, n_cables)
-    LF: np.ndarray      # packed floats (see _newton.solve_packed)
+    LI: np.ndarray      # packed integers (layout.LOAD_INT_FIELDS)
+    LF: np.ndarray      # packed floats (layout.LOAD_FIELDS)
     n_f: int            # shape-dependent tip-force unknowns
     point_forces: np.ndarray   # (n_plates, 3) fixed forces at plates incl. plate weights [N]
     gravity: np.ndarray
@@ -245,9 +258,10 @@ def _compile_loads(ca: CompiledArm, loads: Loads) -> CompiledLoads:
     if len(cab_t) or np.any(f_loc):
         n_f = 3 if ca.spatial else 2
     cab_a = np.ascontiguousarray(cab_a)
-    LI = np.array([n_f, len(cab_t)], np.int64)
-    LF = np.concatenate([fa.ravel(), fm.ravel(), fb.ravel(), qm, qm_loc, f_loc, cab_t,
-                         cab_a.ravel()])
+    dims = {'st': len(fa), 'cab': len(cab_t)}
+    LI = pack(LOAD_INT_FIELDS, dims, dict(n_f=n_f, n_cab=len(cab_t)), np.int64)
+    LF = pack(LOAD_FIELDS, dims, dict(fa=fa, fm=fm, fb=fb, qm=qm, qm_loc=qm_loc, f_loc=f_loc,
+                                      cab_t=cab_t, cab_a=cab_a))
     return CompiledLoads(LI=LI, LF=LF, fa=fa, fm=fm, fb=fb, qm=qm, qm_loc=qm_loc, f_loc=f_loc,
                          cab_t=cab_t,
                          cab_a=cab_a, n_f=n_f, point_forces=pf, gravity=g,

@@ -22,11 +22,11 @@ tip-moment mismatch (torque about the axis included) and the tip-force mismatch.
 """
 import math
 
-from ._jit import njit
-from ._kernels import ST_LOCAL_FAIL, ST_NONFINITE, ST_OK, section_solve, unit
-from ._layout import NY  # state: p, e_x, e_y, e_z, M (3 each), all in the base frame
-from ._tangent import tangent_record, tangent_residual, tangent_rhs, tangent_start
-from ._tangent_common import rk_step
+from .integrate_plane import ST_LOCAL_FAIL, ST_NONFINITE, ST_OK, section_solve, unit
+from .jit import njit
+from .layout import NY  # state: p, e_x, e_y, e_z, M (3 each), all in the base frame
+from .tangent_common import rk_step
+from .tangent_free import tangent_record, tangent_residual, tangent_rhs, tangent_start
 
 
 @njit
@@ -118,9 +118,9 @@ def integrate_free(u, A, O, res):
     """Integrate the arm from the base for shooting unknowns ``u`` (free bend plane).
 
     ``u`` = (M_x, M_y, M_z) at the base [N m] and, for ``n_f = 3``, the tip force [N];
-    ``A`` a :class:`~._layout.ShootIn`, ``O`` a :class:`~._layout.NodeOut`.  Fills the node
+    ``A`` a :class:`~.layout.ShootIn`, ``O`` a :class:`~.layout.NodeOut`.  Fills the node
     outputs and ``res``; with ``A.tg.nd > 0`` also the state tangents at every node and the
-    residual's tangents (``_tangent``).  Returns (status, failed node or -1).
+    residual's tangents (``tangent_free``).  Returns (status, failed node or -1).
     """
     T = A.tg
     n_f, law_id, lc, lo, hi, alpha = A.n_f, A.law_id, A.lc, A.lo, A.hi, A.alpha

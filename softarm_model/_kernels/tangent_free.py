@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Variational equations of the free-plane kernel: forward sensitivities alongside the shape.
 
-For every direction ``d`` of a :class:`~._layout.Tangent` the state tangent ``Y = dy/dd``
-obeys the linearization of ``_free._free_rhs``.  The section solution (lam, kx, ky) is an
+For every direction ``d`` of a :class:`~.layout.Tangent` the state tangent ``Y = dy/dd``
+obeys the linearization of ``integrate_free._free_rhs``.  The section solution (lam, kx, ky) is an
 implicit function of the section loads and the pressures (Eqs. 13-15): with the section
 Jacobian ``J`` (the one the section Newton solve converged with),
 
@@ -14,12 +14,12 @@ tangent is taken at that stage's state and section solution, so the result is th
 derivative of the discrete RK4 map, except for the re-projection of the frame onto SO(3)
 (it moves the frame by O(h^5) and its derivative is taken as the identity; measured effect
 on the Jacobians below 1e-9 relative).  At a channel at exactly 0 Pa the pressure
-derivative is the right-hand one (:func:`~._law_kernels.law_eval_right`).
+derivative is the right-hand one (:func:`~.law.law_eval_right`).
 """
 
-from ._jit import njit
-from ._layout import NY
-from ._tangent_common import cable_tangent, pressure_terms3, section_inverse3, stage_rows
+from .jit import njit
+from .layout import NY
+from .tangent_common import cable_tangent, pressure_terms3, section_inverse3, stage_rows
 
 
 @njit(inline=True)
@@ -69,7 +69,7 @@ def tangent_rhs(law_id, lc, a0, a1, ax, ay, p, w, yt, f, g, T, c, Kin, Kout):
 @njit
 def tangent_start(T):
     """Base state tangents ``T.Y0``: the base-moment unknowns are the first three
-    directions (``_layout.tangent``); a base-frame rotation omega starts at de_i =
+    directions (``layout.tangent``); a base-frame rotation omega starts at de_i =
     omega x e_i."""
     for i in range(NY):
         for d in range(T.nd):
@@ -89,7 +89,7 @@ def tangent_record(T, j):
 
 @njit
 def tangent_residual(n_f, y, alpha, qm_loc, f_loc, cab_t, cab_a, T):
-    """Tangent of ``_free._residual_free`` in every direction (into ``T.dres``)."""
+    """Tangent of ``integrate_free._residual_free`` in every direction (into ``T.dres``)."""
     Y = T.Y
     for d in range(T.nd):
         for i in range(3):

@@ -8,26 +8,26 @@ residual is below :data:`EXACT_UNTIL`, then Broyden updates on plain evaluations
 start keeps its Broyden-updated Jacobian and takes a fresh exact one when a step fails.
 Elsewhere fresh Jacobians are forward differences.  With ``A.tg`` set (sensitivities
 asked for) every evaluation carries its tangents.
-``A`` is a :class:`~._layout.ShootIn` and ``O`` a :class:`~._layout.NodeOut`; ``A.free``
+``A`` is a :class:`~.layout.ShootIn` and ``O`` a :class:`~.layout.NodeOut`; ``A.free``
 picks the integrator (free bend plane or the paper's fixed plane).
 """
 import math
 
 import numpy as np
 
-from ._free import integrate_free
-from ._jit import njit
-from ._kernels import ST_LOCAL_FAIL, ST_OK, integrate
+from .integrate_free import integrate_free
+from .integrate_plane import ST_LOCAL_FAIL, ST_OK, integrate
+from .jit import njit
+from .layout import (
+    SH_CONVERGED,
+    SH_LOCAL_FAIL,
+    SH_MAX_ITER,
+    SH_NONFINITE,
+    SH_NOT_CONTRACTING,
+    SH_SINGULAR,
+    SH_STALLED,
+)
 
-SH_CONVERGED = 0
-SH_LOCAL_FAIL = 1       # no section equilibrium at the starting guess
-SH_MAX_ITER = 2
-SH_STALLED = 3          # no descent even with a fresh Jacobian
-SH_NONFINITE = 4
-SH_SINGULAR = 5
-SH_NOT_CONTRACTING = 6  # a direct step's Newton left the guess's neighbourhood (contract)
-SH_REASONS = ('converged', 'no_section_equilibrium', 'iteration_limit', 'stalled',
-              'non_finite', 'singular_jacobian', 'not_contracting')
 #: ``contract``: the first full Newton step's contraction (its simplified correction with
 #: the old Jacobian over the step) must stay below this (Deuflhard, NLEQ's 1/2) ...
 THETA_MAX = 0.5
@@ -291,7 +291,7 @@ def shoot(u, J, have_j, uscale, rscale, tol, max_iter, A, O, An, finish_plain=Fa
 
 @njit(allocates=True)
 def evaluate_once(u, J, uscale, rscale, A, O, out):
-    """One integration at ``u`` (``_entry.MODE_EVALUATE``): ``out[0, :n]`` <- the scaled
+    """One integration at ``u`` (``entry.MODE_EVALUATE``): ``out[0, :n]`` <- the scaled
     residual, ``J`` <- the scaled exact Jacobian where ``A.tg`` carries the unknowns.
     Returns (status, 0, 1, scaled residual norm, failed node)."""
     n = len(u)

@@ -4,41 +4,35 @@
 
 Each kernel returns ``(F [N], dF/d(strain) [N], dF/dP [N/Pa], region code)``.  Tension is
 positive.  Pressures enter in Pa; the McKibben fit of Appendix A works in kPa internally.
-The coefficient vector layout for the McKibben law is given by the ``MK_*`` indices.
+The coefficient vector layout for the McKibben law is given by the ``MK_*`` indices
+(:mod:`.layout`).
 """
 import math
 
-from ._jit import njit
-
-# Law identifiers (dispatch in law_eval).
-LAW_MCKIBBEN = 0
-LAW_LINEAR = 1
-
-# Region codes (Appendix A, Fig. 4).
-REGION_C = 0      # passive / pressurized compression below P_crit: F = F_C (A.1, A.7, A.10)
-REGION_E = 1      # passive extension, P = 0 (A.2)
-REGION_AR = 2     # actuation region (A.3)
-REGION_PE = 3     # pressurized extension (A.5)
-REGION_PC_A = 4   # pressurized compression above P_crit, strain >= eps_limit (A.8)
-REGION_PC_B = 5   # pressurized compression above P_crit, strain < eps_limit (A.11, A.12)
-REGION_LINEAR = 6  # linear-elastic law
-REGION_NAMES = ('C', 'E', 'AR', 'PE', 'PC-A', 'PC-B', 'linear')
-
-# McKibben coefficient layout.
-MK_C = 0          # k_C,1..4 (A.1)
-MK_E = 4          # k_E,1..3 (A.2)
-MK_AR = 7         # k_AR,1..2 (A.3)
-MK_FC = 9         # k_FC,1..4 (A.4), kPa
-MK_PE = 13        # k_PE,1..3 (A.5)
-MK_PCA = 16       # k_PC-A,1..2 (A.8)
-MK_PCB1 = 18      # k_PC-B,1 (A.12)
-MK_EPS_LIMIT = 19
-MK_EPS_CRIT = 20
-MK_PE_B = 21      # derived: k_PE,B from continuity with AR at zero strain (corrected A.6)
-MK_PCB_B = 22     # derived: k_PC-B,B (A.13)
-MK_PCRIT_B = 23   # derived: P_crit of PC-B, the PC-A critical pressure at eps_limit (kPa)
-MK_SCALE = 24     # force scale (a lab's calibration of its actuators): F -> s F
-MK_SIZE = 25
+from .jit import njit
+from .layout import (  # the law block of the kernel interface
+    LAW_LINEAR,
+    MK_AR,
+    MK_C,
+    MK_E,
+    MK_EPS_CRIT,
+    MK_EPS_LIMIT,
+    MK_FC,
+    MK_PCA,
+    MK_PCB1,
+    MK_PCB_B,
+    MK_PCRIT_B,
+    MK_PE,
+    MK_PE_B,
+    MK_SCALE,
+    REGION_AR,
+    REGION_C,
+    REGION_E,
+    REGION_LINEAR,
+    REGION_PC_A,
+    REGION_PC_B,
+    REGION_PE,
+)
 
 
 @njit(inline=True)

@@ -27,16 +27,15 @@ at once), as long as the grid resolves the phase (each step turns it by less tha
 :func:`maslov_index` reports the largest step).  A symplectic scaling ``omega -> a omega``,
 ``p -> p / a`` (per component) balances the rotation speed of the phase.
 
-The kernel works on fixed-size scratch (``scr``, :data:`SCRATCH` floats): no arrays are
-created (n <= 3: 6 x 6 elimination, 3 x 3 complex determinants and closed-form symmetric
+The kernel works on fixed-size scratch (``scr``, :data:`.layout.MASLOV_SCRATCH` floats): no
+arrays are created (n <= 3: 6 x 6 elimination, 3 x 3 complex determinants and closed-form symmetric
 eigenvalues by hand).
 """
 import math
 
-from ._jit import njit
+from .jit import njit
 
 #: Floats of the scratch buffer :func:`maslov_index` needs.
-SCRATCH = 6 * 6 + 6 * 3 + 6 * 6 + 3 * 3 * 4 + 6
 
 
 @njit(inline=True)
@@ -122,9 +121,9 @@ def maslov_index(node, rot, mom, cols_r, cols_m, comps, scale, scr, out):
     ``cols_r`` / ``cols_m``: the directions started by a base rotation / a base moment, one
     per component in ``comps`` (base-frame components of omega and dM: (1,) in the plane,
     (0, 1, 2) in 3-D); ``scale`` (per component): the symplectic scaling; ``scr``:
-    :data:`SCRATCH` floats.  ``out`` <- (index as a float: an integer where the count is
-    resolved, NaN at a critical state; largest phase step [rad]; asymmetry of P X^-1 at
-    the base, relative; estimated relative loss of accuracy of Phi(L)^-1).
+    :data:`.layout.MASLOV_SCRATCH` floats.  ``out`` <- (index as a float: an integer where
+    the count is resolved, NaN at a critical state; largest phase step [rad]; asymmetry of
+    P X^-1 at the base, relative; estimated relative loss of accuracy of Phi(L)^-1).
     """
     n = len(comps)
     m = 2 * n

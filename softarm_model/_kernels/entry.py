@@ -2,16 +2,24 @@
 # SPDX-License-Identifier: Apache-2.0
 """The packed entry point: one cheap dispatch from Python into the kernels.
 
-Input layouts are built by ``_compile.pack``; the output layout is :data:`._layout.OUT_FIELDS`
+Input layouts are built by ``compile.pack``; the output layout is :data:`.layout.OUT_FIELDS`
 (sliced with the offsets ``OFF``).
 """
 import math
 
 import numpy as np
 
-from ._jit import njit
-from ._kernels import ST_OK, actuator_pass
-from ._layout import (
+from .integrate_plane import ST_OK, actuator_pass
+from .jit import njit
+from .law import (  # noqa: F401 - the law evaluations Python asks for
+    evaluate_many,
+    free_contraction_strain,
+    linear_eval,
+    mckibben_eval,
+    poly_c,
+    poly_fc,
+)
+from .layout import (
     F_BPR,
     F_CURV,
     F_FORCE,
@@ -27,26 +35,31 @@ from ._layout import (
     NS,
     NY,
     SCRATCH,
+    SH_CONVERGED,
+    SH_LOCAL_FAIL,
+    ArmIn,
+    LoadIn,
     NodeOut,
     ShootIn,
     Tangent,
 )
-from ._newton import SH_CONVERGED, SH_LOCAL_FAIL, evaluate_once, shoot
-from ._unloaded import closed_form_sections, constant_curvature
+from .maslov import maslov_index  # noqa: F401 - the stability index's entry
+from .newton import evaluate_once, shoot
+from .unloaded import closed_form_sections, constant_curvature
 
 MODE_SHOOT_FIXED = 0
 MODE_CONSTANT_CURVATURE = 1
 MODE_CLOSED_FORM = 2
 MODE_SHOOT_FREE = 3
 #: Flags added to a shooting mode.  ``MODE_FINISH_PLAIN``: a cold start in 3-D drops its
-#: variational equations once the residual is below ``_newton.EXACT_UNTIL`` (a direct cold
+#: variational equations once the residual is below ``newton.EXACT_UNTIL`` (a direct cold
 #: solve; not a continuation step, whose Jacobian the next step starts from).
 #: ``MODE_COLD_START``: the shooting starts from the unloaded shape's cold guess, computed
 #: here (:func:`constant_curvature` with the section guesses in ``guess``, then
 #: :func:`cold_guess`), in the same call; where the unloaded shape fails it returns
 #: ``SH_LOCAL_FAIL`` with no evaluation (``u`` zero).
 #: ``MODE_EXACT_FIRST``: a start with a Jacobian takes the exact one at its first
-#: evaluation instead (``_newton.shoot``).
+#: evaluation instead (``newton.shoot``).
 MODE_FINISH_PLAIN = 8
 MODE_COLD_START = 16
 MODE_EXACT_FIRST = 32
@@ -54,7 +67,7 @@ MODE_EXACT_FIRST = 32
 #: ``r * rscale`` into ``guess[0]``, and with the tangent ``TGH``/``TGB`` carrying the
 #: unknowns the scaled exact Jacobian into ``J`` (a Python-side corrector's evaluation).
 MODE_EVALUATE = 64
-#: ``MODE_CONTRACT``: Newton from a predictor that must reach (``_newton.shoot``'s
+#: ``MODE_CONTRACT``: Newton from a predictor that must reach (``newton.shoot``'s
 #: ``contract``: the direct step of a cold solve).
 MODE_CONTRACT = 128
 #: ``MODE_FULL_STEPS`` (with ``MODE_CONTRACT``): no damped step (a warm step).
@@ -78,8 +91,8 @@ def _stats(strain, dom_lo, dom_hi, bpr, stats):
 
 @njit(allocates=True)
 def unpack_tangent(H, B):
-    """The :class:`~._layout.Tangent` of a :class:`~._layout.PackedTangent` (header ``H``,
-    buffer ``B``; the layout of ``_layout.tangent_shapes``)."""
+    """The :class:`~.layout.Tangent` of a :class:`~.layout.PackedTangent` (header ``H``,
+    buffer ``B``; the layout of ``layout.tangent_shapes``)."""
     nd, n_u, n_g, n_n, n_res, n_in = H[0], H[1], H[2], H[3], H[4], H[5]
     o = 0
     Y0 = B[o:o + NY * nd].reshape((NY, nd))
@@ -106,21 +119,11 @@ def unpack_tangent(H, B):
     return Tangent(nd, n_u, n_in, Y0, dP, dF, dFV, Y, Yt, K, node, dres, dfp, S)
 
 
-@njit(allocates=True)
-def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, I, G, LI, LF,
-                 OFF, OUT, REG, guess, TGH, TGB, TGNH, TGNB):
-    """Single entry point over packed arrays.
-
-    ``mode``: :data:`MODE_SHOOT_FIXED` / :data:`MODE_SHOOT_FREE` (``u``, ``J`` updated in
-    place), :data:`MODE_CONSTANT_CURVATURE`, or :data:`MODE_CLOSED_FORM` (then constant
-    curvature).  ``TGH``, ``TGB``: a :class:`~._layout.PackedTangent` (header, buffer); with
-    ``nd > 0`` every evaluation integrates the variational equations alongside (exact
-    Newton steps, and the sensitivities of the final state in its ``node`` / ``dres``).
-    ``TGNH``, ``TGNB``: the unknowns' tangents alone, for fresh Jacobians (``nd = 0``:
-    finite differences).
-    Returns (status, iterations, evaluations, residual norm, failed node).
-    """
-    law_id, spatial, n_seg, n_g, n_st, n_a, n_lc = I[0], I[1] == 1, I[2], I[3], I[4], I[5], I[6]
+@njit(allocates=True, inline=True)
+def unpack_arm(I, G):
+    """The arm blocks ``I`` (:data:`.layout.INT_FIELDS`) and ``G``
+    (:data:`.layout.GEOMETRY_FIELDS`) as an :class:`~.layout.ArmIn` of views."""
+    n_seg, n_g, n_st, n_a, n_lc = I[2], I[3], I[4], I[5], I[6]
     o = 7
     seg_a = I[o:o + n_seg + 1]
     o += n_seg + 1
@@ -131,7 +134,6 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     g_ch = I[o:o + n_g]
     o += n_g
     a_ch = I[o:o + n_a]
-    lo, hi, dom_lo, dom_hi = G[0], G[1], G[2], G[3]
     o = 4
     lc = G[o:o + n_lc]
     o += n_lc
@@ -145,6 +147,44 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
     o += n_st
     fx = G[o:o + n_a]
     fy = G[o + n_a:o + 2 * n_a]
+    return ArmIn(I[0], I[1] == 1, n_seg, n_g, n_st, n_a, n_lc, seg_a, seg_st, seg_f, g_ch,
+                 a_ch, G[0], G[1], G[2], G[3], lc, ax, ay, aw, amaxs, h, fx, fy)
+
+
+@njit(allocates=True, inline=True)
+def unpack_loads(LI, LF, n_st):
+    """One load case ``LI`` (:data:`.layout.LOAD_INT_FIELDS`), ``LF``
+    (:data:`.layout.LOAD_FIELDS`) on ``n_st`` steps, as a :class:`~.layout.LoadIn`."""
+    n_f, n_cab = LI[0], LI[1]
+    fa = LF[0:3 * n_st].reshape((n_st, 3))
+    fm = LF[3 * n_st:6 * n_st].reshape((n_st, 3))
+    fb = LF[6 * n_st:9 * n_st].reshape((n_st, 3))
+    o = 9 * n_st
+    qm = LF[o:o + 3]
+    qm_loc = LF[o + 3:o + 6]
+    f_loc = LF[o + 6:o + 9]
+    o += 9
+    cab_t = LF[o:o + n_cab]
+    cab_a = LF[o + n_cab:o + 4 * n_cab].reshape((n_cab, 3))
+    return LoadIn(n_f, n_cab, fa, fm, fb, qm, qm_loc, f_loc, cab_t, cab_a)
+
+
+@njit(allocates=True)
+def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, I, G, LI, LF,
+                 OFF, OUT, REG, guess, TGH, TGB, TGNH, TGNB):
+    """Single entry point over packed arrays.
+
+    ``mode``: :data:`MODE_SHOOT_FIXED` / :data:`MODE_SHOOT_FREE` (``u``, ``J`` updated in
+    place), :data:`MODE_CONSTANT_CURVATURE`, or :data:`MODE_CLOSED_FORM` (then constant
+    curvature).  ``TGH``, ``TGB``: a :class:`~.layout.PackedTangent` (header, buffer); with
+    ``nd > 0`` every evaluation integrates the variational equations alongside (exact
+    Newton steps, and the sensitivities of the final state in its ``node`` / ``dres``).
+    ``TGNH``, ``TGNB``: the unknowns' tangents alone, for fresh Jacobians (``nd = 0``:
+    finite differences).
+    Returns (status, iterations, evaluations, residual norm, failed node).
+    """
+    (law_id, spatial, n_seg, n_g, n_st, n_a, _n_lc, seg_a, seg_st, seg_f, g_ch, a_ch, lo, hi,
+     dom_lo, dom_hi, lc, ax, ay, aw, amaxs, h, fx, fy) = unpack_arm(I, G)
     p = np.empty(n_g)
     for i in range(n_g):
         p[i] = pch[g_ch[i]]
@@ -183,18 +223,8 @@ def solve_packed(mode, u, J, have_j, uscale, rscale, tol, max_iter, alpha, pch, 
                       curv, mom, strain, force, region, bpr)
         _stats(strain, dom_lo, dom_hi, bpr, stats)
         return (SH_CONVERGED if st == ST_OK else SH_LOCAL_FAIL), 0, 1, 0.0, node
-    n_f, n_cab = LI[0], LI[1]
     n_m = 3 if free else (2 if spatial else 1)
-    fa = LF[0:3 * n_st].reshape((n_st, 3))
-    fm = LF[3 * n_st:6 * n_st].reshape((n_st, 3))
-    fb = LF[6 * n_st:9 * n_st].reshape((n_st, 3))
-    o = 9 * n_st
-    qm = LF[o:o + 3]
-    qm_loc = LF[o + 3:o + 6]
-    f_loc = LF[o + 6:o + 9]
-    o += 9
-    cab_t = LF[o:o + n_cab]
-    cab_a = LF[o + n_cab:o + 4 * n_cab].reshape((n_cab, 3))
+    n_f, _n_cab, fa, fm, fb, qm, qm_loc, f_loc, cab_t, cab_a = unpack_loads(LI, LF, n_st)
     scr = np.empty(SCRATCH)     # shared: the two records never integrate at once
     A = ShootIn(n_m, n_f, free, law_id, lc, lo, hi, seg_a, ax, ay, aw, amaxs, p, seg_st, h,
                 fa, fm, fb, alpha, qm, qm_loc, f_loc, cab_t, cab_a, spatial, np.empty(n_g),
@@ -239,13 +269,7 @@ def cold_guess(n_m, I, LI, LF, OFF, OUT, u):
     n = n_st + 1
     pos = OUT[OFF[F_POS]:OFF[F_POS + 1]].reshape((n, 3))
     rt = OUT[OFF[F_ROT]:OFF[F_ROT + 1]].reshape((n, 3, 3))[n - 1]
-    n_f, n_cab = LI[0], LI[1]
-    fm = LF[3 * n_st:6 * n_st].reshape((n_st, 3))
-    o = 9 * n_st
-    qm, qm_loc, f_loc = LF[o:o + 3], LF[o + 3:o + 6], LF[o + 6:o + 9]
-    o += 9
-    cab_t = LF[o:o + n_cab]
-    cab_a = LF[o + n_cab:o + 4 * n_cab].reshape((n_cab, 3))
+    n_f, n_cab, _fa, fm, _fb, qm, qm_loc, f_loc, cab_t, cab_a = unpack_loads(LI, LF, n_st)
     ft = np.zeros(3)
     m = np.zeros(3)
     for i in range(3):
@@ -281,3 +305,8 @@ def cold_guess(n_m, I, LI, LF, OFF, OUT, u):
     elif n_f == 3:
         u[n_m], u[n_m + 1], u[n_m + 2] = ft[0], ft[1], ft[2]
 
+
+def solve_packed_for(kernel):
+    """``solve_packed`` re-bound to a user law's scalar kernel (:mod:`.custom`)."""
+    from .custom import solve_packed_for as rebind
+    return rebind(kernel)

@@ -22,10 +22,10 @@ Formulation (base curve, Section 3.1):
 """
 import math
 
-from ._jit import njit
-from ._law_kernels import law_eval
-from ._tangent_common import rk_step, tip_moment_mismatch
-from ._tangent_fixed import (
+from .jit import njit
+from .law import law_eval
+from .tangent_common import rk_step, tip_moment_mismatch
+from .tangent_fixed import (
     NF,
     fixed_record,
     fixed_residual,
@@ -34,7 +34,7 @@ from ._tangent_fixed import (
     fixed_segment_end,
     fixed_start,
 )
-from ._tangent_planar import (
+from .tangent_planar import (
     planar_record,
     planar_residual,
     planar_rhs,
@@ -296,9 +296,9 @@ def _tstage(T, law_id, lc, a0, a1, an, p, w, rkb, th, pv, f0, f2, my, c, k_in, k
 def integrate(u, A, O, res):
     """Integrate the arm from the base for shooting unknowns ``u`` (fixed bend plane).
 
-    ``A`` is a :class:`~._layout.ShootIn`, ``O`` a :class:`~._layout.NodeOut`; fills the
+    ``A`` is a :class:`~.layout.ShootIn`, ``O`` a :class:`~.layout.NodeOut`; fills the
     outputs and ``res``.  With ``A.tg.nd > 0`` it also integrates the variational equations
-    (``_tangent_planar`` on a planar arm, ``_tangent_fixed`` on a spatial one): node
+    (``tangent_planar`` on a planar arm, ``tangent_fixed`` on a spatial one): node
     tangents and the residual's.
     Returns (status, node index of a failed section solve or -1).
     """

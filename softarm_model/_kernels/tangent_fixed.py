@@ -1,12 +1,12 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""Variational equations of the fixed-bend-plane kernel (``_kernels.integrate`` on a
+"""Variational equations of the fixed-bend-plane kernel (``integrate_plane.integrate`` on a
 spatial arm: the paper's single bend plane per segment).
 
 Within segment k the state is the in-plane angle ``theta``, the in-plane point
 ``(xp, zp)`` (both in the segment's bend-plane frame ``R_b = R_k Rz(theta_b)``) and the
 moment ``M`` (base frame); the segment's base frame ``R_k``, origin ``p_k`` and bend angle
-``theta_b`` are fixed along it.  For every direction of a :class:`~._layout.Tangent`:
+``theta_b`` are fixed along it.  For every direction of a :class:`~.layout.Tangent`:
 
 * ``T.Y`` rows 0-5 hold ``d(theta, xp, zp, M)``; ``T.S`` holds the segment tangents
   ``dR_k`` (rows 0-8, by column), ``dp_k`` (9-11), ``dR_b`` (12-20) and ``dtheta_b`` (21).
@@ -14,7 +14,7 @@ moment ``M`` (base frame); the segment's base frame ``R_k``, origin ``p_k`` and 
   ``theta_b = atan2(ky, kx)``: ``J3 dv = (dN, -dM.e_y, dM.e_x) - dR/dP dP`` with the loads'
   tangents in the moving frame ``R_k``.
 * Along the segment the in-plane pair (Eqs. 13, 14) is linearized as in
-  ``_tangent_planar``, plus the turn of the plane: the actuators' in-plane offsets
+  ``tangent_planar``, plus the turn of the plane: the actuators' in-plane offsets
   ``a_n = a_x cos(theta_b) + a_y sin(theta_b)`` move with ``theta_b``.
 * Each RK4 stage is differentiated at its own state (the derivative of the discrete map).
 
@@ -22,10 +22,10 @@ Node tangents are written in the free kernel's layout (p, e_x, e_y, e_z, M).
 """
 import math
 
-from ._jit import njit
-from ._law_kernels import law_eval_right
-from ._layout import NY
-from ._tangent_common import (
+from .jit import njit
+from .law import law_eval_right
+from .layout import NY
+from .tangent_common import (
     cable_tangent,
     inplane_section_tangent,
     pressure_terms3,
@@ -40,7 +40,7 @@ NF = 6      # fixed-plane tangent rows: theta, xp, zp, M (3)
 @njit
 def fixed_start(T):
     """Base tangents ``T.Y0``: the base-moment unknowns M_x, M_y are the first two
-    directions (``_layout.tangent``); the base frame and origin do not move."""
+    directions (``layout.tangent``); the base frame and origin do not move."""
     for i in range(NY):
         for d in range(T.nd):
             T.Y[i, d] = T.Y0[i, d]
@@ -95,7 +95,7 @@ def fixed_segment_base(T, law_id, lc, a0, a1, ax, ay, w, p, rk, m0, m1, m2, f0, 
 def fixed_rhs(law_id, lc, a0, a1, an, ax, ay, cb, sb, p, w, pv, rkb, th, m0, m1, m2, f0, f1,
               f2, T, c, Kin, Kout):
     """``Kout`` <- d(rhs)/d(direction) at a stage (angle ``th``, moment ``m``, distal force
-    ``f``, section state ``pv`` from ``_kernels._stage``) for the stage tangent
+    ``f``, section state ``pv`` from ``integrate_plane._stage``) for the stage tangent
     ``T.Y + c Kin``.  Returns False for a singular section."""
     nd, S, Yt, dF, dP = T.nd, T.S, T.Yt, T.dF, T.dP
     stage_rows(T, NF, c, Kin)
@@ -199,7 +199,7 @@ def fixed_segment_end(T, rkb, cb, sb, th, xp, zp, scratch):
 
 @njit
 def fixed_residual(n_f, rt, pt, m0, m1, m2, alpha, qm, qm_loc, f_loc, cab_t, cab_a, T):
-    """Tangent of ``_kernels._residual`` (n_m = 2): the tip moment mismatch along the tip
+    """Tangent of ``integrate_plane._residual`` (n_m = 2): the tip moment mismatch along the tip
     frame's e_x, e_y, then the tip-force mismatch; uses the tip frame and origin tangents
     in ``T.S`` (rows 0-8, 9-11, after the last segment)."""
     S, Y = T.S, T.Y

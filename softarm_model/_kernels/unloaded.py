@@ -6,9 +6,16 @@ import math
 
 import numpy as np
 
-from ._jit import njit
-from ._kernels import ST_LOCAL_FAIL, ST_OK, _record, _rot_bend, _section_frame, section_solve
-from ._law_kernels import free_contraction_strain
+from .integrate_plane import (
+    ST_LOCAL_FAIL,
+    ST_OK,
+    _record,
+    _rot_bend,
+    _section_frame,
+    section_solve,
+)
+from .jit import njit
+from .law import free_contraction_strain
 
 
 @njit(allocates=True)

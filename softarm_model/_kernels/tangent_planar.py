@@ -1,6 +1,6 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""Variational equations of the planar kernel (``_kernels.integrate`` on a planar arm).
+"""Variational equations of the planar kernel (``integrate_plane.integrate`` on a planar arm).
 
 The planar state, in the base frame, is the tangent angle ``theta`` (from the base axis
 towards +x), the base-curve point ``(x, z)`` and the moment component ``M_y``:
@@ -10,17 +10,17 @@ towards +x), the base-curve point ``(x, z)`` and the moment component ``M_y``:
 
 with ``(lam, kappa_s)`` the in-plane section solution (Eqs. 13, 14):
 ``sum F_i = F_d . e_t`` and ``sum F_i a_i = M_y``'s reaction.  For every direction of a
-:class:`~._layout.Tangent` the tangent rows 0-3 of ``T.Y`` hold ``d(theta, x, z, M_y)``; the
+:class:`~.layout.Tangent` the tangent rows 0-3 of ``T.Y`` hold ``d(theta, x, z, M_y)``; the
 section tangent comes from the 2 x 2 section Jacobian ``J dv = (dN, -dM_y) - dR/dP dP``,
 and each RK4 stage is differentiated at its own state, so the result is the exact
 derivative of the discrete map.  Node tangents are written in the free kernel's layout
-(p, e_x, e_y, e_z, M; :data:`~._layout.NY` rows) so that one consumer reads both kernels.
+(p, e_x, e_y, e_z, M; :data:`~.layout.NY` rows) so that one consumer reads both kernels.
 
 Out of the plane (the directions from ``T.n_in`` on; an arm mirror-symmetric about its
 plane, whose in-plane states the free kernel's linearization splits into an in-plane and
 an out-of-plane part): rows 4-8 hold ``(a, b, dp_y, dM_x, dM_z)``, the frame turned by
 ``omega = a e_x + b e_z`` (out-of-plane bending and twist), the tip's sideways shift and
-the moment's out-of-plane components (base frame).  From ``_free._free_rhs`` at
+the moment's out-of-plane components (base frame).  From ``integrate_free._free_rhs`` at
 ``kx = kappa_s``, ``ky = 0``, ``F = (F_x, 0, F_z)``, ``M = M_y e_y``:
 
     a' = -kappa_s b - d ky,   b' = kappa_s a,   dp_y' = -lam a,
@@ -30,14 +30,14 @@ the moment's out-of-plane components (base frame).  From ``_free._free_rhs`` at
 (the section's out-of-plane row, Eq. 15: decoupled from Eqs. 13-14 by the symmetry).  A
 direction may move the distal force sideways (``dF[1]``); pressures move nothing out of
 the plane.  These rows give the stability index its out-of-plane part at the cost of the
-planar integration (``_stability``).
+planar integration (``maslov``).
 """
 import math
 
-from ._jit import njit
-from ._law_kernels import law_eval_right
-from ._layout import NY
-from ._tangent_common import cable_tangent, inplane_section_tangent
+from .jit import njit
+from .law import law_eval_right
+from .layout import NY
+from .tangent_common import cable_tangent, inplane_section_tangent
 
 NP = 4      # planar tangent rows: theta, x, z, M_y
 
@@ -79,7 +79,7 @@ def planar_rk_step(T, hj):
 def planar_rhs(law_id, lc, a0, a1, an, p, w, pv, t0, t2, f0, f2, my, T, c, Kin, Kout):
     """``Kout`` <- d(rhs)/d(direction) at a stage with tangent direction ``(sin, cos)`` of
     theta = ``(t0, t2)``, section state ``pv`` (lam, kap and the section Jacobian the
-    solve converged with, ``_kernels._stage``), distal force ``(f0, f2)`` and moment
+    solve converged with, ``integrate_plane._stage``), distal force ``(f0, f2)`` and moment
     ``my`` [N m], for the stage tangent ``T.Y + c Kin``.  The law is evaluated again only
     where a direction moves a pressure (dF/dP); the unknowns' tangents alone (exact
     Newton) cost no law evaluation.  Returns False for a singular section."""
@@ -153,7 +153,7 @@ def planar_record(T, j, t0, t2):
 
 @njit
 def planar_residual(n_f, t0, t2, px, pz, alpha, f_loc, cab_t, cab_a, T):
-    """Tangent of ``_kernels._residual`` for a planar arm (tip direction ``(t0, t2)``, tip
+    """Tangent of ``integrate_plane._residual`` for a planar arm (tip direction ``(t0, t2)``, tip
     point ``(px, pz)``): rows M_y mismatch, then the x and z tip-force mismatch."""
     Y = T.Y
     for d in range(T.n_in, T.nd):       # out of the plane: no in-plane residual moves
