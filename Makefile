@@ -4,9 +4,9 @@ PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
-EXTRAS ?= fast,ros,plot,test,dask
+EXTRAS ?= fast,ros,plot,test,dask,docs
 
-.PHONY: run test bench stress lint clean setup mutate
+.PHONY: run test bench stress lint docs clean setup mutate
 
 setup: $(STAMP)
 
@@ -24,8 +24,11 @@ test: $(STAMP)
 	SOFTARM_NO_SKIP=1 .ci/isolated $(PY) -m pytest -q
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check softarm_model softarm_ros bench test launch
+	$(VENV)/bin/ruff check softarm_model softarm_ros bench test docs launch
 	$(VENV)/bin/mypy
+
+docs: $(STAMP)
+	$(PY) -m sphinx -W --keep-going -b html docs docs/_build/html
 
 bench: $(STAMP)
 	$(PY) bench/bench_solver.py
@@ -46,4 +49,4 @@ mutate: $(STAMP)
 	$(VENV)/bin/mutmut results
 
 clean:
-	rm -rf $(VENV) build install log .pytest_cache mutants
+	rm -rf $(VENV) build install log .pytest_cache .mypy_cache mutants docs/_build

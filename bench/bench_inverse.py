@@ -3,7 +3,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Inverse statics timing (issue 12's targets: median <= 5 ms cold, <= 1 ms tracking).
 
-Per scene of ``test/test_inverse.py``: the library is built by a first call, then 40
+Per scene of ``test/model/test_inverse.py``: the library is built by a first call, then 40
 reachable targets (forward solves at random pressures) are solved cold, and a 200-point
 path is tracked warm (each target started from the previous answer).  Prints medians and
 writes ``bench/out/inverse.json``.  Usage: ``python bench/bench_inverse.py``.

@@ -12,7 +12,8 @@ error of the default settings against each version's own converged reference (24
 tol 1e-12), and cold / warm; for this tree also the Python overhead
 of an unloaded solve above its kernel.  Spatial scenes: release 0.1 solved them on the
 fixed bend plane, this tree on the free one (each against its own reference).
-Writes ``bench/out/release.{md,json}``.  Usage: ``python bench/bench_release.py``.
+Writes ``bench/out/release.{md,json}`` and the table of ``docs/performance.md``
+(``docs/generated/release.md``).  Usage: ``python bench/bench_release.py``.
 """
 from __future__ import annotations
 
@@ -152,6 +153,8 @@ def main() -> int:
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / 'release.json').write_text(json.dumps(rows, indent=1))
     (OUT / 'release.md').write_text('\n'.join(md) + '\n')
+    import docs_page
+    docs_page.write('release', 'bench_release.py', md[2:])
     print('\n'.join(md))
     return 0
 

@@ -95,11 +95,11 @@ def bench_scene(name, quick):
     arm_name, p, loads = SCENES[name]
     arm = sm.load_arm(arm_name)
     ref = sm.solve(arm, p, loads, steps=960, tol=1e-12)
-    assert ref.converged, (name, ref.failure)
+    assert ref.converged, (name, ref.message)
     unloaded = loads.is_unloaded(arm.mass)
     methods = ['closed_form', 'constant_curvature', 'shooting'] if unloaded else ['shooting']
     auto = sm.solve(arm, p, loads).method
-    if auto not in methods:
+    if unloaded and auto not in methods:         # not structurally minimal: no closed form
         methods.remove('closed_form')
     steps_list = [6, 12, 18, 24, 48] if not quick else [6, 18, 48]
     tols = sorted({1e-4, 1e-6, sm.DEFAULT_TOL, 1e-10}, reverse=True)
@@ -190,7 +190,7 @@ def bench_bend_planes(quick):
             ref = sm.solve(arm, p, loads, steps=960, tol=1e-12, bend_plane=m)
             st = sm.solve(arm, p, loads, bend_plane=m, **kw)
             row[m] = dict(converged=bool(st.converged and ref.converged),
-                          failure=st.failure,
+                          failure=None if st.converged else st.message,
                           cold_median_us=1e6 * float(np.median(cold[m])),
                           warm_median_us=1e6 * float(np.median(warm[m])),
                           error_mm=1e3 * float(np.linalg.norm(st.tip_position
@@ -369,6 +369,8 @@ def main(argv=None):
               f"warm time ~ segments^{report['exponent_segments']:.2f}: " + ', '.join(
                   f"{r['segments']}: {r['warm_median_us']:.0f} us" for r in seg), '']
     (OUT / 'solver.md').write_text('\n'.join(lines))
+    import docs_page
+    docs_page.write('solver', 'bench_solver.py', lines[4:])
     (OUT / 'solver.json').write_text(json.dumps(report, indent=1))
     print(f"elastica (default steps): tip err {el[2]['tip_error_mm']:.2e} mm, warm "
           f"{el[2]['warm_median_us']:.0f} us")

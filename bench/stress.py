@@ -120,7 +120,7 @@ def one(args):
                    in_domain=bool(st.validity.in_domain),
                    reason='' if ok else 'non-finite or residual above tol')
     else:
-        rec.update(outcome='failed', reason=st.failure.split(' (')[0].split(' at s')[0],
+        rec.update(outcome='failed', reason=st.status.reason,
                    confirmed=confirm_failure(arm, p, loads) if confirm else None)
     return rec
 
@@ -210,7 +210,7 @@ def far_warm_starts(seed: int, n: int = 200):
         p = {'right': rng.uniform(0, P_MAX)}
         ld = sm.Loads(tip_force=(-rng.uniform(0, 1.0), 0, 0))
         st = sm.solve(arm, p, ld, start=far)
-        res['converged' if st.converged else st.failure.split(' (')[0]] += 1
+        res[st.status.reason] += 1
     return dict(res)
 
 

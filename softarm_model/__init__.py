@@ -42,6 +42,7 @@ from .statics import (
     solve,
     solve_sequence,
 )
+from .status import Status
 from .uncertainty import TipCovariance, tip_covariance
 from .warmup import warm_up
 from .yamlio import load_scene
@@ -57,6 +58,6 @@ __all__ = [
     'analysis', 'calibration', 'kinematics', 'special_cases', 'Sensitivities', 'TipCovariance',
     'tip_covariance', 'InverseResult', 'inverse', 'Stability', 'SnapEvent',
     'TipPosition', 'PlatePosition', 'PlatePose', 'PlateGravity', 'Estimate', 'LoadFilter',
-    'Observability', 'Prior', 'estimate',
+    'Observability', 'Prior', 'estimate', 'Status',
 ]
 __version__ = '0.2.0'

@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -175,7 +175,7 @@ class Point(NamedTuple):
 
     u: np.ndarray
     t: float
-    jac: np.ndarray
+    jac: np.ndarray | None
     stability: Stability | None
     three_d: bool
     tip: np.ndarray
@@ -407,13 +407,13 @@ def follow(hom: Homotopy, start: Point, *, tol: float, three_d: bool, monitor: b
     ``stop``)."""
     cnt = _Counter()
     path = _Path(hom, three_d, tol, monitor, cnt)
-    snaps = []
+    snaps: list = []
     cur = start
     sc = path.scene(cur.t)
     uscale = path.scales(sc)
     x = cur.u / uscale
-    tau = None
-    ds = None
+    tau: np.ndarray | None = None
+    ds: Any = None                      # the step length, once a tangent gives one
     reached = cur.t
     for _step in range(MAX_STEPS):
         if cur.t >= stop:
@@ -458,7 +458,7 @@ def follow(hom: Homotopy, start: Point, *, tol: float, three_d: bool, monitor: b
             x_pred = x + ds * tau[:-1]
             got, theta = path.arclength(x, cur.t, tau, ds, uscale)
             new = None if got is None else got
-        tau1 = None
+        tau1: Any = None
         if new is not None:
             # The corrector may move the predictor by a fraction of the predicted change
             # only: a step that needs more has left the path's reach (across a fold, onto

@@ -34,7 +34,7 @@ import numpy as np
 
 from . import _follow as fw
 from ._kernels import layout as kl
-from ._kernels.compile import compile_arm, compile_loads
+from ._kernels.compile import CompiledArm, CompiledLoads, compile_arm, compile_loads
 from ._paths import _buffers, _has_width, _scales, _shoot
 from .loads import Loads
 from .stability import UNASSESSED, UNLOADED, Stability, assess, conservative, count, directions
@@ -123,13 +123,13 @@ def secant(start, p, u):
 class Solution(NamedTuple):
     """What the strategy found (``statics`` turns it into an :class:`ArmState`)."""
 
-    status: object              # layout.SH_CONVERGED or a reason
+    status: int | str           # layout.SH_CONVERGED or a reason
     u: np.ndarray | None
     jac: np.ndarray | None
     norm: float
     node: int
-    ca: object
-    cl: object
+    ca: CompiledArm
+    cl: CompiledLoads
     out: tuple
     plane: str
     method: str                 # 'shooting' | 'shooting+continuation'

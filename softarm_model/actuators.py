@@ -23,6 +23,7 @@ import numpy as np
 
 from ._kernels import entry as en
 from ._kernels import layout as kl
+from ._types import ArrayLike
 from .errors import ConfigError
 
 __all__ = ['ActuatorLaw', 'McKibbenLaw', 'LinearElasticLaw', 'CustomLaw', 'LawEvaluation',
@@ -48,6 +49,8 @@ class ActuatorLaw:
     p_max: float = math.inf               # Pa, highest characterized pressure
     strain_domain: tuple = (-math.inf, math.inf)   # characterized strains
     solver_strain_bounds: tuple = (-0.95, 5.0)     # the solver never leaves these
+    _c: np.ndarray                  # packed coefficients (set by each law's __post_init__)
+    force_scale: float              # F -> s F (a lab's calibration; 1: the published law)
 
     @property
     def coefficients(self) -> np.ndarray:  # pragma: no cover - abstract
@@ -57,7 +60,7 @@ class ActuatorLaw:
         """Return the scalar kernel ``(c, strain, pressure_pa) -> (F, dF/de, dF/dP, region)``."""
         return {kl.LAW_MCKIBBEN: en.mckibben_eval, kl.LAW_LINEAR: en.linear_eval}[self.law_id]
 
-    def evaluate(self, strain, pressure) -> LawEvaluation:
+    def evaluate(self, strain: ArrayLike, pressure: ArrayLike) -> LawEvaluation:
         """Force, analytic partial derivatives and region at ``strain`` and ``pressure`` [Pa]."""
         e, p = np.broadcast_arrays(np.asarray(strain, float), np.asarray(pressure, float))
         ef, pf = np.ascontiguousarray(e).ravel(), np.ascontiguousarray(p).ravel()
@@ -74,21 +77,21 @@ class ActuatorLaw:
         return LawEvaluation(out[0].reshape(sh), out[1].reshape(sh), out[2].reshape(sh),
                              reg.reshape(sh))
 
-    def force(self, strain, pressure) -> np.ndarray:
+    def force(self, strain: ArrayLike, pressure: ArrayLike) -> np.ndarray:
         """Actuator force [N] (tension positive) at ``strain`` and ``pressure`` [Pa]."""
         return self.evaluate(strain, pressure).force
 
-    def region(self, strain, pressure) -> np.ndarray:
+    def region(self, strain: ArrayLike, pressure: ArrayLike) -> np.ndarray:
         """Region names (Appendix A) at ``strain`` and ``pressure`` [Pa]."""
         return np.asarray(REGION_NAMES, dtype=object)[self.evaluate(strain, pressure).region]
 
-    def in_domain(self, strain, pressure) -> np.ndarray:
+    def in_domain(self, strain: ArrayLike, pressure: ArrayLike) -> np.ndarray:
         """True where (strain, pressure) lies inside the characterized domain."""
         e, p = np.asarray(strain, float), np.asarray(pressure, float)
         lo, hi = self.strain_domain
         return (e >= lo) & (e <= hi) & (p >= 0.0) & (p <= self.p_max)
 
-    def free_contraction_strain(self, pressure) -> np.ndarray:
+    def free_contraction_strain(self, pressure: ArrayLike) -> np.ndarray:
         """Strain of zero force at ``pressure`` [Pa] (the free-contraction line, inverted)."""
         lo, hi = self.solver_strain_bounds
         c = self.coefficients
@@ -181,7 +184,7 @@ class McKibbenLaw(ActuatorLaw):
             e -= 0.01
         return e
 
-    def free_contraction_pressure(self, strain) -> np.ndarray:
+    def free_contraction_pressure(self, strain: ArrayLike) -> np.ndarray:
         """P_FC(strain) of Eq. A.4, in Pa."""
         e = np.asarray(strain, float)
         a = self.k_fc
@@ -258,7 +261,7 @@ class CustomLaw(ActuatorLaw):
         """Return the user's scalar kernel."""
         return self._kernel
 
-    def free_contraction_strain(self, pressure) -> np.ndarray:
+    def free_contraction_strain(self, pressure: ArrayLike) -> np.ndarray:
         """Strain of zero force at ``pressure`` [Pa] (bisection on the user kernel)."""
         from scipy.optimize import brentq
         lo, hi = self.solver_strain_bounds
@@ -275,7 +278,8 @@ class CustomLaw(ActuatorLaw):
 _LAW_TYPES = {'mckibben': McKibbenLaw, 'linear_elastic': LinearElasticLaw}
 
 
-def law_from_mapping(spec: Mapping[str, Any] | None, *, source: str = '<mapping>'):
+def law_from_mapping(spec: Mapping[str, Any] | None, *,
+                     source: str = '<mapping>') -> ActuatorLaw:
     """Build a law from ``{type: mckibben, ...overrides}`` or ``{type: linear_elastic, ...}``."""
     spec = dict(spec or {'type': 'mckibben'})
     kind = spec.pop('type', 'mckibben')

@@ -7,6 +7,7 @@ the tip plate frame, -x for an arm bent toward +x); *assisting* loads pull with 
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -15,10 +16,12 @@ from scipy.integrate import trapezoid
 from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from ._check import integer
+from ._types import Pressures
 from .batch import batch_solve
 from .design import Arm
 from .errors import InputError
 from .loads import Loads
+from .result import ArmState
 from .statics import solve, solve_sequence
 
 __all__ = ['random_pressures', 'Workspace', 'workspace', 'region_area', 'pressure_tip_path',
@@ -69,7 +72,7 @@ def region_area(points: np.ndarray, alpha: float) -> tuple[float, np.ndarray]:
     with np.errstate(divide='ignore', invalid='ignore'):
         circ = la * lb * lc / (4.0 * area)
     keep = (area > 0) & (circ < alpha)
-    edges = {}
+    edges: dict = {}
     for s in tri.simplices[keep]:
         for e in ((s[0], s[1]), (s[1], s[2]), (s[2], s[0])):
             key = tuple(sorted(e))
@@ -130,7 +133,7 @@ def pressure_tip_path(arm: Arm, channel: str, n: int = 41, loads: Loads | None =
     return solve_sequence(arm, [{channel: p} for p in np.linspace(0.0, p_max, n)], loads)
 
 
-def inextensible_tip(state) -> np.ndarray:
+def inextensible_tip(state: ArmState) -> np.ndarray:
     """Tip [m] of a planar shape rebuilt with its base curvature but no stretch (Fig. 11a)."""
     s, k = state.s, state.base_curvature
     th = np.concatenate([[0.0], np.cumsum(0.5 * np.diff(s) * (k[1:] + k[:-1]))])
@@ -170,8 +173,8 @@ def _on_branch(st) -> bool:
     return bool(st.converged) and not st.snapped and st.stable is not False
 
 
-def capacity(arm: Arm, pressures, load_of, f_max: float = 20.0, n: int = 40,
-             tol: float = 1e-3) -> Capacity:
+def capacity(arm: Arm, pressures: Pressures, load_of: Callable[[float], Loads],
+             f_max: float = 20.0, n: int = 40, tol: float = 1e-3) -> Capacity:
     """Largest load magnitude [N] the branch followed from zero load carries
     (:class:`Capacity`).
 

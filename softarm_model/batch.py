@@ -8,9 +8,11 @@ import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from ._types import ArrayLike
 from .design import Arm
 from .errors import InputError
 from .loads import Loads
@@ -30,12 +32,20 @@ class BatchResult:
     converged: np.ndarray        # (N,) bool
     residuals: np.ndarray        # (N,) N
     methods: tuple               # (N,) path per sample
-    failures: tuple              # (N,) None or the reason
+    status: np.ndarray           # (N,) Status values (int; Status(v) names one)
+    messages: tuple              # (N,) 'converged' or the reason and where
 
     @property
     def n(self) -> int:
         """Number of samples."""
         return len(self.converged)
+
+    @property
+    def failures(self) -> tuple:
+        """(N,) None where a sample converged, else its message.
+
+        Deprecated: read :attr:`status` and :attr:`messages`; stays for one release."""
+        return tuple(None if ok else m for ok, m in zip(self.converged, self.messages))
 
 
 def _solve_chunk(args):
@@ -44,15 +54,15 @@ def _solve_chunk(args):
     for p, ld in zip(pressures, loads):
         st = solve(arm, p, ld, start=prev if warm else None, **kw)
         out.append((st.tip_position, st.plate_positions, st.plate_poses, st.converged,
-                    st.residual, st.method, st.failure))
+                    st.residual, st.method, int(st.status), st.message))
         if st.converged:
             prev = st
     return out
 
 
-def batch_solve(arm: Arm, pressures, loads: Loads | Sequence[Loads] | None = None, *,
+def batch_solve(arm: Arm, pressures: ArrayLike, loads: Loads | Sequence[Loads] | None = None, *,
                 warm: bool = True, processes: int | None = 1, backend: str = 'process',
-                client=None, chunks: int | None = None,
+                client: Any = None, chunks: int | None = None,
                 progress: Callable[[int], None] | None = None, **solve_kwargs) -> BatchResult:
     """Solve every row of ``pressures`` [Pa] (N, n_channels) under ``loads``.
 
@@ -105,4 +115,5 @@ def batch_solve(arm: Arm, pressures, loads: Loads | Sequence[Loads] | None = Non
         plate_positions=np.array([x[1] for x in flat]).reshape(n, arm.n_plates, 3),
         plate_poses=np.array([x[2] for x in flat]).reshape(n, arm.n_plates, 7),
         converged=np.array([x[3] for x in flat], bool), residuals=np.array([x[4] for x in flat]),
-        methods=tuple(x[5] for x in flat), failures=tuple(x[6] for x in flat))
+        methods=tuple(x[5] for x in flat), status=np.array([x[6] for x in flat], np.int64),
+        messages=tuple(x[7] for x in flat))

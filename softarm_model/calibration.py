@@ -1,218 +1,45 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""Pressure-channel calibration: the map from measured to model pressure, and its fit.
+"""Pressure-channel calibration fitted to a log: :func:`fit`.
 
-Per channel, ``p_model = max(0, gain * lag(p_measured) + offset_pa)`` where ``lag`` is a
-first-order filter with a rise and a fall time constant (the inflation lag behind the
-paper's mid-pressure errors, Fig. 7), applied to the measured series before solving.
-:class:`Calibration` is the immutable block an arm file carries (``calibration:``);
-:class:`LagFilter` is its streaming form for a live input stage; :func:`fit` fits it to
-measured plate positions by bounded least squares (``scipy.optimize.least_squares``) with
-the residual Jacobian from the model's own sensitivities, warm-started along the log.
+The map it fits, ``p_model = max(0, gain * lag(p_measured) + offset_pa)`` per channel, is
+:class:`~softarm_model.channels.Calibration` (the block an arm file carries; re-exported
+here with :class:`ChannelCalibration`, :class:`LagFilter` and :func:`lag_filter`).
+:func:`fit` fits it to measured plate positions by bounded least squares
+(``scipy.optimize.least_squares``) with the residual Jacobian from the model's own
+sensitivities, warm-started along the log.
 """
 from __future__ import annotations
 
 import math
-import numbers
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from .errors import ConfigError, InputError
+from ._types import ArrayLike
+from .channels import BOUNDS, Calibration, ChannelCalibration, LagFilter, lag_filter
+from .design import Arm
+from .errors import InputError
+from .statics import solve
+from .status import Status
 
 __all__ = ['ChannelCalibration', 'Calibration', 'LagFilter', 'lag_filter', 'CalibrationFit',
            'fit', 'FIT_CHOICES', 'split_by_trial', 'trial_index']
 
 FIT_CHOICES = ('offsets', 'gains', 'lag', 'law')
-BOUNDS = {'offset_pa': (-30e3, 30e3), 'gain': (0.5, 2.0), 'lag_rise_s': (0.0, 10.0),
-          'lag_fall_s': (0.0, 10.0)}
 LAW_BOUNDS = (0.5, 2.0)     # the actuator law's force_scale
 MIN_EXCITATION_PA = 5e3     # a channel never above this in the fit data is not identified
 
 
-@dataclass(frozen=True)
-class ChannelCalibration:
-    """One channel: ``p_model = max(0, gain * lag(p) + offset_pa)`` [Pa, s]."""
-
-    offset_pa: float = 0.0
-    gain: float = 1.0
-    lag_rise_s: float = 0.0
-    lag_fall_s: float = 0.0
-
-    def __post_init__(self):
-        for name, (lo, hi) in BOUNDS.items():
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (
-                    math.isfinite(v) and lo <= v <= hi):
-                raise InputError(f'{name}={v!r} must be a number in [{lo:g}, {hi:g}]')
-
-
-@dataclass(frozen=True)
-class Calibration:
-    """Per-channel calibrations, by channel name (absent channels: identity), and the
-    model error left on the fit's held-out samples, ``model_position_sigma_m`` [m] per
-    axis (None: not known): the floor that, added to the predicted pressure noise and the
-    motion capture's, puts 95 % of the held-out tips inside their 95 % ellipsoids
-    (``softarm-calibrate``); the node's tip covariance floor."""
-
-    channels: tuple = ()          # ((name, ChannelCalibration), ...)
-    model_position_sigma_m: float | None = None
-
-    def __post_init__(self):
-        r = self.model_position_sigma_m
-        if r is not None and (isinstance(r, bool) or not isinstance(r, numbers.Real)
-                              or not (math.isfinite(r) and 0.0 <= r <= 1.0)):
-            raise InputError(f'model_position_sigma_m={r!r} must be a number in [0, 1] m')
-
-    def channel(self, name: str) -> ChannelCalibration:
-        return dict(self.channels).get(name, ChannelCalibration())
-
-    @property
-    def has_lag(self) -> bool:
-        return any(c.lag_rise_s > 0 or c.lag_fall_s > 0 for _n, c in self.channels)
-
-    def to_mapping(self) -> dict:
-        """The ``calibration:`` block of an arm file."""
-        out = {}
-        for name, c in self.channels:
-            d = {'offset_pa': float(c.offset_pa), 'gain': float(c.gain)}
-            if c.lag_rise_s or c.lag_fall_s:
-                d.update(lag_rise_s=float(c.lag_rise_s), lag_fall_s=float(c.lag_fall_s))
-            out[name] = d
-        block = {'channels': out}
-        if self.model_position_sigma_m is not None:
-            block['model_error'] = {'position_sigma_m': float(self.model_position_sigma_m)}
-        return block
-
-    @classmethod
-    def from_mapping(cls, data, channels: Sequence[str], source: str = '<mapping>'):
-        """Validated ``calibration:`` block; errors name the source and the key."""
-        if not isinstance(data, Mapping) or set(data) - {'channels', 'model_error'}:
-            raise ConfigError(f'calibration must be a mapping with the keys channels and '
-                              f'(optional) model_error, got {data!r}', source=source,
-                              key='calibration')
-        error = data.get('model_error')
-        if error is not None and (not isinstance(error, Mapping)
-                                  or set(error) != {'position_sigma_m'}):
-            raise ConfigError(f'allowed keys: [\'position_sigma_m\']; got {error!r}',
-                              source=source, key='calibration.model_error')
-        chans = data.get('channels')
-        chans = {} if chans is None else chans
-        if not isinstance(chans, Mapping):
-            raise ConfigError('calibration.channels must map channel -> {offset_pa, gain, '
-                              'lag_rise_s, lag_fall_s}', source=source,
-                              key='calibration.channels')
-        out = []
-        for name, block in chans.items():
-            key = f'calibration.channels.{name}'
-            if name not in channels:
-                raise ConfigError(f'unknown channel {name!r}; allowed: {list(channels)}',
-                                  source=source, key=key)
-            if not isinstance(block, Mapping) or set(block) - set(BOUNDS):
-                raise ConfigError(f'allowed keys: {sorted(BOUNDS)}; got {block!r}',
-                                  source=source, key=key)
-            for field_name, value in block.items():        # name the field that is wrong
-                try:
-                    ChannelCalibration(**{field_name: value})
-                except InputError as err:
-                    raise ConfigError(str(err), source=source,
-                                      key=f'{key}.{field_name}') from err
-            out.append((name, ChannelCalibration(**dict(block))))
-        try:
-            return cls(tuple(out), None if error is None else error['position_sigma_m'])
-        except InputError as err:
-            raise ConfigError(str(err), source=source,
-                              key='calibration.model_error.position_sigma_m') from err
-
-    def apply(self, t_s: np.ndarray, series: np.ndarray, names: Sequence[str]) -> np.ndarray:
-        """Model pressures [Pa] of a measured series (n, n_channels) at times ``t_s``."""
-        series = np.asarray(series, float)
-        out = np.empty_like(series)
-        for k, name in enumerate(names):
-            c = self.channel(name)
-            x = lag_filter(t_s, series[:, k], c.lag_rise_s, c.lag_fall_s)
-            out[:, k] = np.maximum(c.gain * x + c.offset_pa, 0.0)
-        return out
-
-
-def _lag_step(prev: float, x: float, dt: float, tau_rise: float, tau_fall: float) -> float:
-    """One step of the first-order lag over ``dt`` >= 0 [s] (exact for a held input)."""
-    tau = tau_rise if x > prev else tau_fall
-    if tau <= 0:
-        return x
-    return prev + (1.0 - math.exp(-dt / tau)) * (x - prev)
-
-
-def lag_filter(t_s, x, tau_rise: float, tau_fall: float) -> np.ndarray:
-    """First-order lag of ``x`` (exact for inputs held between samples), faster time
-    constant ``tau_rise`` [s] while the input is above the output.  0: no lag.
-
-    Stamps need not increase: the filter's clock is the newest stamp seen so far, so a
-    sample whose stamp is not newer is a step of zero duration (with a lag it leaves the
-    output where it is; without one the output is the sample).  A non-finite sample is
-    passed through and leaves the state unchanged.  :class:`LagFilter` is the same rule
-    one message at a time.
-    """
-    x = np.asarray(x, float)
-    if tau_rise <= 0 and tau_fall <= 0:
-        return x.copy()
-    t = np.asarray(t_s, float)
-    y = np.empty_like(x)
-    prev, clock = None, None
-    for k in range(len(x)):
-        if not math.isfinite(x[k]):
-            y[k] = x[k]
-            continue
-        if prev is None:
-            prev, clock = float(x[k]), float(t[k])
-        else:
-            prev = _lag_step(prev, float(x[k]), max(float(t[k]) - clock, 0.0),
-                             tau_rise, tau_fall)
-            clock = max(clock, float(t[k]))
-        y[k] = prev
-    return y
-
-
-class LagFilter:
-    """Streaming :class:`Calibration` for a live input: one state per channel.
-
-    The rule of :func:`lag_filter`, one reading at a time: a reading whose stamp is not
-    newer than the newest seen on its channel is a step of zero duration (exact for an
-    identity calibration, which returns every reading unchanged).  ``backward[k]`` counts
-    the readings of channel ``k`` stamped before the newest one.
-    """
-
-    def __init__(self, calibration: Calibration, names: Sequence[str]):
-        self.cal = [calibration.channel(n) for n in names]
-        self.t = [None] * len(names)
-        self.y = [0.0] * len(names)
-        self.backward = [0] * len(names)
-
-    def __call__(self, index: int, t_s: float, p: float) -> float:
-        """Model pressure [Pa] of channel ``index`` for reading ``p`` [Pa] at ``t_s`` [s]."""
-        c = self.cal[index]
-        if not math.isfinite(p):
-            return p
-        last = self.t[index]
-        if last is None:
-            y, clock = p, t_s
-        else:
-            if t_s < last:
-                self.backward[index] += 1
-            y = _lag_step(self.y[index], p, max(t_s - last, 0.0), c.lag_rise_s, c.lag_fall_s)
-            clock = max(last, t_s)
-        self.t[index], self.y[index] = clock, y
-        return max(c.gain * y + c.offset_pa, 0.0)
-
-
-def trial_index(pmax_pa, rest_pa: float = 5e3) -> np.ndarray:
+def trial_index(pmax_pa: ArrayLike, rest_pa: float = 5e3) -> np.ndarray:
     """Trial number of every sample: it increments where the highest channel pressure
     leaves rest (above ``rest_pa``, after having fallen below half of it: sensor noise at
     the threshold does not start a new trial)."""
-    trial, k, up = np.zeros(len(pmax_pa), int), 0, False
-    for i, v in enumerate(np.asarray(pmax_pa, float)):
+    pmax = np.asarray(pmax_pa, float)
+    trial, k, up = np.zeros(len(pmax), np.int64), 0, False
+    for i, v in enumerate(pmax):
         if not up and v > rest_pa:
             up, k = True, k + 1
         elif up and v < 0.5 * rest_pa:
@@ -245,7 +72,9 @@ class CalibrationFit:
     whole-length and tip errors [m] with the prior and the fitted calibration, both on the
     held-out samples that both solved (``samples``; ``held_out`` of them in all,
     ``unsolved`` where that calibration's solve failed); ``fit_mask``
-    and ``held_out`` sample masks; optimizer ``cost``, ``nfev``, ``message``.
+    and ``held_out`` sample masks; optimizer ``cost``, ``nfev``, ``message``, and
+    ``status`` (a :class:`~softarm_model.Status`: ``CONVERGED`` where the optimizer met its
+    tolerance, ``ITERATION_LIMIT`` where it spent its evaluations, ``NOTHING_TO_FIT``).
     """
 
     calibration: Calibration
@@ -258,6 +87,7 @@ class CalibrationFit:
     cost: float
     nfev: int
     message: str
+    status: Status = Status.CONVERGED
     parameters: tuple = field(default=())
     split: str = ''
     force_scale: float | None = None      # the law's fitted force scale ('law')
@@ -325,7 +155,6 @@ class _Problem:
         return cal.apply(self.t, self.p, self.names)[self.idx]
 
     def _solve(self, x, sensitivities=True):
-        from .statics import solve
         if sensitivities and self.cache is not None and np.array_equal(self.cache[0], x):
             return self.cache[1]
         self.nfev += 1
@@ -389,7 +218,7 @@ class _Problem:
         return on * cal.gain * (fp - fm) / (xp[j] - xm[j])
 
 
-def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.ndarray,
+def fit(arm: Arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.ndarray,
         loads: Sequence, measured_plates: np.ndarray, *, what: Sequence[str] = ('offsets',
                                                                                'gains'),
         fit_mask: np.ndarray | None = None, prior: Calibration | None = None,
@@ -438,14 +267,15 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
                        for v, (_n, key) in zip(x0, params)])
     lo = np.array([BOUNDS.get(key, LAW_BOUNDS)[0] for _n, key in params])
     hi = np.array([BOUNDS.get(key, LAW_BOUNDS)[1] for _n, key in params])
-    sub = [loads[i] for i in rows]
+    sub = [loads[int(i)] for i in rows]
     prob = _Problem(arm, t, p, idx[rows], sub, meas[rows], params, prior, steps, tol)
     if params:
-        scale = np.array([{'offset_pa': 1e3, 'gain': 0.05, 'force_scale': 0.05}.get(key, 0.1)
-                          for _n, key in params])
+        x_scale = np.array([{'offset_pa': 1e3, 'gain': 0.05, 'force_scale': 0.05}.get(key, 0.1)
+                            for _n, key in params])
         res = least_squares(prob.residual, x0, jac=prob.jacobian, bounds=(lo, hi),
-                            x_scale=scale, max_nfev=40, xtol=1e-8, ftol=1e-10)
+                            x_scale=x_scale, max_nfev=40, xtol=1e-8, ftol=1e-10)
         x, cost, message = res.x, float(res.cost), res.message
+        status = Status.CONVERGED if res.status > 0 else Status.ITERATION_LIMIT
         jac = prob.jacobian(x)
         dof = max(1, jac.shape[0] - jac.shape[1])
         s2 = 2.0 * cost / dof
@@ -455,11 +285,15 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
         except np.linalg.LinAlgError:
             std_x = np.full(len(x), np.inf)
     else:
-        x, cost, message, std_x = x0, 0.0, 'nothing to fit: no channel was pressurized', []
+        x, cost, message, std_x = x0, 0.0, 'nothing to fit: no channel was pressurized', \
+            np.zeros(0)
+        status = Status.NOTHING_TO_FIT
     cal = prob.calibration(x)
-    std = {n: {} for n in names}
+    std: dict = {n: {} for n in names}
     identified = {n: excited[n] for n in names}
-    scale, scale_std, warnings = None, None, []
+    scale: float | None = None
+    scale_std: float | None = None
+    warnings: list[str] = []
     for (n, key), v, s, a, b in zip(params, x, std_x, lo, hi):
         span = b - a
         at_bound = min(v - a, b - v) <= 1e-6 * span and not key.startswith('lag')
@@ -489,7 +323,8 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
                         "generalize (overfit, or the trials differ)")
     return CalibrationFit(calibration=cal, std=std, identified=identified, before=before,
                           after=after, fit_mask=fit_mask, held_out=held, cost=cost,
-                          nfev=prob.nfev, message=message, parameters=params, split=split,
+                          nfev=prob.nfev, message=message, status=status, parameters=params,
+                          split=split,
                           force_scale=scale, force_scale_std=scale_std,
                           warnings=tuple(warnings),
                           held_out_tip_error_m=(tip_before, tip_after))
@@ -498,7 +333,6 @@ def fit(arm, series_t_s: np.ndarray, series_p_pa: np.ndarray, sample_index: np.n
 def _evaluate(arm, cal, t, p, idx, loads, meas, mask, steps, tol) -> np.ndarray:
     """The model's plate positions [m] on the masked samples with calibration ``cal``
     (NaN where a solve found no equilibrium)."""
-    from .statics import solve
     rows = np.flatnonzero(mask)
     model = np.full((len(rows),) + meas.shape[1:], np.nan)
     if not len(rows):

@@ -17,7 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from ._types import PathLike
 from .actuators import ActuatorLaw, McKibbenLaw, law_from_mapping
+from .channels import Calibration
 from .errors import ConfigError
 from .yamlio import load_yaml
 
@@ -112,7 +114,7 @@ class Arm:
     section equations (Eqs. 13-15) at every section, so the bend direction may turn along s;
     ``'fixed'`` is the paper's single bend plane per segment (assumption 4), which neglects
     the Eq. 15 residual along s.  ``channels`` fixes the order of pressure arrays.
-    ``calibration``: a :class:`~softarm_model.calibration.Calibration` of the pressure
+    ``calibration``: a :class:`~softarm_model.channels.Calibration` of the pressure
     channels (measured -> model pressure) that the node and the replay apply to their
     inputs; :func:`~softarm_model.statics.solve` takes model pressures and ignores it.
     """
@@ -124,7 +126,7 @@ class Arm:
     channels: tuple = ()
     bend_plane: str = 'free'
     planar_only: bool = False
-    calibration: Any = None
+    calibration: Calibration | None = None
 
     def __post_init__(self):
         if self.bend_plane not in BEND_PLANES:
@@ -216,7 +218,7 @@ def bundled_arm_path(name: str) -> Path:
     raise ConfigError(f'no bundled arm {name!r}; bundled: {names}', key='arm')
 
 
-def load_arm(source) -> Arm:
+def load_arm(source: PathLike | Mapping[str, Any]) -> Arm:
     """Load an arm from a YAML path, a bundled arm name, or a mapping; validate it."""
     if isinstance(source, Mapping):
         return arm_from_mapping(source)
@@ -408,8 +410,6 @@ def arm_from_mapping(data: Mapping[str, Any], *, source: str = '<mapping>') -> A
         raise ConfigError(err.detail, source=source, key=err.key) from err
     if data.get('calibration') is not None:
         from dataclasses import replace
-
-        from .calibration import Calibration
         arm = replace(arm, calibration=Calibration.from_mapping(data['calibration'],
                                                                 arm.channels, source))
     return arm

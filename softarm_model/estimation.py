@@ -43,19 +43,26 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from . import measurements as ms
 from ._check import integer, real
+from ._types import ArrayLike, Pressures
 from .design import Arm
 from .errors import InputError
 from .loads import Loads, PointForce
+from .result import ArmState
 from .sensitivity import _sensitivities
 from .statics import DEFAULT_STEPS, DEFAULT_TOL, solve
+from .status import Status
+
+#: What ``estimate`` and ``LoadFilter.update`` take: one measurement or a sequence.
+Measurements = ms.Measurement | Sequence[ms.Measurement]
 
 __all__ = ['Prior', 'Observability', 'Residual', 'Estimate', 'estimate', 'LoadFilter',
            'DEFAULT_SIGMA', 'FD_STEPS', 'relative_process_noise']
@@ -157,8 +164,9 @@ class Estimate:
     which equilibrium it is); ``plate_covariance`` (n_plates, 6, 6): each plate's position
     [m^2] and small rotation [rad^2] covariance from the unknowns' (``tip_covariance``: the
     last plate's 3 x 3 position block); ``residuals``: per measurement; ``observability``;
-    ``converged``, ``status`` ('converged', 'iteration_limit', 'no_equilibrium',
-    'damping_limit', 'prediction_only'), ``iterations``, ``evaluations`` (solves),
+    ``converged``, ``status`` (a :class:`~softarm_model.Status`: ``CONVERGED``,
+    ``ITERATION_LIMIT``, ``NO_EQUILIBRIUM``, ``DAMPING_LIMIT``, ``PREDICTION_ONLY``) and
+    ``message`` (the status with its detail), ``iterations``, ``evaluations`` (solves),
     ``cost`` (half the squared whitened residual, prior included), ``jacobian`` (n_meas,
     n): d(predicted)/d(unknowns) of the fused measurements; ``innovations``: with a gate,
     each given measurement's squared Mahalanobis distance under the prior, and
@@ -171,21 +179,22 @@ class Estimate:
     values: Mapping[str, np.ndarray]
     covariance: np.ndarray
     labels: tuple
-    state: object
+    state: ArmState
     plate_covariance: np.ndarray
     residuals: tuple
     observability: Observability
     converged: bool
-    status: str
+    status: Status
     iterations: int
     evaluations: int
     cost: float
     jacobian: np.ndarray
     unknown: tuple
-    vector: np.ndarray = dataclasses.field(repr=False, default=None)
+    vector: np.ndarray | None = dataclasses.field(repr=False, default=None)
     innovations: tuple = ()
     rejected: tuple = ()
     note: str = ''                 # e.g. a filter's restart from the prior
+    message: str = ''              # the status with its detail ('no_equilibrium (...)')
 
     @property
     def tip_covariance(self) -> np.ndarray:
@@ -219,9 +228,11 @@ class _Unknowns:
         if len(set(names)) != len(names):
             raise InputError(f'unknown: each name once, got {names!r}')
         self.arm, self.loads, self.names = arm, loads, names
-        self.slices, self.labels, o = {}, [], 0
+        self.slices: dict[str, slice] = {}
+        labels: list[str] = []
+        o = 0
         n_pl = arm.n_plates
-        plates = {}
+        plates: dict = {}
         for name in names:
             kind, plate = _kind(name, n_pl)
             if kind == 'point_force':
@@ -244,11 +255,11 @@ class _Unknowns:
             self.slices[name] = slice(o, o + size)
             comps = (arm.channels if kind == 'pressure_offset' else
                      ('',) if kind == 'force_scale' else ('x', 'y', 'z'))
-            self.labels += [f'{name}.{c}' if c else name for c in comps]
+            labels += [f'{name}.{c}' if c else name for c in comps]
             o += size
         self.n = o
-        self.labels = tuple(self.labels)
-        self._applied = []
+        self.labels = tuple(labels)
+        self._applied: list = []
 
     def default_prior(self) -> Prior:
         mean, sd = np.zeros(self.n), np.zeros(self.n)
@@ -297,7 +308,7 @@ class _Unknowns:
             elif kind == 'pressure_offset':
                 pr = p + v
             elif kind == 'force_scale':
-                arm = dataclasses.replace(arm, law=dataclasses.replace(
+                arm = dataclasses.replace(arm, law=dataclasses.replace(  # type: ignore[type-var]
                     arm.law, force_scale=float(v[0])))
             elif kind == 'gravity_direction':
                 gravity = Rotation.from_rotvec(v).apply(np.array(loads.gravity, float))
@@ -330,7 +341,9 @@ class _Unknowns:
             a, b = theta.copy(), theta.copy()
             a[j] += h
             b[j] -= h
-            d[:, j] = (self.gravity(a) - self.gravity(b)) / (2 * h)
+            ga, gb = self.gravity(a), self.gravity(b)
+            assert ga is not None and gb is not None      # a mounting unknown needs gravity
+            d[:, j] = (ga - gb) / (2 * h)
         return d
 
 
@@ -338,7 +351,7 @@ _ALLOWED = ("'tip_force', 'tip_moment', 'point_force:<plate>', 'pressure_offset'
             "'force_scale', 'gravity_direction'")
 
 
-def relative_process_noise(unknown, fraction: float) -> dict:
+def relative_process_noise(unknown: Sequence[str], fraction: float) -> dict:
     """Process noise per unknown as ``fraction`` of its default prior sigma per sqrt(s)
     (:data:`DEFAULT_SIGMA`: 0.01 gives 0.01 N/sqrt(s) to a tip force, 100 Pa/sqrt(s) to a
     pressure offset), for :class:`LoadFilter`'s ``process_noise``."""
@@ -525,8 +538,10 @@ class _NoColumn(Exception):
 
 # -- the estimate ---------------------------------------------------------------------
 
-def estimate(arm: Arm, pressures, measurements, *, loads: Loads | None = None,
-             unknown=('tip_force',), prior=None, start=None, initial=None,
+def estimate(arm: Arm, pressures: Pressures, measurements: Measurements, *,
+             loads: Loads | None = None, unknown: Sequence[str] = ('tip_force',),
+             prior: Prior | Mapping | None = None, start: ArmState | None = None,
+             initial: ArrayLike | None = None,
              steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL, max_iter: int = MAX_ITER,
              allow_unstable: bool = False, gate: float | None = None,
              cost_tol: float = COST_TOL, _allow_empty: bool = False,
@@ -548,7 +563,7 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Loads | None = None,
     beyond chi^2's quantile for their size, the measurement that fits worst is left out
     and the rest refitted (``Estimate.rejected``, ``Estimate.innovations``: the distance
     of the fit each was tested in).  Where none is fused the result is the prior's
-    prediction (``status`` 'prediction_only').  ``cost_tol``: the stop
+    prediction (``status`` ``PREDICTION_ONLY``).  ``cost_tol``: the stop
     (:data:`COST_TOL`; smaller needs a ``tol`` whose cost rounding is below it).
     """
     from .statics import pressure_vector
@@ -579,7 +594,7 @@ def estimate(arm: Arm, pressures, measurements, *, loads: Loads | None = None,
                          f'{dict(zip(unk.labels, theta.tolist()))}')
     fit = _Fit(model, pr, lp, lo, hi, max_iter, cost_tol, _relinearize)
     kept = list(range(len(meas)))
-    stats = [None] * len(meas)
+    stats: list[float | None] = [None] * len(meas)
     while True:
         sub = model.keep(kept) if len(kept) < len(meas) else model
         if not sub.meas:
@@ -771,7 +786,8 @@ def _result(unk, model, pr, lp, theta, state, lin, status, it, cost) -> Estimate
     return Estimate(values=values, covariance=cov, labels=unk.labels, state=state,
                     plate_covariance=plate_cov, residuals=residuals,
                     observability=_observability(a_meas, pr, unk.labels),
-                    converged=status == 'converged', status=status, iterations=it,
+                    converged=status == 'converged', status=Status.of(status),
+                    message=status, iterations=it,
                     evaluations=model.solves, cost=cost, jacobian=jac, unknown=unk.names,
                     vector=theta.copy())
 
@@ -876,7 +892,7 @@ class LoadFilter:
                                                    lo_open=True)
         self.restart_after = None if restart_after is None else integer(
             restart_after, 'restart_after', lo=1, hi=10 ** 6)
-        self._opts = dict(steps=integer(steps, 'steps', lo=1, hi=100000),
+        self._opts: dict[str, Any] = dict(steps=integer(steps, 'steps', lo=1, hi=100000),
                           tol=real(tol, 'tol', lo=0.0, lo_open=True, hi=1e-2, unit='N'),
                           max_iter=integer(max_iter, 'max_iter', lo=1, hi=1000),
                           cost_tol=real(cost_tol, 'cost_tol', lo=0.0, lo_open=True, hi=1.0))
@@ -912,7 +928,7 @@ class LoadFilter:
         cov += np.diag(np.where(walk, self._q * dt, 0.0))
         return Prior(mean, 0.5 * (cov + cov.T))
 
-    def peek(self, t: float, pressures, loads: Loads | None = None) -> Estimate:
+    def peek(self, t: float, pressures: Pressures, loads: Loads | None = None) -> Estimate:
         """The prediction at ``t`` [s] and these inputs, the filter unchanged (its time
         stays: measurements stamped before ``t`` may still come)."""
         pr = self.predict(t)
@@ -921,7 +937,7 @@ class LoadFilter:
                         unknown=self.unknown, prior=pr, start=start, initial=pr.mean,
                         _allow_empty=True, _relinearize=False, **self._opts)
 
-    def update(self, t: float, pressures, measurements=(),
+    def update(self, t: float, pressures: Pressures, measurements: Measurements = (),
                loads: Loads | None = None) -> Estimate:
         """One instant (class docstring); ``loads``: the known loads at ``t`` where they
         changed (default: the filter's)."""
@@ -949,5 +965,6 @@ class LoadFilter:
             got = dataclasses.replace(got, note=f'restarted from the prior: '
                                       f'{self.restart_after} instants refused by the gate')
         self.t, self.last = t, got
+        assert got.vector is not None                 # every estimate carries its vector
         self._belief = Prior(got.vector.copy(), got.covariance.copy())
         return got

@@ -24,12 +24,14 @@ from functools import cached_property
 
 import numpy as np
 
+from ._types import ArrayLike
 from .design import Arm
 from .errors import InputError
 from .loads import Loads
 from .result import ArmState
 from .sensitivity import TipModel
 from .statics import DEFAULT_STEPS, DEFAULT_TOL, pressure_vector, solve
+from .status import Status
 
 __all__ = ['InverseResult', 'inverse']
 
@@ -45,7 +47,9 @@ class InverseResult:
     first access, on the branch that was fitted); ``tip_error`` [m] the fitted tip's
     distance to the target; ``converged``: the run that produced it ended at the target
     tolerance; ``reachable``: ``tip_error <= tol``.  ``starts`` tried, ``evaluations``
-    (forward solves), ``time_s`` wall time, ``message`` the optimizer's.  ``stable``: the
+    (forward solves), ``time_s`` wall time, ``status`` (a :class:`~softarm_model.Status`:
+    ``CONVERGED``, ``AT_BOUNDS``, ``STALLED``, ``ITERATION_LIMIT``, ``NO_EQUILIBRIUM``) and
+    ``message`` the optimizer's.  ``stable``: the
     state is a stable equilibrium (``state.stable``); ``branch``: ``'unique'`` when a cold
     solve of :attr:`pressures` (pressurize, then load: how the arm gets there from rest)
     reaches that state too, ``'multiple'`` when it reaches another one (``cold_tip``;
@@ -61,7 +65,9 @@ class InverseResult:
     evaluations: int
     time_s: float
     message: str
-    model: object = field(default=None, repr=False, compare=False)   # warm for tracking
+    status: Status = Status.CONVERGED
+    model: TipModel | _SolveModel | None = field(default=None, repr=False,
+                                                 compare=False)   # warm for tracking
     snapshot: object = field(default=None, repr=False, compare=False)
 
     @cached_property
@@ -81,6 +87,7 @@ class InverseResult:
         if self.state is None or not self.state.converged:
             return None
         m = self.model
+        assert m is not None                   # a state exists: so does its model
         return solve(m.arm, self.pressures, m.loads, steps=m.steps, tol=m.tol)
 
     @property
@@ -98,6 +105,7 @@ class InverseResult:
             return 'multiple'
         from .statics import branch_distance
         m = self.model
+        assert m is not None
         gap = float(np.linalg.norm(self.cold_tip - self.state.tip_position))
         return 'multiple' if gap > branch_distance(m.arm, self.state, m.loads, steps=m.steps,
                                                    tol=m.tol) else 'unique'
@@ -171,7 +179,7 @@ def _library(model, idx, base, lo, hi):
     return out
 
 
-def _model(arm, loads, steps, tol, start):
+def _model(arm, loads, steps, tol, start) -> TipModel | _SolveModel:
     spatial_fixed = not arm.planar and arm.bend_plane == 'fixed'
     if spatial_fixed:
         return _SolveModel(arm, loads, steps=steps, tol=tol, start=start)
@@ -245,6 +253,16 @@ def _levenberg_marquardt(model, target, idx, base, x0, lo, hi, tol, max_iter=40)
                     'no further descent (closest point or a local minimum)', snap, r + target,
                     jac)
     return np.sqrt(cost), p, max_iter, 'iteration limit', snap, r + target, jac
+
+
+#: The status of each way :func:`_levenberg_marquardt` ends.
+_MESSAGE_STATUS = {
+    'converged': Status.CONVERGED,
+    'no equilibrium at the start': Status.NO_EQUILIBRIUM,
+    'stopped at the pressure bounds': Status.AT_BOUNDS,
+    'no further descent (closest point or a local minimum)': Status.STALLED,
+    'iteration limit': Status.ITERATION_LIMIT,
+}
 
 
 #: Steps of :func:`_least_pressure`, and the Gauss-Newton steps that bring each back onto
@@ -406,8 +424,9 @@ def _checked(arm, target_tip, loads, channels, p_bounds, start, tol, max_starts,
     return target, loads, idx, base, prev_state, lo, hi
 
 
-def inverse(arm: Arm, target_tip, loads: Loads | None = None, *,
-            channels: Sequence[str] | None = None, p_bounds=None, start=None,
+def inverse(arm: Arm, target_tip: ArrayLike, loads: Loads | None = None, *,
+            channels: Sequence[str] | None = None, p_bounds: ArrayLike | None = None,
+            start: InverseResult | ArmState | None = None,
             tol: float = TIP_TOL, max_starts: int = 8, seed: int = 0,
             steps: int = DEFAULT_STEPS, solve_tol: float = DEFAULT_TOL) -> InverseResult:
     """Pressures [Pa] that put the tip of ``arm`` at ``target_tip`` [m] (base frame).
@@ -428,17 +447,21 @@ def inverse(arm: Arm, target_tip, loads: Loads | None = None, *,
     lo = np.where(lo_user == 0.0, np.minimum(1.0, 1e-6 * hi), lo_user)
     base[idx] = np.clip(base[idx], lo, hi)
     rng = np.random.default_rng(seed)
-    old = start.model if isinstance(start, InverseResult) else None
+    old: TipModel | _SolveModel | None = (start.model if isinstance(start, InverseResult)
+                                          else None)
     reuse = (old is not None and old.arm is arm and old.loads == loads and old.steps == steps
              and old.tol == solve_tol)
-    model = old if reuse else _model(arm, loads, steps, solve_tol, prev_state)
+    model = old if reuse and old is not None else _model(arm, loads, steps, solve_tol,
+                                                         prev_state)
     ev0 = model.evaluations
     # Starts: the given one (tracking), then the library entries nearest the target.
     firsts = [(base[idx].copy(), model.snapshot())] if start is not None else []
     lib_p, lib_tip, lib_snap = _library(model, idx, base, lo, hi)
-    near = np.argsort(np.linalg.norm(lib_tip - target, axis=1)) if len(lib_tip) else []
+    near = (np.argsort(np.linalg.norm(lib_tip - target, axis=1)) if len(lib_tip)
+            else np.zeros(0, int))
     firsts += [(lib_p[i], lib_snap[i]) for i in near[:max_starts]]
-    best, tries, message = None, 0, ''
+    best: tuple | None = None
+    tries, message = 0, ''
     for k in range(max_starts):
         if k < len(firsts):
             x0, snap0 = firsts[k]
@@ -458,12 +481,14 @@ def inverse(arm: Arm, target_tip, loads: Loads | None = None, *,
         p = p.copy()
         p[idx] = np.where((lo_user == 0.0) & (p[idx] <= lo), 0.0, p[idx])
         return p
+    assert best is not None                # max_starts >= 1: one start at least
     if not np.isfinite(best[0]):
         return InverseResult(pressures=at_zero(base), tip_error=float('inf'),
                              converged=False, reachable=False, starts=tries,
                              evaluations=model.evaluations - ev0,
                              time_s=time.perf_counter() - t0,
-                             message='no equilibrium at any start')
+                             message='no equilibrium at any start',
+                             status=Status.NO_EQUILIBRIUM)
     err, p, snap, tip, jac = best
     if err <= tol and np.linalg.matrix_rank(jac[:, idx], tol=1e-9 * np.abs(
             jac[:, idx]).max(initial=1.0)) < len(idx):
@@ -476,4 +501,5 @@ def inverse(arm: Arm, target_tip, loads: Loads | None = None, *,
     return InverseResult(pressures=p, tip_error=float(err), converged=message == 'converged',
                          reachable=bool(err <= tol), starts=tries,
                          evaluations=model.evaluations - ev0, time_s=time.perf_counter() - t0,
-                         message=message, model=model, snapshot=snap)
+                         message=message, status=_MESSAGE_STATUS[message], model=model,
+                         snapshot=snap)

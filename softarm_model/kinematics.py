@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ['rotation_to_quaternion', 'arc_points', 'actuator_strains', 'base_curvature',
            'stretch_from_neutral_axis', 'base_curvature_from_neutral_axis',
@@ -25,7 +26,7 @@ def rotation_to_quaternion(rot: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
-def arc_points(s, stretch: float, s_curvature: float) -> np.ndarray:
+def arc_points(s: ArrayLike, stretch: float, s_curvature: float) -> np.ndarray:
     """In-plane base curve (x', z') [m] of a constant-curvature segment at arc lengths ``s``.
 
     Closed-form integral of Eq. 2 for constant stretch and s-curvature (kappa_s, 1/m).
@@ -36,28 +37,31 @@ def arc_points(s, stretch: float, s_curvature: float) -> np.ndarray:
     return np.stack([stretch * s * sinc * np.sin(half), stretch * s * sinc * np.cos(half)], -1)
 
 
-def actuator_strains(stretch, s_curvature, normal_offsets) -> np.ndarray:
+def actuator_strains(stretch: ArrayLike, s_curvature: ArrayLike,
+                     normal_offsets: ArrayLike) -> np.ndarray:
     """Actuator strains ``lambda_c - a'_n kappa_s - 1`` (Eqs. 7-8)."""
     return np.asarray(stretch) - np.asarray(normal_offsets) * np.asarray(s_curvature) - 1.0
 
 
-def base_curvature(stretch, s_curvature):
+def base_curvature(stretch: ArrayLike, s_curvature: ArrayLike) -> np.ndarray:
     """Curvature in the world, kappa_c = kappa_s / lambda_c (Eq. 1)."""
     return np.asarray(s_curvature) / np.asarray(stretch)
 
 
-def stretch_from_neutral_axis(height, kappa_na):
+def stretch_from_neutral_axis(height: ArrayLike, kappa_na: ArrayLike) -> np.ndarray:
     """Base-curve stretch lambda_c = 1 + h kappa_NA (Eq. B.1)."""
     return 1.0 + np.asarray(height) * np.asarray(kappa_na)
 
 
-def base_curvature_from_neutral_axis(height, kappa_na):
+def base_curvature_from_neutral_axis(height: ArrayLike,
+                                     kappa_na: ArrayLike) -> np.ndarray:
     """Base curvature from 1/kappa_c = 1/kappa_NA + h (Eq. B.2), written without division."""
     k = np.asarray(kappa_na, float)
     return k / (1.0 + np.asarray(height) * k)
 
 
-def neutral_axis_from_base_curve(stretch, s_curvature):
+def neutral_axis_from_base_curve(stretch: ArrayLike,
+                                 s_curvature: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Neutral-axis height h [m] and curvature kappa_NA [1/m] from stretch and s-curvature.
 
     Inverse of Eqs. B.1-B.2: the unit-stretch line lies at offset h = (lambda_c - 1) /
@@ -69,7 +73,7 @@ def neutral_axis_from_base_curve(stretch, s_curvature):
     return h, ks
 
 
-def bend_direction(theta_b, s_curvature):
+def bend_direction(theta_b: ArrayLike, s_curvature: ArrayLike) -> np.ndarray:
     """Bend direction [rad] in (-pi, pi]: theta_b, turned by pi where the curvature is < 0."""
     tb = np.asarray(theta_b, float) + np.where(np.asarray(s_curvature) < 0.0, np.pi, 0.0)
     return np.angle(np.exp(1j * tb))

@@ -8,7 +8,7 @@ Loads combine freely; the solver evaluates them on the deformed shape.
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,15 +75,19 @@ class Friction:
         return 0.5 * self.mu * arm_mass * self.g * np.asarray(self.direction)
 
 
+#: A 3-vector as the public interface takes it (stored as a tuple of floats).
+Vector = Sequence[float] | np.ndarray
+
+
 @dataclass(frozen=True)
 class Loads:
     """Every external load on the arm; the default is no load at all."""
 
-    tip_force: tuple = (0.0, 0.0, 0.0)
-    tip_moment: tuple = (0.0, 0.0, 0.0)
-    tip_force_local: tuple = (0.0, 0.0, 0.0)
-    tip_moment_local: tuple = (0.0, 0.0, 0.0)
-    gravity: tuple | None = None
+    tip_force: Vector = (0.0, 0.0, 0.0)
+    tip_moment: Vector = (0.0, 0.0, 0.0)
+    tip_force_local: Vector = (0.0, 0.0, 0.0)
+    tip_moment_local: Vector = (0.0, 0.0, 0.0)
+    gravity: Vector | None = None
     cables: tuple = ()
     point_forces: tuple = ()
     friction: Friction | None = None
@@ -188,8 +192,10 @@ _SCENE_KEYS = {'tip_force', 'tip_moment', 'tip_force_local', 'tip_moment_local',
                'cables', 'point_forces', 'friction', 'notes'}
 
 
-def loads_from_mapping(data, *, source: str = '<mapping>') -> Loads:
-    """Build :class:`Loads` from a scene mapping (YAML), e.g.::
+def loads_from_mapping(data: Mapping | None, *, source: str = '<mapping>') -> Loads:
+    """Build :class:`Loads` from a scene mapping (YAML).
+
+    For example::
 
         gravity: [0, 0, -9.81]                  # m/s^2, base frame
         tip_force: [0, 0, -0.29]                # N, base frame

@@ -110,7 +110,7 @@ class Measurement:
     direction in the base frame, ``dgravity`` its derivative (3, n))."""
 
     size = 0
-    covariance: np.ndarray
+    covariance: np.ndarray | float   # (k, k); a scalar or k variances: a diagonal
     plate: int
 
     @property
@@ -136,7 +136,7 @@ class PlatePosition(Measurement):
 
     plate: int
     position: np.ndarray
-    covariance: np.ndarray
+    covariance: np.ndarray | float   # (k, k); a scalar or k variances: a diagonal
     size = 3
 
     def __post_init__(self):
@@ -158,8 +158,8 @@ class TipPosition(PlatePosition):
     """The tip (the last plate's centre) measured at ``position`` [m], covariance [m^2]."""
 
     plate: int = -1
-    position: np.ndarray = None
-    covariance: np.ndarray = None
+    position: np.ndarray = None  # type: ignore[assignment]  # set by __init__
+    covariance: np.ndarray = None  # type: ignore[assignment]
 
     def __init__(self, position, covariance):
         object.__setattr__(self, 'plate', -1)
@@ -191,7 +191,7 @@ class PlatePose(Measurement):
 
     plate: int
     pose: np.ndarray
-    covariance: np.ndarray
+    covariance: np.ndarray | float   # (k, k); a scalar or k variances: a diagonal
     size = 6
 
     def __post_init__(self):
@@ -240,7 +240,7 @@ class PlateGravity(Measurement):
 
     plate: int
     direction: np.ndarray
-    covariance: np.ndarray
+    covariance: np.ndarray | float   # (k, k); a scalar or k variances: a diagonal
     size = 3
 
     def __post_init__(self):

@@ -5,12 +5,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ._kernels.layout import packed_view
 from .actuators import REGION_NAMES
 from .kinematics import bend_direction, rotation_to_quaternion
+from .status import Status
+
+if TYPE_CHECKING:
+    from .loads import Loads
+    from .sensitivity import Sensitivities
+    from .stability import Stability
 
 __all__ = ['ArmState', 'Validity']
 
@@ -74,8 +81,10 @@ class ArmState:
     n_channels): a secant estimate of d(shooting_unknowns)/d(pressures) [N m/Pa, N/Pa]
     along a warm-started sequence under one load (Broyden's update of consecutive
     states); the next warm start predicts its unknowns with it.
-    Solver diagnostics: ``converged``,
-    ``failure`` (None or a reason), ``residual`` (scaled, N), ``iterations``,
+    Solver diagnostics: ``converged``, ``status`` (:class:`~softarm_model.Status`:
+    ``CONVERGED`` or why not) and ``message`` (``'converged'``, or the reason and where,
+    ``'load_beyond_capacity (equilibrium followed to 81.0 % ...)'``), ``residual``
+    (scaled, N), ``iterations``,
     ``evaluations`` (integrations of the arm), ``method`` (the path that computed it) and
     ``warnings``.  The per-node arrays are views into the state's own output buffers, made
     on first access (a solve that reads only the tip pays for no others).
@@ -86,7 +95,8 @@ class ArmState:
     residual: float
     iterations: int
     evaluations: int
-    failure: str | None
+    status: Status
+    message: str
     pressures: np.ndarray
     s: np.ndarray
     backbone: np.ndarray
@@ -112,10 +122,10 @@ class ArmState:
     snapped: bool = False
     branch: str = 'unchecked'
     alternate_tip: np.ndarray | None = None
-    sensitivities: object | None = field(default=None, repr=False)
-    loads: object | None = field(default=None, repr=False)
+    sensitivities: Sensitivities | None = field(default=None, repr=False)
+    loads: Loads | None = field(default=None, repr=False)
     unknowns_slope: np.ndarray | None = field(default=None, repr=False)
-    stability: object | None = None
+    stability: Stability | None = None
     snaps: tuple = ()
 
     @classmethod
@@ -177,6 +187,14 @@ class ArmState:
         return obj
 
     @property
+    def failure(self) -> str | None:
+        """None where the solve converged, else :attr:`message`.
+
+        Deprecated: read :attr:`status` (and :attr:`message`); ``failure`` stays for one
+        release."""
+        return None if self.status is Status.CONVERGED else self.message
+
+    @property
     def stable(self) -> bool | None:
         """True where the equilibrium is stable (stability index 0), False where it is not,
         None where it was not assessed (:class:`~softarm_model.Stability`)."""
@@ -192,7 +210,7 @@ class ArmState:
         if self.sensitivities is None:
             if not self.converged:
                 raise AttributeError(f'no sensitivities: the solve did not converge '
-                                     f'({self.failure})')
+                                     f'({self.message})')
             raise AttributeError('no sensitivities: solve(..., sensitivities=True)')
         return self.sensitivities
 

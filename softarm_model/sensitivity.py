@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,6 +33,11 @@ from ._kernels.compile import compile_arm, compile_loads
 from ._kernels.layout import tangent
 from ._paths import _buffers, _shoot, _view
 from .errors import InputError
+
+if TYPE_CHECKING:
+    from .design import Arm
+    from .loads import Loads
+    from .result import ArmState
 
 __all__ = ['Sensitivities', 'sensitivities']
 
@@ -139,7 +145,7 @@ def _rotation_vector_tangents(rot: np.ndarray, d_frame: np.ndarray) -> np.ndarra
                           axis=1)
 
 
-def sensitivities(arm, state, loads, *, steps: int, tol: float,
+def sensitivities(arm: Arm, state: ArmState, loads: Loads, *, steps: int, tol: float,
                   forces: bool = True) -> Sensitivities:
     """Sensitivities of a converged ``state`` of ``arm`` under ``loads`` (module docstring).
     ``forces=False``: the pressure columns only (the tip-force ones are NaN and listed in
@@ -155,7 +161,7 @@ def sensitivities(arm, state, loads, *, steps: int, tol: float,
 STABILITY_RTOL = 1e-4
 
 
-def conservative(loads, planar: bool) -> bool:
+def conservative(loads: Loads, planar: bool) -> bool:
     """Whether ``loads`` are dead loads (no cable, follower force or follower moment; in 3-D
     no tip moment either, whose work depends on the rotation path): where an equilibrium's
     stability can be read off its tangents."""
@@ -329,7 +335,7 @@ def _finite_difference(arm, state, loads, *, steps, tol, forces=True) -> Sensiti
         s = solve(arm, p, ld, start=state, steps=steps, tol=tol, bend_plane=plane,
                   continuation=False)
         if not s.converged:
-            raise InputError(s.failure)
+            raise InputError(s.message)
         return s
     missing = []
     for k in range(n_ch + 3):
@@ -403,7 +409,8 @@ class TipModel:
         for g, c in enumerate(self.ca.group_channel):
             self.tg.dP[g, self.n_u + c] = 1.0
         self.out = _buffers(self.ca)
-        self.u, self.evaluations, self.seed = None, 0, None
+        self.u, self.evaluations = None, 0
+        self.seed: ArmState | None = None
         self.slope = None       # (pressures [Pa], d unknowns / d p) of the last answer
 
     def _cold(self, p) -> bool:

@@ -31,7 +31,7 @@ import numpy as np
 
 from ._kernels import layout as kl
 from ._kernels.entry import maslov_index
-from ._kernels.layout import MASLOV_SCRATCH, tangent
+from ._kernels.layout import MASLOV_SCRATCH, PackedTangent, tangent
 from ._paths import _has_width, _shoot, _view
 
 __all__ = ['Stability', 'UNASSESSED', 'assess', 'count', 'directions', 'out_of_plane_mode']
@@ -58,7 +58,7 @@ class Stability(NamedTuple):
     ``out_of_plane`` (sideways buckling) parts; None elsewhere.
     """
 
-    index: int | None
+    index: int | None           # type: ignore[assignment]  # shadows tuple.index
     stable: bool | None
     method: str
     detail: str = ''
@@ -94,7 +94,7 @@ class Directions(NamedTuple):
     out-of-plane parts), the column of a sideways tip force (-1: none), and whether the
     planar arm's out-of-plane rows are in it."""
 
-    tangent: object
+    tangent: PackedTangent
     blocks: tuple
     col_fy: int
     oop: bool
@@ -116,7 +116,7 @@ def directions(ca, n_m: int, n_f: int) -> Directions:
         for k in range(3):
             for i in range(3):                    # de_i = e_k x e_i (rows 3 + 3 i)
                 tg.Y0[3 + 3 * i:6 + 3 * i, n_u + k] = np.cross(eye[k], eye[i])
-        blocks = ((np.arange(n_u, n_u + 3), np.arange(3), np.arange(3)),)
+        blocks: tuple = ((np.arange(n_u, n_u + 3), np.arange(3), np.arange(3)),)
     else:                                         # planar: theta, then out of the plane
         n_in = n_u + 1
         nd = n_in + (4 + (1 if n_f else 0) if oop else 0)
@@ -240,7 +240,7 @@ def count(ca, cl, loads, p, u, out, n_m: int, tol: float, alpha: float, dirs: Di
     return Stability(index, index == 0, 'conjugate_points', '', worst)
 
 
-_SPLITS = {}
+_SPLITS: dict = {}
 
 
 def _split(a: int, b: int) -> str:

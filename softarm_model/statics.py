@@ -5,8 +5,8 @@
 ``solve`` picks the cheapest exact path (Section 3.3): the closed form for structurally
 minimal unloaded arms, constant curvature for any other unloaded arm, otherwise shooting
 (see ``_kernels.integrate_plane``).  It raises :class:`InputError` only for invalid input;
-a solve that finds no equilibrium returns a state with ``converged == False`` and a
-``failure`` reason.
+a solve that finds no equilibrium returns a state with ``converged == False``, its
+``status`` (:class:`~softarm_model.Status`) and a ``message``.
 
 Branches: the answer is the stable equilibrium the arm reaches (``state.stability``;
 ``stability``).  A cold solve pressurizes, then follows the load from the unloaded shape;
@@ -30,11 +30,13 @@ from ._kernels import layout as kl
 from ._kernels.compile import CompiledArm, compile_arm
 from ._paths import _buffers, _fixed_plane_twist, _unloaded
 from ._strategy import PREDICTOR_STEP, secant, solve_loaded  # noqa: F401 (re-export)
+from ._types import Pressures
 from .design import BEND_PLANES, Arm
 from .errors import InputError
 from .loads import Loads
 from .result import ArmState, Validity
 from .stability import UNASSESSED, UNLOADED
+from .status import Status
 
 __all__ = ['solve', 'solve_sequence', 'ramp', 'pressure_vector', 'DEFAULT_STEPS',
            'DEFAULT_TOL', 'METHODS', 'TOL_RANGE', 'branch_distance']
@@ -59,7 +61,7 @@ FALLBACK_COMPLIANCE = 1.0
 TOL_RANGE = (1e-14, 1e-4)
 
 
-def pressure_vector(arm: Arm, pressures) -> np.ndarray:
+def pressure_vector(arm: Arm, pressures: Pressures) -> np.ndarray:
     """Pressures [Pa] in ``arm.channels`` order from a mapping or a sequence; validated.
 
     Every value must be a real number (not a string, not a bool), finite and >= 0 (gauge).
@@ -169,32 +171,64 @@ def _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_pl
     return p, loads
 
 
-def solve(arm: Arm, pressures, loads: Loads | None = None, *, start: ArmState | None = None,
-          method: str = 'auto', steps: int = DEFAULT_STEPS, tol: float = DEFAULT_TOL,
+def solve(arm: Arm, pressures: Pressures, loads: Loads | None = None, *,
+          start: ArmState | None = None, method: str = 'auto', steps: int = DEFAULT_STEPS,
+          tol: float = DEFAULT_TOL,
           max_iter: int = DEFAULT_MAX_ITER, continuation: bool = True,
           bend_plane: str | None = None, check_branch: bool = False,
           sensitivities: bool | str = False, allow_unstable: bool = False) -> ArmState:
-    """Solve the equilibrium shape of ``arm`` at ``pressures`` [Pa] under ``loads``.
+    """Solve the equilibrium shape of ``arm`` at ``pressures`` under ``loads``.
 
-    ``pressures``: mapping channel -> Pa, or a sequence in ``arm.channels`` order.
-    ``start``: a previous state to warm-start from (follows its branch).  ``method``: one of
-    :data:`METHODS`.  ``steps``: RK4 steps per segment; ``tol``: shooting tolerance [N].
-    ``bend_plane``: ``'free'`` or ``'fixed'`` overrides ``arm.bend_plane`` for spatial arms.
-    ``check_branch``: after a converged warm solve, also solve cold and compare: the state's
-    ``branch`` is then ``'unique'`` or ``'multiple'`` (the cold path reaches another
-    equilibrium, ``alternate_tip``, or none: a fold lies on it); else ``'unchecked'``.
-    ``sensitivities``: also compute the exact first derivatives of the shape in the
-    pressures and the tip force (:mod:`~softarm_model.sensitivity`; a converged state's
-    ``tip_jacobian``, ``plate_jacobian``, ``tip_force_jacobian``, ...); ``'pressures'``:
-    the pressure columns only (what a covariance from pressure noise needs; cheaper).
-
-    The answer is a stable equilibrium (``state.stable``; its ``stability_index`` is 0):
-    a cold solve follows the load at the given pressures, a warm one the inputs from
+    The answer is a stable equilibrium (``state.stable``; its ``stability_index`` is 0): a
+    cold solve follows the load at the given pressures, a warm one the inputs from
     ``start``'s, and where the followed branch loses its stability the arm snaps to the
-    stable state it falls to (``state.snapped``, ``state.snaps``; ``_strategy``).
-    ``allow_unstable=True``: the equilibrium Newton finds nearest the cold guess or the
-    start, stable or not (then marked so).  Follower loads, a tip moment in 3-D and the
-    fixed bend plane are not assessed (``stable`` None).
+    stable state it falls to (``state.snapped``, ``state.snaps``).  Follower loads, a tip
+    moment in 3-D and the fixed bend plane are not assessed (``stable`` None).
+
+    Parameters
+    ----------
+    arm : Arm
+        The design (:func:`load_arm`).
+    pressures : mapping or array_like
+        Gauge pressures [Pa]: channel -> Pa, or a sequence in ``arm.channels`` order.
+    loads : Loads, optional
+        External loads (SI units, base frame); None: none.
+    start : ArmState, optional
+        A previous state to warm-start from: the solve follows its branch.
+    method : str
+        One of :data:`METHODS` (``'auto'`` picks the cheapest exact path).
+    steps : int
+        RK4 steps per segment.
+    tol : float
+        Shooting tolerance [N], within :data:`TOL_RANGE`.
+    max_iter : int
+        Newton iterations at most per shooting run.
+    continuation : bool
+        Follow the load or input path where a direct step does not converge.
+    bend_plane : {'free', 'fixed'}, optional
+        Overrides ``arm.bend_plane`` for spatial arms.
+    check_branch : bool
+        After a converged warm solve, also solve cold and compare: ``state.branch`` is
+        then ``'unique'`` or ``'multiple'`` (the cold path reaches another equilibrium,
+        ``alternate_tip``, or none); else ``'unchecked'``.
+    sensitivities : bool or 'pressures'
+        Also compute the exact first derivatives of the shape in the pressures and the tip
+        force (``state.tip_jacobian``, ``plate_jacobian``, ``tip_force_jacobian``, ...);
+        ``'pressures'``: the pressure columns only (cheaper).
+    allow_unstable : bool
+        Return the equilibrium Newton finds nearest the cold guess or the start, stable or
+        not (marked so).
+
+    Returns
+    -------
+    ArmState
+        The shape, with ``status`` (:class:`Status`) and ``message``; where no equilibrium
+        was found ``converged`` is False and the arrays are NaN.
+
+    Raises
+    ------
+    InputError
+        For an invalid argument (a failed solve is a state, not an exception).
     """
     p, loads = _checked(arm, pressures, loads, start, method, steps, tol, max_iter, bend_plane,
                         continuation, check_branch, sensitivities)
@@ -341,11 +375,11 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
            note=None, *, plane='planar', start='cold', snapped=False, loads=None, slope=None,
            stability=None, snaps=()):
     converged = status == kl.SH_CONVERGED
-    failure = None
+    message = 'converged'
     if not converged:
         reason = status if isinstance(status, str) else kl.SH_REASONS[status]
         where = f' at s = {ca.s[min(node, len(ca.s) - 1)]:.4f} m' if node >= 0 else ''
-        failure = reason + where
+        message = reason + where
         out[0][:] = np.nan
         out[1][:] = -1
     index = ca.view_index
@@ -358,7 +392,8 @@ def _state(ca: CompiledArm, p, out, status, method, norm, iters, nfev, u, jac, d
         validity, warnings = _validity(ca.arm.law, p, out[0][a:b].tolist(), dropped, warnings)
     return ArmState._adopt({
         'converged': converged, 'method': method, 'residual': float(norm),
-        'iterations': int(iters), 'evaluations': int(nfev), 'failure': failure,
+        'iterations': int(iters), 'evaluations': int(nfev),
+        'status': Status.CONVERGED if converged else Status.of(message), 'message': message,
         'pressures': p, 's': ca.s, '_packed': (index, out[0], out[1]),
         'plate_index': ca.plate_index,
         'segment_nodes': ca.segment_nodes, 'validity': validity, 'warnings': warnings,
@@ -423,7 +458,7 @@ def solve_sequence(arm: Arm, pressures: Sequence, loads: Sequence | Loads | None
     return out
 
 
-def ramp(arm: Arm, pressures, loads: Loads, *, protocol: str = 'pressure_under_load',
+def ramp(arm: Arm, pressures: Pressures, loads: Loads, *, protocol: str = 'pressure_under_load',
          n: int = 20, **kwargs) -> ArmState:
     """Reach (pressures, loads) along a loading protocol and return the final state.
 

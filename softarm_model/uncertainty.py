@@ -16,10 +16,15 @@ from __future__ import annotations
 import dataclasses
 import numbers
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import InputError
+
+if TYPE_CHECKING:
+    from .result import ArmState
 
 __all__ = ['TipCovariance', 'tip_covariance']
 
@@ -76,8 +81,9 @@ def _variances(value, n: int) -> np.ndarray:
     return v
 
 
-def tip_covariance(state, pressure_variance, load_covariance: np.ndarray | None = None,
-                   *, check: bool = True) -> TipCovariance:
+def tip_covariance(state: ArmState, pressure_variance: ArrayLike,
+                   load_covariance: np.ndarray | None = None, *,
+                   check: bool = True) -> TipCovariance:
     """First-order covariance of the tip (and plates) of ``state``.
 
     ``state`` from ``solve(..., sensitivities=True)``.  ``pressure_variance`` [Pa^2]: one
@@ -89,7 +95,7 @@ def tip_covariance(state, pressure_variance, load_covariance: np.ndarray | None 
     if not isinstance(check, (bool, np.bool_)):
         raise InputError(f'check must be True or False, got {check!r}')
     if getattr(state, 'converged', None) is False:
-        raise InputError(f'tip_covariance of a state without equilibrium ({state.failure})')
+        raise InputError(f'tip_covariance of a state without equilibrium ({state.message})')
     sens = getattr(state, 'sensitivities', None)
     if sens is None:
         raise InputError('tip_covariance needs solve(..., sensitivities=True)')
@@ -164,7 +170,8 @@ def _first_order_check(state, sens, var):
             if not x.converged or x.snapped:
                 return False, np.inf, (f'near a fold: no equilibrium on this branch 2 sigma '
                                        f'away along noise direction {k + 1} of '
-                                       f'{len(probed)} ({x.failure or "snapped"}); first '
+                                       f'{len(probed)} '
+                                       f'({x.message if not x.converged else "snapped"}); first '
                                        'order fails'), probed
             lin = sens.tip @ (p - p0)
             dep = float(np.linalg.norm(x.tip_position - state.tip_position - lin))

@@ -10,11 +10,15 @@ it, and the node and the replay call it before they subscribe or read.
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .design import Arm
 
 __all__ = ['warm_up']
 
 
-def warm_up(arm=None) -> float:
+def warm_up(arm: Arm | None = None) -> float:
     """Run every kernel path once (closed form, constant curvature, planar, fixed and free
     plane shooting, cables); returns the seconds it took.  ``arm``: also its own paths."""
     from .design import load_arm

@@ -11,10 +11,15 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from .errors import ConfigError
+
+if TYPE_CHECKING:
+    from ._types import PathLike
+    from .loads import Loads
 
 __all__ = ['Loader', 'load_yaml', 'load_scene']
 
@@ -35,7 +40,7 @@ Loader.add_implicit_resolver(
     list('-+0123456789.'))
 
 
-def load_yaml(path, *, what: str = 'file'):
+def load_yaml(path: PathLike, *, what: str = 'file') -> Any:
     """Parse the YAML file ``path``; :class:`ConfigError` naming the file on any failure."""
     path = Path(path)
     try:
@@ -52,7 +57,7 @@ def load_yaml(path, *, what: str = 'file'):
         raise ConfigError(f'invalid YAML{where}: {what_}', source=str(path)) from err
 
 
-def load_scene(path):
+def load_scene(path: PathLike) -> Loads:
     """A scene file (loads, see :func:`loads_from_mapping`) as :class:`Loads`."""
     from .loads import loads_from_mapping
     return loads_from_mapping(load_yaml(path, what='scene file'), source=str(path))

@@ -75,7 +75,7 @@ class BagWriter:
     def __init__(self, path: Path, storage: str = 'mcap'):
         plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage]
         self._w = Writer(Path(path), version=9, storage_plugin=plugin)
-        self._conns = {}
+        self._conns: dict = {}
 
     def __enter__(self):
         self._w.open()

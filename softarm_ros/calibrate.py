@@ -30,8 +30,8 @@ import numpy as np
 import yaml
 
 import softarm_model as sm
-from softarm_model import _cli as cli
 from softarm_model.calibration import FIT_CHOICES, Calibration, fit
+from softarm_model.cli import common as cli
 from softarm_model.yamlio import load_yaml
 
 from .replay.cli import _inputs, _positive_time
@@ -114,7 +114,7 @@ def _run(args) -> int:
     return code
 
 
-def _model_floor(args, raw, res, inputs, topics) -> float:
+def _model_floor(args, raw, res, inputs, topics) -> float | None:
     """The model-error floor of the calibrated arm [m per axis]: replayed through the
     calibration (as the node applies it), its held-out tips against their predicted
     pressure-noise covariance plus the motion capture's
@@ -180,6 +180,7 @@ def _calibrate(args, inputs, out: Path) -> int:
                     std=res.force_scale_std) if res.force_scale is not None else
                dict(note='force_scale not identified by this log: left at the prior',
                     force_scale=float(getattr(arm.law, 'force_scale', 1.0))))
+    report: dict[str, object]
     report = dict(arm=arm.name, arm_file=arm_path, log=str(args.bag), fit=list(args.fit),
                   channels=channels, law=law, before=res.before, after=res.after,
                   fit_range=dict(split=res.split, fit_samples=int(res.fit_mask.sum()),

@@ -71,7 +71,8 @@ def tip_pose_covariance(state: sm.ArmState, pressure_variance, floor: ModelError
     a state solved with sensitivities (the tip-force columns where ``force_sigma_n`` > 0),
     or None where it is not finite."""
     load_cov = (force_sigma_n ** 2 * np.eye(3)
-                if force_sigma_n > 0 and state.sensitivities.forces else None)
+                if force_sigma_n > 0 and state.sensitivities is not None
+                and state.sensitivities.forces else None)
     try:
         cov = sm.tip_covariance(state, pressure_variance, load_cov, check=False).tip_pose
     except sm.InputError:           # e.g. tip-force columns the fixed bend plane lacks

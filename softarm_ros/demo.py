@@ -92,7 +92,7 @@ def main(argv=None) -> int:
         rows.append((ns, p, tip_meas[k], abs(t_meas[k] - ns) < 1_000_000))
     mon.create_subscription(PointStamped, 'tip', on_tip, 50)
     mon.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diag.update(
-        {kv.key: kv.value for kv in m.status[0].values}), 10)
+        {kv.key: kv.value for kv in m.status[0].values}), 10)  # type: ignore[attr-defined]
     print(f'softarm demo: {arm.name} on {Path(bag).name} (synthetic log), ROS_DOMAIN_ID='
           f'{os.environ["ROS_DOMAIN_ID"]}, loopback discovery', flush=True)
     ready = time.monotonic() + 60.0        # the node is up once it listens for pressures

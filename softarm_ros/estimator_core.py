@@ -102,13 +102,14 @@ class EstimatorCore:
         self._stamps = np.zeros(self.n, np.int64)     # input stamp per channel [ns]
         self._newest = [-(2 ** 62)] * self.n          # newest stamp seen per channel [ns]
         self._var = np.zeros(self.n)                  # reported variance per channel [Pa^2]
-        self._cycles = collections.OrderedDict()      # stamp -> {channel: (p, var)}
+        # stamp -> {channel: (p, var)}
+        self._cycles: collections.OrderedDict = collections.OrderedDict()
         self._shared_stamps = False                   # the channels' readings share stamps
-        self._faults = {}                             # channel index -> current fault
+        self._faults: dict = {}                             # channel index -> current fault
         self._count = np.zeros(self.n, np.int64)      # messages per channel
-        self._rate_mark = None                        # (time, counts) of the last summary
-        self._last_input_ns = None
-        self._held = None                             # (level, message, time) of a fault
+        self._rate_mark: tuple | None = None          # (time, counts) of the last summary
+        self._last_input_ns: int | None = None
+        self._held: tuple | None = None               # (level, message, time) of a fault
         self._pending: Sample | None = None
         self._latest: tuple | None = None          # (sample, receive time) last queued
         self._wrench: tuple | None = None          # (force, torque, follower, recv time)
@@ -366,7 +367,7 @@ class EstimatorCore:
         self.stats.times.append(dt)
         if not state.converged or not np.all(np.isfinite(state.backbone)):
             self.stats.failures += 1
-            self.stats.last_problem = f'no equilibrium: {state.failure}'
+            self.stats.last_problem = f'no equilibrium: {state.message}'
             return Outcome(sample, None, solve_time_s=dt, problem=self.stats.last_problem)
         if not state.validity.in_domain:
             self.stats.out_of_domain += 1

@@ -99,15 +99,16 @@ class Fusion:
         except sm.InputError as err:
             raise sm.ConfigError(str(err), source='parameters', key='estimation') from None
         self._lock = threading.Lock()
-        self._tip = None                   # (position, covariance, stamp_ns, fused)
-        self._imu = {}                     # plate -> (direction, covariance, stamp_ns, fused)
+        self._tip: tuple | None = None     # (position, covariance, stamp_ns, fused)
+        self._imu: dict = {}                # plate -> (direction, covariance, stamp_ns, fused)
         self._last_seen: int | None = None
         self.stats = {'fused': 0, 'predictions': 0, 'rejected': 0, 'faults': 0,
                       'fallbacks': 0, 'restarts': 0, 'late': 0}
-        self._history = collections.deque(maxlen=HISTORY)   # (stamp_ns, pressures, loads)
+        # (stamp_ns, pressures, loads)
+        self._history: collections.deque = collections.deque(maxlen=HISTORY)
         self.last: sm.Estimate | None = None
         self.last_fused: sm.Estimate | None = None     # the last with measurements
-        self._nis = []
+        self._nis: list = []
 
     def submit_tip(self, position, covariance, stamp_ns: int, now_ns: int) -> str | None:
         """A measured tip [m] in the base frame (covariance [m^2] or None: the
@@ -180,7 +181,7 @@ class Fusion:
             self.filter.reset()
             return self._fallback(open_loop, f'estimation failed: {err}')
         if not (got.state.converged and np.isfinite(got.state.backbone).all()):
-            return self._fallback(open_loop, f'estimation: {got.status}')
+            return self._fallback(open_loop, f'estimation: {got.message}')
         self.stats['fused' if fused_any else 'predictions'] += 1
         self.stats['restarts'] += self.filter.restarts - restarts
         self.last = got
@@ -228,7 +229,7 @@ class Fusion:
         Mahalanobis distance (about the measurement size where the filter is consistent)
         over the last 100, the observability rank of the last fused instant and the
         estimate."""
-        out = {f'estimation_{k}': v for k, v in self.stats.items()}
+        out: dict[str, object] = {f'estimation_{k}': v for k, v in self.stats.items()}
         out['estimation_unknown'] = ','.join(self.config.unknown)
         out['estimation_innovation_nis_mean'] = (f'{np.mean(self._nis):.3g}' if self._nis
                                                  else 'n/a')

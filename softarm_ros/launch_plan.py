@@ -65,7 +65,7 @@ class LaunchPlan:
     with_inverse: bool
     namespace: str
     base_frame: str
-    inverse_shared: dict = None    # the estimator's shared values, where the file names
+    inverse_shared: dict | None = None  # the estimator's shared values, where the file names
                                    # the estimator alone (the inverse node would get none)
 
 
@@ -104,7 +104,7 @@ def plan(args: Mapping[str, str], default_params: str = '') -> LaunchPlan:
     if level not in LOG_LEVELS:
         raise sm.ConfigError(f'log_level:={level!r}; allowed: {list(LOG_LEVELS)}',
                              source='launch arguments')
-    overrides = {'use_sim_time': _flag(args, 'use_sim_time')}
+    overrides: dict[str, object] = {'use_sim_time': _flag(args, 'use_sim_time')}
     arm = str(args.get('arm', '')).strip()
     if arm:
         overrides['arm_config'] = arm

@@ -178,10 +178,10 @@ def descriptor(spec: ParamSpec):
                             dynamic_typing=isinstance(spec.default, float))
     if spec.choices:
         d.additional_constraints = f'one of {list(spec.choices)}'
-    if spec.low is not None and isinstance(spec.default, float):
+    if spec.low is not None and spec.high is not None and isinstance(spec.default, float):
         d.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
                                                      to_value=float(spec.high))]
-    elif spec.low is not None and isinstance(spec.default, int):
+    elif spec.low is not None and spec.high is not None and isinstance(spec.default, int):
         d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
                                         step=1)]
     return d

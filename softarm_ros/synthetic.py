@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import softarm_model as sm
-from softarm_model import _cli as cli
+from softarm_model.cli import common as cli
 
 from . import bagio
 
@@ -89,7 +89,7 @@ def _true_arm(arm: sm.Arm, pert: Perturbations, rng) -> sm.Arm:
     """The arm with jittered actuator positions (one offset per side for planar arms)."""
     segs = []
     for seg in arm.segments:
-        side = {}
+        side: dict = {}
         acts = []
         for a in seg.actuators:
             if arm.planar:      # shift a whole side together: the arm stays mirror-symmetric
@@ -314,7 +314,7 @@ def _main(args) -> int:
     if args.force_scale is not None:
         if not 0.5 <= args.force_scale <= 2.0:
             raise sm.InputError(f'--force-scale must lie in [0.5, 2], got {args.force_scale}')
-        truth = dataclasses.replace(arm, law=dataclasses.replace(
+        truth = dataclasses.replace(arm, law=dataclasses.replace(  # type: ignore[type-var]
             arm.law, force_scale=args.force_scale))
     else:
         truth = arm
@@ -327,7 +327,7 @@ def _main(args) -> int:
         channel_gains=tuple(args.gains or ()),
         **({} if args.lag_s is None else dict(lag_inflate_s=args.lag_s[0],
                                               lag_deflate_s=args.lag_s[1])))
-    hidden = ()
+    hidden: tuple = ()
     if args.hidden_tip_force:
         v = args.hidden_tip_force
         if len(v) % 4 or not all(math.isfinite(x) for x in v) or any(

@@ -11,7 +11,7 @@ import pytest
 
 from conftest import ROOT
 
-SOURCES = ['softarm_model', 'softarm_ros', 'bench', 'test']
+SOURCES = ['softarm_model', 'softarm_ros', 'bench', 'test', 'docs']
 
 
 def _ruff():
@@ -24,6 +24,14 @@ def test_flake8_rules_pass():
     res = subprocess.run([_ruff(), 'check', *SOURCES, 'launch'], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stdout
+
+
+def test_mypy_passes():
+    """mypy (pyproject.toml [tool.mypy]: the model's non-kernel modules and softarm_ros)
+    finds no type error."""
+    res = subprocess.run([sys.executable, '-m', 'mypy'], cwd=ROOT, capture_output=True,
+                         text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
 
 
 def test_every_source_file_has_the_licence_header():

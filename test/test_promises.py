@@ -9,12 +9,12 @@ import sys
 
 import numpy as np
 import pytest
+from test_fuzz import _base_moment_of_loads
 
 import softarm_model as sm
 from conftest import ROOT
 from softarm_model import kinematics as km
 from softarm_ros.frames import arm_frames
-from test_fuzz import _base_moment_of_loads
 
 G = (0.0, 0.0, -9.81)
 

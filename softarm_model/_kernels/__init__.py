@@ -18,5 +18,5 @@ the variational equations :mod:`.tangent_planar`, :mod:`.tangent_fixed`,
 :mod:`.tangent_free` and :mod:`.tangent_common`, :mod:`.newton` (the shooting driver),
 :mod:`.unloaded` (constant curvature and the closed form), :mod:`.maslov` (the stability
 index) and :mod:`.custom` (a user law re-bound into every kernel that reaches the law).
-``test/test_kernels.py`` checks the boundary.
+``test/kernels/test_kernels.py`` checks the boundary.
 """

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -106,8 +107,14 @@ def compile_arm(arm: Arm, steps: int, three_d: bool = False) -> CompiledArm:
 
 
 def _compile_arm(arm: Arm, steps: int, planar: bool) -> CompiledArm:
-    ax, ay, aw, gch, seg_a, agroup, amaxs = [], [], [], [], [0], [], []
-    yy = []     # sum of y^2 per group: a planar group's out-of-plane second moment
+    ax: list[float] = []
+    ay: list[float] = []
+    aw: list[float] = []
+    gch: list[int] = []
+    seg_a: list[int] = [0]
+    agroup: list[int] = []
+    amaxs: list[float] = []
+    yy: list[float] = []     # sum of y^2 per group: a planar group's out-of-plane second moment
     minimal = True
     for seg in arm.segments:
         groups = {}
@@ -130,9 +137,12 @@ def _compile_arm(arm: Arm, steps: int, planar: bool) -> CompiledArm:
         minimal &= (n == 2 and len(xs) == 2) if planar else (n == 3)
         amaxs.append(float(np.max(np.linalg.norm(pos, axis=1))))
     # Grid: every plate interval gets ceil(steps * interval / length) RK4 steps.
-    h, seg_st, plate_index, s_nodes = [], [0], [0], [0.0]
+    h: Any = []                 # lists while the grid is built, then arrays
+    seg_st: Any = [0]
+    plate_index: Any = [0]
+    s_nodes = [0.0]
     plate_mass = [arm.segments[0].plate_masses[0]]
-    mu = []
+    mu: Any = []
     base = 0.0
     for k, seg in enumerate(arm.segments):
         if k:

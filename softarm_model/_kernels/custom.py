@@ -11,7 +11,7 @@ import types
 
 from . import entry, jit, law  # noqa: F401 - importing fills the registry
 
-_CACHE = {}
+_CACHE: dict = {}
 
 
 def _names(code):

@@ -9,17 +9,20 @@ answers to rounding).
 """
 import hashlib
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 __all__ = ['njit', 'JIT_ENABLED', 'REGISTRY', 'ALLOCATES', 'kernel_stamp']
 
 #: Every kernel decorated with :func:`njit`, by name: its plain-Python function.  A
 #: ``CustomLaw`` re-binds those that reach the law (``custom``): no hand-kept list.
-REGISTRY = {}
+REGISTRY: dict[str, Callable] = {}
 #: Names of the kernels that create arrays (``njit(allocates=True)``).
-ALLOCATES = set()
+ALLOCATES: set[str] = set()
 
 JIT_ENABLED = False
+_numba: Any = None
 if os.environ.get('SOFTARM_NO_JIT', '') not in ('1', 'true', 'yes'):
     try:
         import numba as _numba
@@ -28,7 +31,7 @@ if os.environ.get('SOFTARM_NO_JIT', '') not in ('1', 'true', 'yes'):
         _numba = None
 
 _HERE = Path(__file__).resolve().parent
-_STAMP = None
+_STAMP: str | None = None
 
 
 def kernel_stamp():

@@ -16,7 +16,7 @@ coefficients, ``cab`` cables, ``d`` tangent directions, ``res`` residual rows):
   Python views read with them); :func:`offsets` gives the offsets the output kernel
   slices with (``OUT[off[F_X]:off[F_X + 1]]``).  The kernels read their inputs through
   ``entry.unpack_arm``, ``entry.unpack_loads`` and ``entry.unpack_tangent``, which
-  ``test_kernels`` checks against these specs, block by block.
+  ``test/kernels/test_kernels.py`` checks against these specs, block by block.
 * :class:`ShootIn` and :class:`NodeOut` are the named records (numba compiles namedtuples)
   that the integrators take instead of long positional argument lists; :class:`ArmIn`
   and :class:`LoadIn` the unpacked input blocks.
@@ -194,11 +194,12 @@ NodeOut = namedtuple('NodeOut', ['pos', 'rot', 'lam', 'kap', 'curv', 'mom', 'nax
 
 #: The arm blocks as the kernels read them (``entry.unpack_arm``): :data:`INT_FIELDS`, with
 #: ``spatial`` a bool, then :data:`GEOMETRY_FIELDS` with ``bounds`` as four numbers.
-ArmIn = namedtuple('ArmIn', [name for name, _ in INT_FIELDS]
+ArmIn = namedtuple('ArmIn', [name for name, _ in INT_FIELDS]  # type: ignore[misc]
                    + ['lo', 'hi', 'dom_lo', 'dom_hi']
                    + [name for name, _ in GEOMETRY_FIELDS if name != 'bounds'])
 #: One load case as the kernels read it (``entry.unpack_loads``).
-LoadIn = namedtuple('LoadIn', [name for name, _ in LOAD_INT_FIELDS + LOAD_FIELDS])
+LoadIn = namedtuple('LoadIn',  # type: ignore[misc]
+                    [name for name, _ in LOAD_INT_FIELDS + LOAD_FIELDS])
 
 
 NY = 15     # free-plane state: p, e_x, e_y, e_z, M (3 each, base frame)
@@ -259,6 +260,19 @@ class PackedTangent:
     of fourteen fields, whose dispatch costs ~3 us per call on the 2-core VM."""
 
     __slots__ = ('header', 'buf', 'nd', 'n_u', 'n_in') + TANGENT_ARRAYS
+    header: np.ndarray
+    buf: np.ndarray
+    Y0: np.ndarray
+    dP: np.ndarray
+    dF: np.ndarray
+    dFV: np.ndarray
+    Y: np.ndarray
+    Yt: np.ndarray
+    K: np.ndarray
+    node: np.ndarray
+    dres: np.ndarray
+    dfp: np.ndarray
+    S: np.ndarray
 
     def __init__(self, nd, n_u, n_nodes, n_groups, n_res, n_in=None):
         n_nodes = n_nodes if nd else 0
@@ -275,7 +289,7 @@ class PackedTangent:
 
 
 def tangent(nd: int, n_u: int, n_nodes: int, n_groups: int, n_res: int, n_m: int = 3,
-            n_f: int = 0, n_in: int = None) -> PackedTangent:
+            n_f: int = 0, n_in: int | None = None) -> PackedTangent:
     """Zeroed tangent arrays (``nd = 0``: the no-sensitivity placeholder;
     ``n_nodes = 0``: the residual's tangents only, for exact Newton steps).  The first
     ``n_m`` directions are the base-moment unknowns of the ``n_m`` kernel (their ``Y0``

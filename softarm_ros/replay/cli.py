@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import softarm_model as sm
-from softarm_model import _cli as cli
+from softarm_model.cli import common as cli
 from softarm_model.yamlio import load_scene, load_yaml
 
 from ..covariance import model_error

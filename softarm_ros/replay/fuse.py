@@ -43,7 +43,7 @@ class FusedReplay:
     rejected: np.ndarray
     restarts: int
     nis: np.ndarray
-    t_s: np.ndarray = None          # sample times from the log's start [s]
+    t_s: np.ndarray | None = None   # sample times from the log's start [s]
     wall_s: float = 0.0
 
 
@@ -87,7 +87,8 @@ def fuse(log: LogData, arm: sm.Arm, res: ReplayResult, plates: tuple,
     model = np.full((n, n_pl, 3), np.nan)
     values, sigma = np.full((n, k_unk), np.nan), np.full((n, k_unk), np.nan)
     err_f, err_o = np.full(n, np.nan), np.full(n, np.nan)
-    rejected, nis = np.zeros(n, bool), []
+    rejected = np.zeros(n, bool)
+    nis: list = []
     var = 2.0 * max(mocap_sigma_m, 1e-6) ** 2
     for i, s in enumerate(log.samples):
         if progress is not None:
@@ -117,7 +118,7 @@ def fuse(log: LogData, arm: sm.Arm, res: ReplayResult, plates: tuple,
                 err_o[i] = float(np.linalg.norm(res.model[i, h][ok] - meas[h][ok],
                                                 axis=1).mean())
     t_s = np.array([(s.stamp_ns - log.start_ns) / 1e9 for s in log.samples])
-    return FusedReplay(plates, held, flt.labels, model, values, sigma,
+    return FusedReplay(plates, held, tuple(flt.labels), model, values, sigma,
                        err_f, err_o, rejected, flt.restarts, np.asarray(nis, float), t_s,
                        time.perf_counter() - t_wall)
 

@@ -228,7 +228,7 @@ def read_log(path: Path, arm: sm.Arm, topics: TopicMap = TopicMap(), *,
     except _Damaged as err:
         # The index opened but a chunk or a page did not: read what is readable instead.
         reader.close()
-        reader = None
+        reader = None  # type: ignore[assignment]  # closed: not again if salvage fails
         reader = _salvage_reader(path, err.__cause__)
         data = _read(reader, path, arm, topics, inputs, tolerance_s, keep_raw, progress)
     finally:
@@ -251,6 +251,7 @@ def _salvage_reader(path: Path, err):
     mc = bagio.mcap_file(path)
     db = sorted(path.glob('*.db3')) if path.is_dir() else (
         [path] if path.suffix == '.db3' else [])
+    reader: McapSalvageReader | Db3SalvageReader
     if mc is not None:
         reader = McapSalvageReader(mc)
     elif len(db) == 1:
@@ -287,8 +288,8 @@ def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> Log
     stage = InputStage(core, inputs)
     index = {t: arm.channels.index(c) for t, c in per.items()}
     n_pl = arm.n_plates
-    frame = {}
-    last_header = {}
+    frame: dict = {}
+    last_header: dict = {}
     tol = int(tolerance_s * 1e9)
     wanted = [c for c in reader.connections if c.topic in per or c.topic in (
         tm.pressures, tm.wrench, tm.plates) or c.topic in body_of]

@@ -106,7 +106,7 @@ def table(summary: dict) -> str:
 
 
 def write_json(path: Path, summary: dict):
-    from softarm_model._cli import json_safe
+    from softarm_model.cli.common import json_safe
     Path(path).write_text(json.dumps(json_safe(summary), indent=1))
 
 
@@ -209,7 +209,7 @@ def _diagnostic(out, stamp_ns: int, r: ReplayResult, i: int):
             nanosec=int(stamp_ns % 10 ** 9))), status=[status]))
 
 
-def write_mcap(path: Path, log: LogData, r: ReplayResult, log_samples, meta: dict = None,
+def write_mcap(path: Path, log: LogData, r: ReplayResult, log_samples, meta: dict | None = None,
                frames=None, arm=None, floor=None):
     """The log's input and measurement topics plus the prediction (mocap frame, to overlay):
     ``/softarm/plate_poses`` (PoseArray), ``/softarm/tip`` (PointStamped) and ``/tf``

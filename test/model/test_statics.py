@@ -215,7 +215,7 @@ def test_predictor_never_carries_a_solve_onto_another_equilibrium(arms):
             # 3 N folds the nearly balanced arm past what its actuators carry (strains
             # beyond -0.5, the compressive fit's largest force): no stable state, which
             # the cold solve and the small steps confirm.
-            assert jump.failure.startswith('load_beyond_capacity'), jump.failure
+            assert jump.status is sm.Status.LOAD_BEYOND_CAPACITY, jump.message
             assert not sm.solve(arm, p, loads).converged and not path[-1].converged
             continue
         if not (jump.snapped or any(s.snapped for s in path)):
@@ -331,7 +331,8 @@ def test_3d_cold_newton_that_needed_damping_follows_the_load_instead(k):
         # Both to tol = 1e-8 N on one branch: measured 2e-10 to 4e-9 m apart.
         assert ramp.converged and np.linalg.norm(st.tip_position - ramp.tip_position) < 1e-7
     else:
-        assert st.failure.startswith('load_beyond_capacity')
+        assert st.status is sm.Status.LOAD_BEYOND_CAPACITY, st.message
+        assert st.failure == st.message            # the deprecated name, derived
 
 
 # Random 3-D scenes (600 drawn, 2026-12-15) where Newton from the cold guess took full steps
@@ -421,7 +422,7 @@ def test_cold_solves_keep_within_max_iter():
     for max_iter in (1, 2, 5, 29, 30):
         st = sm.solve(arm, p, loads, max_iter=max_iter, continuation=False)
         assert st.iterations <= max_iter
-        assert st.converged or st.failure.startswith('iteration_limit')
+        assert st.converged or st.status is sm.Status.ITERATION_LIMIT
 
 
 def test_cold_guess_is_the_loads_moment_on_the_unloaded_shape(arms):
@@ -693,7 +694,8 @@ def test_cold_solve_without_an_unloaded_shape_ends_typed(arms):
                                                sm.DEFAULT_TOL, 10, cold=True)
     assert fe == 0 and u[0] == 0.0 and _st == nw.SH_LOCAL_FAIL
     st = sm.solve(arm, p, TIP_LEFT)
-    assert not st.converged and st.failure.startswith('no_section_equilibrium')
+    assert not st.converged and st.status is sm.Status.NO_SECTION_EQUILIBRIUM
+    assert st.message.startswith('no_section_equilibrium')
     assert sm.solve(arm, {'right': 90e3}, TIP_LEFT).converged     # below the bound: fine
 
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
+from test_statics import _elastica
 
 import softarm_model as sm
-from test_statics import _elastica
 
 GRAVITY_DOWN = (0.0, 0.0, -9.81)
 
@@ -73,7 +73,7 @@ def test_tip_torque_on_a_bent_arm_matches_the_applied_moment_everywhere(arms):
     # says so rather than answer with the torque dropped.
     assert not fixed.converged
     straight = sm.solve(arm, {}, sm.Loads(tip_moment=(0.0, 0.0, 0.01)), bend_plane='fixed')
-    assert not straight.converged and straight.failure.startswith('fixed_plane_twist')
+    assert not straight.converged and straight.status is sm.Status.FIXED_PLANE_TWIST
 
 
 # --------------------------------------------- an independent free-plane implementation
@@ -326,7 +326,7 @@ def test_fixed_plane_is_unchanged_from_release_0_1(arms):
         if not st.converged:
             # Release 0.1 "converged" here with a tip torque about the arm axis unbalanced
             # (loads out of the bend plane); the fixed plane now says so instead.
-            assert case['converged'] and st.failure.startswith('fixed_plane_twist')
+            assert case['converged'] and st.status is sm.Status.FIXED_PLANE_TWIST
             free = sm.solve(arms[case['arm']], case['pressures'], loads)
             assert free.converged
             assert np.linalg.norm(free.tip_position - case['tip']) > 1e-3

@@ -55,7 +55,7 @@ def test_tip_markers_are_fused_silence_falls_back_and_faults_are_counted():
     # Between markers the filter predicts (same shape, no new information).
     t = int(30 * 1e8)
     again = fu.fuse(P, LOADS, t, t, OPEN)
-    assert again.estimate.status == 'prediction_only' and fu.stats['predictions'] == 1
+    assert again.estimate.status is sm.Status.PREDICTION_ONLY and fu.stats['predictions'] == 1
     # Silent past the timeout: open loop, with the reason.
     late = fu.fuse(P, LOADS, t + int(1e9), t + int(1e9), OPEN)
     assert late.estimate is None and 'silent for' in late.fallback and late.state is OPEN

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _cli as cli
-from . import analysis as an
-from .design import load_arm
-from .errors import InputError
-from .statics import solve
+from .. import analysis as an
+from ..design import load_arm
+from ..errors import InputError
+from ..statics import solve
+from . import common as cli
 
 
 def _newtons(text):
@@ -152,7 +152,7 @@ def cmd_compare(args, out: Path) -> dict:
         ws = an.workspace(arm, n=args.n, processes=args.processes)
         plane = ws.tips[ws.converged][:, [0, 2]]
         ax.plot(plane[:, 0], plane[:, 1], '.', ms=1, color='0.75')
-        row = {}
+        row: dict = {}
         for side, sign in (('right', 1.0), ('left', -1.0)):
             p = {c: arm.law.p_max for c in arm.channels if c.endswith(side)}
             cap = an.capacity(arm, p, lambda f: an.follower_load(f, True, sign),
@@ -219,8 +219,8 @@ def _targets(path: Path) -> np.ndarray:
 
 
 def cmd_inverse(args, out: Path) -> dict:
-    from .inverse import inverse
-    from .yamlio import load_scene
+    from ..inverse import inverse
+    from ..yamlio import load_scene
     arm = load_arm(args.arm)
     loads = load_scene(args.scene) if args.scene else None
     targets = _targets(args.targets)

@@ -10,7 +10,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .errors import InputError, SoftarmError
+from ..errors import InputError, SoftarmError
 
 __all__ = ['run', 'writable', 'output_folder', 'add_force']
 

@@ -68,7 +68,7 @@ def test_a_tip_force_is_recovered_from_a_tip_marker(case):
     r = 1e-8                                                # (0.1 mm)^2
     got = sm.estimate(arm, p, [sm.TipPosition(truth.tip_position, r)], loads=known,
                       unknown=('tip_force',))
-    assert got.converged and got.status == 'converged'
+    assert got.converged and got.status is sm.Status.CONVERGED and got.message == 'converged'
     # Noise-free data: the MAP is the truth pulled towards the prior mean (0, sigma 1 N)
     # by  Sigma P^-1 f  (Sigma the posterior from this file's differences), to first
     # order.  The iteration stops where Gauss-Newton would gain less than COST_TOL: an
@@ -378,13 +378,13 @@ def test_the_filter_gates_an_outlier_predicts_without_measurements_and_relaxes()
     # A marker 20 mm off: far beyond chi^2(3)'s 99.9 % (16.3): not fused.
     z = truth.tip_position + np.array([0.02, 0.0, 0.0])
     out = flt.update(1.0, p, [sm.TipPosition(z, sd ** 2)])
-    assert out.rejected == (0,) and out.status == 'prediction_only'
+    assert out.rejected == (0,) and out.status is sm.Status.PREDICTION_ONLY
     assert out.innovations[0] > 100.0
     np.testing.assert_array_equal(out.values['tip_force'], before.values['tip_force'])
     np.testing.assert_allclose(out.covariance, cov, rtol=1e-12)
     # No measurement: the prediction alone (mean kept, the walk's variance added).
     idle = flt.update(3.0, p, [])
-    assert idle.status == 'prediction_only' and idle.observability.rank == 0
+    assert idle.status is sm.Status.PREDICTION_ONLY and idle.observability.rank == 0
     np.testing.assert_allclose(idle.covariance, cov + np.eye(3) * 0.01 ** 2 * 2.0,
                                rtol=1e-12)
     # Time constants: first-order Gauss-Markov back to the prior (mean 0, 0.1 N).

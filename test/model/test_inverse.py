@@ -159,7 +159,7 @@ def test_softarm_design_inverse_writes_pressures_for_a_csv_of_targets(tmp_path):
                     + '2.0,0.0,0.0\n')
 
     def run(*args, force=()):
-        return subprocess.run([sys.executable, '-m', 'softarm_model.cli_design', '--out',
+        return subprocess.run([sys.executable, '-m', 'softarm_model.cli.design', '--out',
                                str(tmp_path / 'out'), *force, 'inverse', '--arm', 'planar_30mm',
                                *map(str, args)], cwd=ROOT, capture_output=True, text=True,
                               timeout=300)
@@ -191,7 +191,7 @@ def test_softarm_design_inverse_writes_pressures_for_a_csv_of_targets(tmp_path):
     ('x,y,z\n', 'no target rows'),
 ])
 def test_the_targets_csv_names_the_bad_line_and_drops_no_row(tmp_path, text, match):
-    from softarm_model.cli_design import _targets
+    from softarm_model.cli.design import _targets
     path = tmp_path / 't.csv'
     path.write_text(text)
     with pytest.raises(sm.InputError, match=match):
@@ -199,7 +199,7 @@ def test_the_targets_csv_names_the_bad_line_and_drops_no_row(tmp_path, text, mat
 
 
 def test_the_targets_csv_takes_excels_utf8_byte_order_mark(tmp_path):
-    from softarm_model.cli_design import _targets
+    from softarm_model.cli.design import _targets
     path = tmp_path / 't.csv'
     path.write_bytes('\ufeffx,y,z\r\n0.1,0,0.2\r\n\r\n-0.05,0.01,0.15\r\n'.encode())
     np.testing.assert_array_equal(_targets(path), [[0.1, 0, 0.2], [-0.05, 0.01, 0.15]])

@@ -108,7 +108,7 @@ def test_a_converged_multi_segment_state_holds_no_nan(arms):
 
 
 def _design(*args):
-    return subprocess.run([sys.executable, '-m', 'softarm_model.cli_design', *args],
+    return subprocess.run([sys.executable, '-m', 'softarm_model.cli.design', *args],
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
 
 
@@ -228,7 +228,7 @@ def test_output_folders_are_written_whole_and_never_replace_what_they_must_not(
     result has a plain mkdir's permissions."""
     import os
 
-    from softarm_model import _cli as cli
+    from softarm_model.cli import common as cli
     monkeypatch.chdir(tmp_path)
 
     def run(out, force=False, inputs=(), body=None):

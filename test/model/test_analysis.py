@@ -136,7 +136,7 @@ def test_random_pressures_modes():
                                   '--processes', '1']])
 def test_design_cli(tmp_path, cmd):
     out = tmp_path / 'out'
-    res = subprocess.run([sys.executable, '-m', 'softarm_model.cli_design', '--out',
+    res = subprocess.run([sys.executable, '-m', 'softarm_model.cli.design', '--out',
                           str(out), *cmd], cwd=ROOT, capture_output=True, text=True,
                          timeout=600)
     assert res.returncode == 0, res.stderr
