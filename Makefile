@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(PY) bench/bench_release.py
 	$(PY) bench/bench_inverse.py
 	$(PY) bench/bench_estimation.py
+	.ci/isolated $(PY) bench/install_to_estimate.py
 
 stress: $(STAMP)
 	$(PY) bench/stress.py

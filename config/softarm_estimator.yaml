@@ -47,6 +47,7 @@
     estimation: 'off'
     imu_plates: ''
     measured_tip_sigma: 0.001
+    measured_tip_rotation_sigma: 0.02
     imu_sigma: 0.02
     measurement_timeout: 1.0
     estimation_process_noise: 0.01

@@ -9,7 +9,8 @@ Subscribes ``pressure/<channel>`` (sensor_msgs/FluidPressure) or ``pressures``
 (Float64/Float32MultiArray) and ``tip_wrench`` (geometry_msgs/WrenchStamped); publishes
 ``plate_poses``, ``tip``, ``backbone`` and ``markers`` (only while subscribed) and
 ``/diagnostics``.  With ``estimation`` on, also ``measured_tip`` (geometry_msgs/
-PointStamped, base frame) and ``imu/plate_<k>`` (sensor_msgs/Imu) in, and
+PointStamped, base frame), ``measured_tip_pose`` (geometry_msgs/PoseStamped, base frame) and
+``imu/plate_<k>`` (sensor_msgs/Imu) in, and
 ``estimated_wrench`` (geometry_msgs/WrenchStamped) out, the shape outputs fused
 (:mod:`softarm_ros.fusion`).  All names are relative, so namespaces and remapping apply.
 """
@@ -19,7 +20,7 @@ import sys
 import threading
 import time
 
-from geometry_msgs.msg import PointStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import qos_profile_sensor_data
@@ -101,7 +102,7 @@ class EstimatorNode(LifecycleNode):
             self.fusion = Fusion(arm, fusion, config.scene)
             self._wrench_pub = self.create_publisher(WrenchStamped, 'estimated_wrench', 10)
             self.get_logger().info(
-                f'estimation: {list(fusion.unknown)} from measured_tip'
+                f'estimation: {list(fusion.unknown)} from measured_tip, measured_tip_pose'
                 + ''.join(f', imu/plate_{k}' for k in fusion.imu_plates))
         self.get_logger().info('preparing the solver kernels before subscribing (compiled on '
                                'a first start, then loaded from the disk cache)')
@@ -245,6 +246,9 @@ class EstimatorNode(LifecycleNode):
             self._subs.append(self.create_subscription(
                 PointStamped, 'measured_tip', self._on_measured_tip, sensor,
                 qos_overriding_options=over))
+            self._subs.append(self.create_subscription(
+                PoseStamped, 'measured_tip_pose', self._on_measured_tip_pose, sensor,
+                qos_overriding_options=over))
             for k in self.fusion.config.imu_plates:
                 self._subs.append(self.create_subscription(
                     Imu, f'imu/plate_{k}', lambda m, k=k: self._on_imu(k, m), sensor,
@@ -284,6 +288,20 @@ class EstimatorNode(LifecycleNode):
             why = self.fusion.submit_tip((p.x, p.y, p.z), None,
                                          cv.input_stamp(msg.header.stamp, self._now()),
                                          self._now())
+        if why:
+            self.get_logger().warn(f'measurement skipped: {why}', throttle_duration_sec=2.0)
+
+    def _on_measured_tip_pose(self, msg):
+        frames = self.out.frames
+        if msg.header.frame_id not in ('', frames.base, frames.plate(0)):
+            why = (f'measured_tip_pose in frame {msg.header.frame_id!r}: expected the base '
+                   f'frame {frames.base!r}')
+            self.fusion.stats['faults'] += 1
+        else:
+            p, q = msg.pose.position, msg.pose.orientation
+            why = self.fusion.submit_tip_pose((p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
+                                              cv.input_stamp(msg.header.stamp, self._now()),
+                                              self._now())
         if why:
             self.get_logger().warn(f'measurement skipped: {why}', throttle_duration_sec=2.0)
 

@@ -2,18 +2,18 @@
 # SPDX-License-Identifier: Apache-2.0
 """Measurements fused into the node's estimate (``sm.LoadFilter``), without ROS.
 
-The node converts ``measured_tip`` (geometry_msgs/PointStamped, base frame) and
-``imu/plate_<k>`` (sensor_msgs/Imu: its linear acceleration at rest is the support force,
-opposite to gravity, in the plate's axes) and hands them here; after each open-loop solve
-:meth:`Fusion.fuse` runs the filter on the newest measurements not yet fused, each at its
-own stamp with the inputs latest at that stamp (a delayed marker meets the pressures it
-was taken at), then predicts to the inputs' stamp (``LoadFilter.peek``: the filter's own
-time stays at its last measurement), and returns the fused state and the
+The node converts ``measured_tip`` (geometry_msgs/PointStamped, base frame),
+``measured_tip_pose`` (geometry_msgs/PoseStamped, base frame: the tip plate's position and
+orientation) and ``imu/plate_<k>`` (sensor_msgs/Imu: its linear acceleration at rest is the
+support force, opposite to gravity, in the plate's axes) and hands them here; after each
+open-loop solve :meth:`Fusion.fuse` runs the filter on the newest measurements not yet
+fused, each at its own stamp with the inputs latest at that stamp (a delayed marker meets
+the pressures it was taken at), then predicts to the inputs' stamp (``LoadFilter.peek``:
+the filter's own time stays at its last measurement), and returns the fused state and the
 estimated unknowns; a measurement older than the last one fused is late (counted, not
-used).  A measurement silent
-for ``timeout_s`` (after one arrived), or none yet, means the open-loop state is
-published instead, with the reason (the node WARNs).  Non-finite measurements are faults,
-counted and not used; outliers are the filter's gate's (counted).
+used).  A measurement silent for ``timeout_s`` (after one arrived), or none yet, means the
+open-loop state is published instead, with the reason (the node WARNs).  Non-finite
+measurements are faults, counted and not used; outliers are the filter's gate's (counted).
 """
 from __future__ import annotations
 
@@ -37,7 +37,8 @@ HISTORY = 500
 @dataclass(frozen=True)
 class FusionConfig:
     """``unknown``: the filter's unknowns; ``tip_sigma_m``: per axis where a measured tip
-    carries no covariance; ``imu_plates``: plates with an IMU; ``imu_sigma``: of the
+    carries no covariance; ``tip_rotation_sigma``: of a measured tip pose's rotation per
+    axis [rad]; ``imu_plates``: plates with an IMU; ``imu_sigma``: of the
     gravity direction per axis (about rad); ``timeout_s``: a measurement older than this
     is silent; ``process_noise``: the random walk of each unknown per sqrt(s), as a
     fraction of its default prior sigma (``sm.estimation.relative_process_noise``)."""
@@ -48,6 +49,7 @@ class FusionConfig:
     imu_sigma: float = 0.02
     timeout_s: float = 1.0
     process_noise: float = 0.01
+    tip_rotation_sigma: float = 0.02      # rad per axis of a measured tip pose
 
     @classmethod
     def from_values(cls, values: Mapping, n_plates: int) -> FusionConfig | None:
@@ -73,7 +75,8 @@ class FusionConfig:
         return cls(names, float(values.get('measured_tip_sigma', 1e-3)), tuple(plates),
                    float(values.get('imu_sigma', 0.02)),
                    float(values.get('measurement_timeout', 1.0)),
-                   float(values.get('estimation_process_noise', 0.01)))
+                   float(values.get('estimation_process_noise', 0.01)),
+                   float(values.get('measured_tip_rotation_sigma', 0.02)))
 
 
 @dataclass(frozen=True)
@@ -124,6 +127,28 @@ class Fusion:
         except sm.InputError as err:
             self.stats['faults'] += 1
             return f'measured_tip: {err}'
+        with self._lock:
+            self._tip = (m, int(stamp_ns), False)
+            self._last_seen = int(now_ns)
+        return None
+
+    def submit_tip_pose(self, position, quaternion, stamp_ns: int,
+                        now_ns: int) -> str | None:
+        """A measured tip pose in the base frame: position [m] and orientation (unit
+        quaternion x, y, z, w), with the configured sigmas; it takes the place of a measured
+        tip position (one tip measurement at a time).  Returns why it was not taken."""
+        pose = np.concatenate([np.asarray(position, float).ravel(),
+                               np.asarray(quaternion, float).ravel()])
+        if pose.shape != (7,) or not np.isfinite(pose).all():
+            self.stats['faults'] += 1
+            return f'measured_tip_pose not finite: {pose.tolist()}'
+        cov = np.diag([self.config.tip_sigma_m ** 2] * 3
+                      + [self.config.tip_rotation_sigma ** 2] * 3)
+        try:
+            m = sm.PlatePose(-1, pose, cov)
+        except sm.InputError as err:
+            self.stats['faults'] += 1
+            return f'measured_tip_pose: {err}'
         with self._lock:
             self._tip = (m, int(stamp_ns), False)
             self._last_seen = int(now_ns)

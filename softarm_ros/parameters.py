@@ -112,7 +112,10 @@ SPECS = (
     ParamSpec('imu_plates', '', 'plates with an IMU (sensor_msgs/Imu on imu/plate_<k>), '
               "comma-separated indices; '': none", read_only=True),
     ParamSpec('measured_tip_sigma', 1e-3, 'm per axis of a measured_tip (PointStamped '
-              'carries no covariance)', 1e-9, 1.0),
+              'carries no covariance) or measured_tip_pose position', 1e-9, 1.0),
+    ParamSpec('measured_tip_rotation_sigma', 0.02, 'rad per axis of a measured_tip_pose '
+              "(PoseStamped, base frame) orientation: the tip plate's small rotation",
+              1e-6, 3.0),
     ParamSpec('imu_sigma', 0.02, 'per axis of an IMU\'s gravity direction (about rad) '
               'where its linear_acceleration_covariance is zero', 1e-6, 1.0),
     ParamSpec('measurement_timeout', 1.0, 's after which silent measurements mean the '

@@ -80,12 +80,23 @@ def _install_cache_locator():
         c for c in impl._locator_classes if not issubclass(c, _Stamped)]
 
 
+#: Compiled kernels are cached on disk (False where this numba's cache internals differ
+#: from the ones the stamping locator needs: then every process compiles, never stale).
+DISK_CACHE = False
 if JIT_ENABLED:
-    _install_cache_locator()
+    try:
+        _install_cache_locator()
+        DISK_CACHE = True
+    except (AttributeError, ImportError, TypeError) as _err:  # pragma: no cover
+        import warnings
+        warnings.warn(f'softarm: numba {_numba.__version__} cache internals differ '
+                      f'({_err}); kernels are compiled in every process, not cached',
+                      RuntimeWarning, stacklevel=2)
 
 
 def njit(func=None, *, inline=False, allocates=False):
-    """Register ``func`` and compile it with ``numba.njit(cache=True)`` when available.
+    """Register ``func`` and compile it with ``numba.njit(cache=True)`` when available
+    (:data:`DISK_CACHE`).
     ``inline=True``: numba inlines it into its callers (small hot helpers).
 
     ``allocates``: the kernel creates arrays (or calls one that returns an array), so it
@@ -104,6 +115,6 @@ def njit(func=None, *, inline=False, allocates=False):
     if allocates:
         ALLOCATES.add(func.__name__)
     if JIT_ENABLED:
-        return _numba.njit(cache=True, error_model='numpy',
+        return _numba.njit(cache=DISK_CACHE, error_model='numpy',
                            inline='always' if inline else 'never', _nrt=allocates)(func)
     return func

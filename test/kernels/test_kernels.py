@@ -171,3 +171,23 @@ def test_a_custom_law_rebinds_exactly_the_kernels_that_reach_the_law():
     for name in dep:                       # each reaches the law through a re-bound kernel
         callees = custom._names(jit.REGISTRY[name].__code__)
         assert 'law_eval' in callees or callees & dep, name
+
+
+def test_a_numba_without_the_cache_internals_compiles_uncached_and_says_so():
+    """Where this numba's cache classes differ, the package still imports: it compiles in
+    every process (never a stale cache) and warns once."""
+    import subprocess
+    import sys
+    pytest.importorskip('numba')
+    code = ('import warnings, numba.core.caching as c\n'
+            'for n in ("CacheImpl", "_CacheImpl"):\n'
+            '    if hasattr(c, n): delattr(c, n)\n'
+            'with warnings.catch_warnings(record=True) as w:\n'
+            '    warnings.simplefilter("always")\n'
+            '    from softarm_model._kernels import jit\n'
+            'print(jit.JIT_ENABLED, jit.DISK_CACHE, any("not cached" in str(x.message) '
+            'for x in w))')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ['True', 'False', 'True']

@@ -111,3 +111,41 @@ def test_a_delayed_marker_is_fused_with_the_pressures_at_its_stamp():
     fu.submit_tip(truths[0].tip_position, None, 0, int(61 * 5e7))
     fu.fuse(ps[-1], LOADS, int(61 * 5e7), int(61 * 5e7), OPEN)
     assert fu.stats['late'] == 1
+
+
+def test_a_measured_tip_pose_also_sees_the_tip_moment():
+    """A tip pose (PoseStamped) carries the tip plate's rotation: with a tip force and a
+    tip moment unknown, positions alone see 3 of the 6 directions (a moment and a force
+    can put the tip in the same place), the pose all 6 (observability rank: geometry),
+    and the estimate meets the truth solved with both loads known."""
+    moment = np.array([0.004, -0.003, 0.002])                  # N m
+    loads = dataclasses.replace(LOADS, tip_force=tuple(F), tip_moment=tuple(moment))
+    truth = sm.solve(ARM, P, loads, tol=1e-12)
+    unknown = ('tip_force', 'tip_moment')
+    only = Fusion(ARM, FusionConfig(unknown, tip_sigma_m=2e-4, timeout_s=5.0), LOADS)
+    assert only.submit_tip(truth.tip_position, None, 0, 0) is None
+    got = only.fuse(P, LOADS, 0, 0, OPEN)
+    assert got.estimate.observability.rank == 3
+    fu = Fusion(ARM, FusionConfig(unknown, tip_sigma_m=2e-4, tip_rotation_sigma=1e-3,
+                                  timeout_s=5.0), LOADS)
+    pose = truth.plate_poses[-1]
+    for k in range(20):
+        t = int(k * 1e8)
+        assert fu.submit_tip_pose(pose[:3], pose[3:], t, t) is None
+        got = fu.fuse(P, LOADS, t, t, OPEN)
+        assert got.fallback is None and got.estimate.converged
+    est = got.estimate
+    assert est.observability.rank == 6
+    # Noise-free poses: the error is the prior's pull and the random walk's lag, inside
+    # three posterior sigmas (measured: force 0.0035-0.005 N against sigmas 0.03-0.24 N,
+    # moment 0.0004-0.001 N m against 0.015-0.04 N m).
+    sd = np.sqrt(np.diag(est.covariance))
+    np.testing.assert_array_less(np.abs(est.values['tip_force'] - F), 3 * sd[:3])
+    np.testing.assert_array_less(np.abs(est.values['tip_moment'] - moment), 3 * sd[3:])
+    assert np.linalg.norm(got.state.tip_position - truth.tip_position) < 1e-4
+    assert 'not finite' in fu.submit_tip_pose((0, 0, np.nan), (0, 0, 0, 1), 0, 0)
+    assert 'unit norm' in fu.submit_tip_pose((0, 0, 0.2), (0, 0, 0, 2.0), 0, 0)
+    assert fu.stats['faults'] == 2
+    assert FusionConfig.from_values({'estimation': 'tip_force',
+                                     'measured_tip_rotation_sigma': 0.05},
+                                    7).tip_rotation_sigma == 0.05

@@ -11,7 +11,7 @@ import softarm_model as sm
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import PointStamped, PoseArray, WrenchStamped  # noqa: E402
+from geometry_msgs.msg import PointStamped, PoseArray, PoseStamped, WrenchStamped  # noqa: E402
 from nav_msgs.msg import Path  # noqa: E402
 from sensor_msgs.msg import FluidPressure  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
@@ -610,3 +610,44 @@ def test_estimation_fuses_a_tip_marker_into_an_estimated_wrench_on_a_real_graph(
             client.spin(0.05)
         last = client.got['/softarm_estimator/status'][-1]
         assert last.level == b'\x01' and 'open loop: measurements silent' in last.message
+
+
+def test_a_measured_tip_pose_estimates_the_tip_moment_on_a_real_graph():
+    """estimation: tip_force,tip_moment from measured_tip_pose (PoseStamped, base frame):
+    the pose of a solve with a tip force and moment the node is not told; the moment of
+    estimated_wrench meets it (a tip position alone cannot tell a moment from a force)."""
+    domain = 84
+    arm = sm.load_arm('spatial_40mm')
+    p = [50e3, 0.0, 20e3, 0.0, 0.0, 0.0]
+    force, moment = np.array([0.05, -0.03, -0.1]), np.array([0.004, -0.003, 0.002])
+    truth = sm.solve(arm, p, sm.Loads(gravity=(0.0, 0.0, -9.81), tip_force=tuple(force),
+                                      tip_moment=tuple(moment)), tol=1e-12)
+    params = {'arm_config': 'spatial_40mm', 'input_mode': 'array', 'gravity': '[0.0,0.0,-9.81]',
+              'estimation': 'tip_force,tip_moment', 'measured_tip_sigma': 2e-4,
+              'measured_tip_rotation_sigma': 1e-3, 'measurement_timeout': 2.0}
+    with graph(domain, params) as (node, client):
+        client.listen(WrenchStamped, 'estimated_wrench')
+        pub = client.publisher(Float64MultiArray, 'pressures')
+        tip = client.publisher(PoseStamped, 'measured_tip_pose')
+        assert client.wait_matched(pub, 60) and client.wait_matched(tip, 10), node.stop()[2]
+        marker = PoseStamped()
+        x = truth.plate_poses[-1]
+        marker.pose.position.x, marker.pose.position.y, marker.pose.position.z = (
+            float(v) for v in x[:3])
+        (marker.pose.orientation.x, marker.pose.orientation.y, marker.pose.orientation.z,
+         marker.pose.orientation.w) = (float(v) for v in x[3:])
+
+        def cycle():
+            tip.publish(marker)
+            pub.publish(Float64MultiArray(data=p))
+            client.spin(0.05)
+        assert client.wait_for(lambda: len(client.got['estimated_wrench']) >= 30, 60,
+                               poke=cycle), node.stop()[2]
+        w = client.got['estimated_wrench'][-1].wrench
+        got = np.array([w.torque.x, w.torque.y, w.torque.z])
+        # Noise-free poses, 30 and more fused: the same filter off the graph
+        # (test_fusion) is within 0.001 N m of this moment; 0.003 N m is ~5 % of the
+        # prior sigma and well below the moment itself on two axes.
+        np.testing.assert_allclose(got, moment, atol=3e-3)
+        assert np.abs(got).max() > 1e-3                     # a moment was estimated
+
