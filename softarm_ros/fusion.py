@@ -27,7 +27,7 @@ import numpy as np
 
 import softarm_model as sm
 
-__all__ = ['FusionConfig', 'Fused', 'Fusion']
+__all__ = ['FusionConfig', 'Fused', 'Fusion', 'imu_gravity']
 
 #: Recent input samples kept to fuse a measurement with the inputs at its own stamp (at
 #: 200 Hz, 2.5 s).
@@ -77,6 +77,20 @@ class FusionConfig:
                    float(values.get('measurement_timeout', 1.0)),
                    float(values.get('estimation_process_noise', 0.01)),
                    float(values.get('measured_tip_rotation_sigma', 0.02)))
+
+
+def imu_gravity(plate: int, accel, covariance, sigma: float) -> sm.PlateGravity:
+    """The gravity direction an IMU at rest on ``plate`` reads: its linear acceleration
+    [m/s^2] (the support force) in the plate's axes, negated and normalized; the
+    covariance [(m/s^2)^2] scaled to the unit vector, or ``sigma`` per axis where there is
+    none.  InputError where it has no direction (the node and the replay both use it)."""
+    a = np.asarray(accel, float)
+    n = float(np.linalg.norm(a)) if a.shape == (3,) else math.nan
+    if not (np.isfinite(a).all() and n > 0.0):
+        raise sm.InputError(f'acceleration {a.tolist()} has no direction')
+    cov = (np.eye(3) * sigma ** 2 if covariance is None
+           else np.asarray(covariance, float) / (n * n))
+    return sm.PlateGravity(plate, -a / n, cov)
 
 
 @dataclass(frozen=True)
@@ -158,15 +172,8 @@ class Fusion:
                    now_ns: int) -> str | None:
         """An IMU's linear acceleration [m/s^2] at rest in plate ``plate``'s axes (the
         support force: gravity is its opposite)."""
-        a = np.asarray(accel, float)
-        n = float(np.linalg.norm(a)) if a.shape == (3,) else math.nan
-        if not (np.isfinite(a).all() and n > 0.0):
-            self.stats['faults'] += 1
-            return f'imu/plate_{plate}: acceleration {a.tolist()} has no direction'
-        cov = (np.eye(3) * self.config.imu_sigma ** 2 if covariance is None
-               else np.asarray(covariance, float) / (n * n))
         try:
-            m = sm.PlateGravity(plate, -a / n, cov)
+            m = imu_gravity(plate, accel, covariance, self.config.imu_sigma)
         except sm.InputError as err:
             self.stats['faults'] += 1
             return f'imu/plate_{plate}: {err}'

@@ -79,8 +79,9 @@ def main(argv=None) -> int:
                          '(about 4x faster; snaps are still counted)')
     ap.add_argument('--fuse', metavar='PLATES',
                     help="run the load filter on the named measured plates ('tip', "
-                         "'plate_<k>', comma-separated) and score the others, held out, "
-                         'against motion capture: estimates.csv, fusion.png, the summary')
+                         "'plate_<k>') and IMUs ('imu_<k>': the log's /imu/plate_<k>), "
+                         'comma-separated, and score the other plates, held out, against '
+                         'motion capture: estimates.csv, fusion.png, the summary')
     ap.add_argument('--fuse-unknown', default='tip_force',
                     help="the filter's unknowns, comma-separated (sm.estimate's names; "
                          'default tip_force)')
@@ -150,10 +151,10 @@ def _replay(args, inputs, arm, topics, out: Path) -> dict:
     summary = summarize(res, log, min_bend_m=args.min_bend_mm / 1e3)
     fused = None
     if args.fuse:
-        plates = fz.parse_plates(args.fuse, arm.n_plates)
+        plates, imus = fz.parse_fuse(args.fuse, arm.n_plates)
         unknown = tuple(x.strip() for x in args.fuse_unknown.split(',') if x.strip())
         fused = fz.fuse(log, arm, res, plates, unknown, args.mocap_sigma_mm / 1e3,
-                        args.fuse_process_noise)
+                        args.fuse_process_noise, imus=imus)
         summary['fusion'] = fz.summarize_fused(fused, arm,
                                                hidden=log.metadata.get('hidden_tip_force'))
     summary['paper_table'] = paper_table(res, log, arm, levels_kpa=args.levels_kpa,

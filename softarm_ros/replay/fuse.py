@@ -1,14 +1,18 @@
 # Copyright 2026 softarm developers
 # SPDX-License-Identifier: Apache-2.0
-"""``softarm-replay --fuse tip[,plate_k...]``: the load filter on a log, some measured
-plates fused, the others held out and scored against motion capture.
+"""``softarm-replay --fuse tip[,plate_k,imu_k...]``: the load filter on a log, some
+measured plates (and IMUs) fused, the other plates held out and scored against motion
+capture.
 
 Each replayed sample's measured plates named in ``plates`` (base frame, as the replay
 reads them: each plate relative to the measured base plate, so each carries twice the
 motion-capture variance) are :class:`softarm_model.PlatePosition` measurements of
 :class:`softarm_model.LoadFilter` at the sample's stamp, with the sample's pressures
-and known loads.  Every other plate but the base is held out: its distance to the
-measured one is the fused error, beside the open-loop model's on the same plates.
+and known loads; each IMU named (``imu_<k>``: the log's ``/imu/plate_<k>``, sensor_msgs/Imu
+at rest) is a :class:`softarm_model.PlateGravity` of its plate, converted as the node
+converts it (:func:`softarm_ros.fusion.imu_gravity`).  Every plate but the base and the
+fused ones is held out: its distance to the measured one is the fused error, beside the
+open-loop model's on the same plates.
 """
 from __future__ import annotations
 
@@ -23,7 +27,8 @@ import softarm_model as sm
 from .logread import LogData
 from .run import ReplayResult
 
-__all__ = ['FusedReplay', 'parse_plates', 'fuse', 'summarize_fused', 'write_csv']
+__all__ = ['FusedReplay', 'parse_plates', 'parse_fuse', 'fuse', 'summarize_fused',
+           'write_csv']
 
 
 @dataclass
@@ -45,6 +50,25 @@ class FusedReplay:
     nis: np.ndarray
     t_s: np.ndarray | None = None   # sample times from the log's start [s]
     wall_s: float = 0.0
+    imus: tuple = ()                # plates whose IMU was fused
+
+
+def parse_fuse(text: str, n_plates: int) -> tuple:
+    """``--fuse``'s names -> (plate indices, IMU plate indices): 'tip', 'plate_<k>' and
+    'imu_<k>' (ConfigError naming the allowed names)."""
+    items = [x.strip() for x in str(text).split(',') if x.strip()]
+    imus = []
+    for item in items:
+        if item.startswith('imu_'):
+            if not item[4:].isdigit() or not 0 <= int(item[4:]) < n_plates:
+                raise sm.ConfigError(f"--fuse: {item!r}: an IMU is 'imu_<k>' with k in [0, "
+                                     f'{n_plates - 1}]', source='command line', key='--fuse')
+            if int(item[4:]) not in imus:
+                imus.append(int(item[4:]))
+    plates = [x for x in items if not x.startswith('imu_')]
+    if not plates and imus:
+        return (), tuple(imus)
+    return parse_plates(','.join(plates), n_plates), tuple(imus)
 
 
 def parse_plates(text: str, n_plates: int) -> tuple:
@@ -59,8 +83,8 @@ def parse_plates(text: str, n_plates: int) -> tuple:
         elif item.startswith('plate_') and item[6:].isdigit():
             k = int(item[6:])
         else:
-            raise sm.ConfigError(f"--fuse takes 'tip' and 'plate_<k>' names, got {item!r}",
-                                 source='command line', key='--fuse')
+            raise sm.ConfigError(f"--fuse takes 'tip', 'plate_<k>' and 'imu_<k>' names, got "
+                                 f'{item!r}', source='command line', key='--fuse')
         if not 1 <= k < n_plates:
             raise sm.ConfigError(f'--fuse: plate {k} out of range [1, {n_plates - 1}] (the '
                                  'base plate is the frame the others are measured in)',
@@ -75,9 +99,14 @@ def parse_plates(text: str, n_plates: int) -> tuple:
 
 def fuse(log: LogData, arm: sm.Arm, res: ReplayResult, plates: tuple,
          unknown=('tip_force',), mocap_sigma_m: float = 0.3e-3,
-         process_noise: float = 0.01, progress=None) -> FusedReplay:
-    """Run the filter over the replayed samples (module docstring)."""
+         process_noise: float = 0.01, progress=None, imus: tuple = (),
+         imu_sigma: float = 0.02) -> FusedReplay:
+    """Run the filter over the replayed samples (module docstring); ``imus``: plates
+    whose IMU is fused, ``imu_sigma`` per axis of its gravity direction where the log's
+    covariance is zero."""
     import time
+
+    from ..fusion import imu_gravity
     t_wall = time.perf_counter()
     n, n_pl = len(log.samples), arm.n_plates
     held = tuple(k for k in range(1, n_pl) if k not in plates)
@@ -95,7 +124,14 @@ def fuse(log: LogData, arm: sm.Arm, res: ReplayResult, plates: tuple,
             progress(1)
         st = res.states[i] if i < len(res.states) else None
         meas = res.measured[i]
-        ms = [sm.PlatePosition(k, meas[k], var) for k in plates if np.isfinite(meas[k]).all()]
+        ms: list = [sm.PlatePosition(k, meas[k], var) for k in plates
+                    if np.isfinite(meas[k]).all()]
+        for k in imus:
+            if k in s.imu:
+                try:
+                    ms.append(imu_gravity(k, s.imu[k][0], s.imu[k][1], imu_sigma))
+                except sm.InputError:
+                    pass                 # no direction (a zero reading): not a measurement
         if st is None or not ms:
             continue
         try:
@@ -120,7 +156,7 @@ def fuse(log: LogData, arm: sm.Arm, res: ReplayResult, plates: tuple,
     t_s = np.array([(s.stamp_ns - log.start_ns) / 1e9 for s in log.samples])
     return FusedReplay(plates, held, tuple(flt.labels), model, values, sigma,
                        err_f, err_o, rejected, flt.restarts, np.asarray(nis, float), t_s,
-                       time.perf_counter() - t_wall)
+                       time.perf_counter() - t_wall, tuple(imus))
 
 
 def summarize_fused(f: FusedReplay, arm: sm.Arm, hidden=None) -> dict:
@@ -139,7 +175,8 @@ def summarize_fused(f: FusedReplay, arm: sm.Arm, hidden=None) -> dict:
     end = {} if not last.size else {
         lab: {'value': float(f.values[last[-1], j]), 'sigma': float(f.sigma[last[-1], j])}
         for j, lab in enumerate(f.labels)}
-    out = dict(fused_plates=list(f.plates), held_out_plates=list(f.held_out),
+    out = dict(fused_plates=list(f.plates), fused_imus=list(f.imus),
+               held_out_plates=list(f.held_out),
                samples_fused=int((np.isfinite(f.values).all(axis=1) & fused).sum()),
                held_out_error_fused_mm=mm(f.error_fused[fused]),
                held_out_error_open_loop_mm=mm(f.error_open[fused]),

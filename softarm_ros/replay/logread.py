@@ -32,6 +32,8 @@ ARRAYS = ('std_msgs/msg/Float64MultiArray', 'std_msgs/msg/Float32MultiArray')
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
 POSE = 'geometry_msgs/msg/PoseStamped'
 POSES = 'geometry_msgs/msg/PoseArray'
+IMU = 'sensor_msgs/msg/Imu'
+IMU_PREFIX = '/imu/plate_'      # an IMU on plate k: /imu/plate_<k> (the node's imu/plate_<k>)
 
 
 class LogError(sm.SoftarmError, ValueError):
@@ -84,6 +86,9 @@ class Aligned:
     stamp_ns: int                 # measurement time (log time)
     sample: Sample                # what the node would solve: pressures [Pa], loads, stamp
     plates_world: np.ndarray      # (n_plates, 7) measured poses in the mocap frame
+    #: plate -> (linear acceleration [m/s^2] in the plate's axes, its covariance [(m/s^2)^2]
+    #: or None) of the newest ``/imu/plate_<k>`` reading within the tolerance
+    imu: dict = field(default_factory=dict)
 
     @property
     def pressures(self) -> np.ndarray:
@@ -291,8 +296,12 @@ def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> Log
     frame: dict = {}
     last_header: dict = {}
     tol = int(tolerance_s * 1e9)
+    imu_of = {c.topic: int(c.topic[len(IMU_PREFIX):]) for c in reader.connections
+              if c.topic.startswith(IMU_PREFIX) and c.topic[len(IMU_PREFIX):].isdigit()
+              and c.msgtype == IMU and int(c.topic[len(IMU_PREFIX):]) < n_pl}
+    imu_latest: dict = {}
     wanted = [c for c in reader.connections if c.topic in per or c.topic in (
-        tm.pressures, tm.wrench, tm.plates) or c.topic in body_of]
+        tm.pressures, tm.wrench, tm.plates) or c.topic in body_of or c.topic in imu_of]
     it = _instant_order(reader, wanted, lambda topic: 0 if topic == tm.wrench else 1)
     while True:
         try:
@@ -333,6 +342,11 @@ def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> Log
         elif topic == tm.wrench:
             if stage.wrench(msg, t):
                 data.bad_wrenches += 1
+        elif topic in imu_of:
+            a = msg.linear_acceleration
+            c = [float(x) for x in msg.linear_acceleration_covariance]
+            cov = None if (c[0] <= 0.0 or not any(c)) else [c[0:3], c[3:6], c[6:9]]
+            imu_latest[imu_of[topic]] = (t, (float(a.x), float(a.y), float(a.z)), cov)
         else:
             if topic == tm.plates:
                 rows = [_pose_row(p) for p in msg.poses]
@@ -358,7 +372,8 @@ def _read(reader, path, arm, tm, inputs, tolerance_s, keep_raw, progress) -> Log
             if latest is None or t - latest[1] > tol or core.has_faults():
                 data.unaligned += 1
                 continue
-            data.samples.append(Aligned(t, latest[0], ready))
+            data.samples.append(Aligned(t, latest[0], ready, {
+                k: (a, cov) for k, (ti, a, cov) in imu_latest.items() if abs(t - ti) <= tol}))
             data.sample_series.append(len(data.series_t_ns) - 1)
     data.channel_faults = core.stats.channel_faults
     data.backward_stamps = core.stats.backward_stamps

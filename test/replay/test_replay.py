@@ -497,7 +497,7 @@ def test_fusing_the_tip_finds_a_hidden_load_and_scores_the_held_out_plates(tmp_p
     assert summary['fusion']['hidden_tip_force_at_end_n'] == list(hidden)
     assert (rep / 'estimates.csv').read_text().startswith('t_s,tip_force.x')
     assert (rep / 'fusion.png').stat().st_size > 1000
-    with pytest.raises(sm.ConfigError, match="takes 'tip' and 'plate_<k>'"):
+    with pytest.raises(sm.ConfigError, match="takes 'tip', 'plate_<k>' and 'imu_<k>'"):
         fz.parse_plates('tip,elbow', ARM.n_plates)
     with pytest.raises(sm.ConfigError, match='plate 0 out of range'):
         fz.parse_plates('plate_0', ARM.n_plates)
@@ -532,3 +532,40 @@ def test_the_generator_records_an_imu_reading_the_support_force(tmp_path):
     a = m.linear_acceleration
     np.testing.assert_allclose((a.x, a.y, a.z), want, atol=1e-6)
     assert m.orientation_covariance[0] == -1.0
+
+
+def test_fusing_an_imu_from_the_log_finds_the_hidden_load_it_can_see(tmp_path):
+    """``--fuse imu_3``: the log's /imu/plate_3 (an IMU at rest on plate 3, noise-free)
+    read beside each sample and fused as the node fuses it (``fusion.imu_gravity``); with
+    no plate fused, every plate but the base is held out.  A hidden tip force moves every
+    plate; the IMU sees two of its three directions (its turn about gravity is
+    invisible), enough to pull the held-out shape toward the truth."""
+    from softarm_ros.replay import fuse as fz
+    from softarm_ros.synthetic import Imu
+    arm = sm.load_arm('spatial_40mm')
+    scene = sm.Loads(gravity=(0.0, 0.0, -9.81))
+    proto = Protocol(('a1',), (50e3,), trials=1, ramp_s=1.0, hold_s=0.5, rest_s=0.2,
+                     mocap_rate_hz=10.0)
+    out = tmp_path / 'imu_hidden'
+    generate(arm, scene, proto, out, perturbations=NONE, imu=Imu(3, 0.0, (0.0, 0.0, 0.0)),
+             hidden=((0.0, (0.1, 0.05, 0.0)),))
+    log = read_log(out, arm, inputs=InputConfig(scene=scene))
+    assert all(3 in s.imu for s in log.samples[1:])
+    res = replay(log, arm)
+    assert fz.parse_fuse('imu_3', arm.n_plates) == ((), (3,))
+    assert fz.parse_fuse('tip,imu_3', arm.n_plates) == ((arm.n_plates - 1,), (3,))
+    with pytest.raises(sm.ConfigError, match="an IMU is 'imu_<k>'"):
+        fz.parse_fuse('imu_99', arm.n_plates)
+    f = fz.fuse(log, arm, res, (), ('tip_force',), imus=(3,), imu_sigma=0.002)
+    s = fz.summarize_fused(f, arm)
+    assert s['fused_imus'] == [3] and s['held_out_plates'] == list(range(1, arm.n_plates))
+    assert s['samples_fused'] >= len(log.samples) - 2
+    # Open loop misses the hidden 0.11 N by millimetres (measured 7.6 mm); fused, the
+    # noise-free IMU pulls the shape to the truth (measured 0.005 mm; the unseen
+    # direction, about gravity, stays at the prior mean, here the truth's 0).
+    assert s['held_out_error_open_loop_mm'] > 2.0
+    assert s['held_out_error_fused_mm'] < 0.05 * s['held_out_error_open_loop_mm']
+    end = s['estimate_at_end']
+    for c, want in zip('xy', (0.1, 0.05)):
+        v = end[f'tip_force.{c}']
+        assert abs(v['value'] - want) < 4 * v['sigma'], (c, v, want)   # measured 1e-4 N
