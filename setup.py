@@ -43,9 +43,13 @@ class InstallWithKernels(install):
             [self.install_lib] + [p for p in os.environ.get('PYTHONPATH', '').split(
                 os.pathsep) if p]))
         try:
+            # cwd: the install space, so that `import` finds the installed package (a
+            # source tree in the working directory would come first on sys.path).
             res = subprocess.run([sys.executable, '-c', 'import softarm_model as sm; '
-                                  'print(f"softarm: kernels ready in {sm.warm_up():.1f} s")'],
-                                 env=env, capture_output=True, text=True, timeout=1800)
+                                  'print(f"softarm: kernels ready in {sm.warm_up():.1f} s '
+                                  '({sm.__file__})")'],
+                                 env=env, cwd=self.install_lib, capture_output=True,
+                                 text=True, timeout=1800)
             print(res.stdout.strip() or res.stderr.strip()[-400:], flush=True)
         except (OSError, subprocess.SubprocessError) as err:
             print(f'softarm: WARNING: kernels not prepared at install ({err}); the node '

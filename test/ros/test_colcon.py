@@ -34,6 +34,7 @@ def test_colcon_build_installs_marker_model_and_executables(tmp_path, monkeypatc
     # compile: well under the minutes a compile takes).
     ready = [ln for ln in res.stdout.splitlines() if 'softarm: kernels ready in' in ln]
     assert ready and float(ready[0].split(' in ')[1].split()[0]) < 60.0, res.stdout[-2000:]
+    assert str(ws / 'install' / 'softarm_ros') in ready[0]     # the installed package's
     inst = ws / 'install' / 'softarm_ros'
     assert (inst / 'share' / 'ament_index' / 'resource_index' / 'packages'
             / 'softarm_ros').is_file()
