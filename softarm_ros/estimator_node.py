@@ -278,30 +278,27 @@ class EstimatorNode(LifecycleNode):
             self.get_logger().warn(why, throttle_duration_sec=2.0)
 
     def _on_measured_tip(self, msg):
+        p = msg.point
+        self._tip_measurement('measured_tip', msg, lambda stamp, now: self.fusion.submit_tip(
+            (p.x, p.y, p.z), None, stamp, now))
+
+    def _on_measured_tip_pose(self, msg):
+        p, q = msg.pose.position, msg.pose.orientation
+        self._tip_measurement('measured_tip_pose', msg,
+                              lambda stamp, now: self.fusion.submit_tip_pose(
+                                  (p.x, p.y, p.z), (q.x, q.y, q.z, q.w), stamp, now))
+
+    def _tip_measurement(self, topic, msg, submit):
+        """A tip measurement (``topic``) stamped in the base frame goes to ``submit(stamp_ns,
+        now_ns)``; in any other frame it is a counted fault; either way, why it was not
+        taken is a throttled warning."""
         frames = self.out.frames
         if msg.header.frame_id not in ('', frames.base, frames.plate(0)):
-            why = (f'measured_tip in frame {msg.header.frame_id!r}: expected the base frame '
+            why = (f'{topic} in frame {msg.header.frame_id!r}: expected the base frame '
                    f'{frames.base!r}')
             self.fusion.stats['faults'] += 1
         else:
-            p = msg.point
-            why = self.fusion.submit_tip((p.x, p.y, p.z), None,
-                                         cv.input_stamp(msg.header.stamp, self._now()),
-                                         self._now())
-        if why:
-            self.get_logger().warn(f'measurement skipped: {why}', throttle_duration_sec=2.0)
-
-    def _on_measured_tip_pose(self, msg):
-        frames = self.out.frames
-        if msg.header.frame_id not in ('', frames.base, frames.plate(0)):
-            why = (f'measured_tip_pose in frame {msg.header.frame_id!r}: expected the base '
-                   f'frame {frames.base!r}')
-            self.fusion.stats['faults'] += 1
-        else:
-            p, q = msg.pose.position, msg.pose.orientation
-            why = self.fusion.submit_tip_pose((p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
-                                              cv.input_stamp(msg.header.stamp, self._now()),
-                                              self._now())
+            why = submit(cv.input_stamp(msg.header.stamp, self._now()), self._now())
         if why:
             self.get_logger().warn(f'measurement skipped: {why}', throttle_duration_sec=2.0)
 

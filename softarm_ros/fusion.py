@@ -141,10 +141,15 @@ class Fusion:
         except sm.InputError as err:
             self.stats['faults'] += 1
             return f'measured_tip: {err}'
+        self._take_tip(m, stamp_ns, now_ns)
+        return None
+
+    def _take_tip(self, m: sm.TipPosition | sm.PlatePose, stamp_ns: int,
+                  now_ns: int) -> None:
+        """The newest tip measurement (a position or a pose: one at a time), not fused yet."""
         with self._lock:
             self._tip = (m, int(stamp_ns), False)
             self._last_seen = int(now_ns)
-        return None
 
     def submit_tip_pose(self, position, quaternion, stamp_ns: int,
                         now_ns: int) -> str | None:
@@ -163,9 +168,7 @@ class Fusion:
         except sm.InputError as err:
             self.stats['faults'] += 1
             return f'measured_tip_pose: {err}'
-        with self._lock:
-            self._tip = (m, int(stamp_ns), False)
-            self._last_seen = int(now_ns)
+        self._take_tip(m, stamp_ns, now_ns)
         return None
 
     def submit_imu(self, plate: int, accel, covariance, stamp_ns: int,
